@@ -1,0 +1,8 @@
+//! Simulations and the studies built on them: metrics of the final cycle, periodic steady
+//! state, and (in later modules) sweeps, searches and sensitivity analyses.
+
+pub mod metrics;
+pub mod simulate;
+
+pub use metrics::Metrics;
+pub use simulate::{Outcome, RunFailure, RunOptions, SetupError, Simulator, Waveforms};

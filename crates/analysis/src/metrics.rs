@@ -1,0 +1,156 @@
+//! Clinical metrics of one cardiac cycle, accumulated on the fine output grid.
+//!
+//! For a chamber X: XEDV = max V, XESV = min V, XSV = XEDV - XESV, XEF = 100 XSV / XEDV (%),
+//! XSP = max P, XDP = min P. For a reported node N: NSP = max P, NDP = min P, mNP = mean P
+//! (trapezoidal over the cycle). CO = SV of the cardiac-output chamber x 60 / T / 1000 (l/min).
+
+use serde::ser::{Serialize, SerializeMap, Serializer};
+
+/// Metric values in a fixed, meaningful order (ventricles first), serialised as a JSON object.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Metrics(pub Vec<(String, f64)>);
+
+impl Metrics {
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.0.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
+    }
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.0.iter().map(|(n, _)| n.as_str())
+    }
+}
+
+impl Serialize for Metrics {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            map.serialize_entry(k, v)?;
+        }
+        map.end()
+    }
+}
+
+/// Running max / min / integral of one signal.
+#[derive(Clone, Copy, Debug)]
+pub struct Extremes {
+    pub max: f64,
+    pub min: f64,
+    integral: f64,
+    last: Option<(f64, f64)>,
+    first_t: f64,
+}
+
+impl Default for Extremes {
+    fn default() -> Self {
+        Extremes {
+            max: f64::NEG_INFINITY,
+            min: f64::INFINITY,
+            integral: 0.0,
+            last: None,
+            first_t: 0.0,
+        }
+    }
+}
+
+impl Extremes {
+    pub fn push(&mut self, t: f64, v: f64) {
+        self.max = self.max.max(v);
+        self.min = self.min.min(v);
+        match self.last {
+            Some((t0, v0)) => self.integral += 0.5 * (v + v0) * (t - t0),
+            None => self.first_t = t,
+        }
+        self.last = Some((t, v));
+    }
+    pub fn mean(&self) -> f64 {
+        match self.last {
+            Some((t, _)) if t > self.first_t => self.integral / (t - self.first_t),
+            Some((_, v)) => v,
+            None => f64::NAN,
+        }
+    }
+}
+
+/// Which signals feed which metrics: built once per compiled system.
+#[derive(Clone, Debug)]
+pub struct MetricPlan {
+    /// (prefix, volume state index, pressure node index)
+    pub chambers: Vec<(String, usize, usize)>,
+    /// (prefix, node index)
+    pub pressures: Vec<(String, usize)>,
+    /// Index into `chambers` of the cardiac-output chamber.
+    pub cardiac_output: Option<usize>,
+    pub period: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct MetricAccumulator {
+    volumes: Vec<Extremes>,
+    chamber_p: Vec<Extremes>,
+    node_p: Vec<Extremes>,
+}
+
+impl MetricPlan {
+    pub fn start(&self) -> MetricAccumulator {
+        MetricAccumulator {
+            volumes: vec![Extremes::default(); self.chambers.len()],
+            chamber_p: vec![Extremes::default(); self.chambers.len()],
+            node_p: vec![Extremes::default(); self.pressures.len()],
+        }
+    }
+
+    /// Feed one grid point: the state and all node pressures.
+    pub fn push(&self, acc: &mut MetricAccumulator, t: f64, y: &[f64], pressures: &[f64]) {
+        for (i, (_, state, node)) in self.chambers.iter().enumerate() {
+            acc.volumes[i].push(t, y[*state]);
+            acc.chamber_p[i].push(t, pressures[*node]);
+        }
+        for (i, (_, node)) in self.pressures.iter().enumerate() {
+            acc.node_p[i].push(t, pressures[*node]);
+        }
+    }
+
+    pub fn finish(&self, acc: &MetricAccumulator) -> Metrics {
+        let mut out = Vec::new();
+        for (i, (name, _, _)) in self.chambers.iter().enumerate() {
+            let (v, p) = (&acc.volumes[i], &acc.chamber_p[i]);
+            let sv = v.max - v.min;
+            out.push((format!("{name}EDV"), v.max));
+            out.push((format!("{name}ESV"), v.min));
+            out.push((format!("{name}SV"), sv));
+            out.push((format!("{name}EF"), 100.0 * sv / v.max));
+            out.push((format!("{name}SP"), p.max));
+            out.push((format!("{name}DP"), p.min));
+        }
+        for (i, (name, _)) in self.pressures.iter().enumerate() {
+            let p = &acc.node_p[i];
+            out.push((format!("{name}SP"), p.max));
+            out.push((format!("{name}DP"), p.min));
+            out.push((format!("m{name}P"), p.mean()));
+        }
+        if let Some(c) = self.cardiac_output {
+            let v = &acc.volumes[c];
+            out.push((
+                "CO".to_string(),
+                (v.max - v.min) * 60.0 / self.period / 1000.0,
+            ));
+        }
+        Metrics(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean_of_a_sine_over_a_period_is_its_offset() {
+        let mut e = Extremes::default();
+        let n = 1000;
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            e.push(t, 3.0 + (2.0 * std::f64::consts::PI * t).sin());
+        }
+        assert!((e.mean() - 3.0).abs() < 1e-12);
+        assert!((e.max - 4.0).abs() < 1e-4 && (e.min - 2.0).abs() < 1e-4);
+    }
+}

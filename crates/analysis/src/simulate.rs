@@ -1,0 +1,269 @@
+//! One simulation: compile, integrate to periodic steady state (or a fixed cycle count),
+//! and read metrics and waveforms from the final cycle.
+
+use crate::metrics::{MetricPlan, Metrics};
+use circuitc_compile::System;
+use circuitc_model::{Netlist, PrimitiveKind, Resolved};
+use circuitc_solve::{
+    run_periodic, sample_range, Cvode, PeriodicOptions, SolveError, SolverOptions, SolverStats,
+};
+use circuitc_syntax::Diagnostics;
+use serde::Serialize;
+
+/// How to run, beyond what the circuit file's `simulation:` section says.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Override the file's cycle count (`--cycles N`).
+    pub cycles: Option<u32>,
+    /// Keep the sampled waveforms (time, node pressures, states).
+    pub waveforms: bool,
+    /// Sample every cycle, not only the final one.
+    pub whole_run: bool,
+}
+
+/// Time series on the output grid: `columns[0]` is `t`.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Waveforms {
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SolverReport {
+    pub steps: u64,
+    pub rhs_evals: u64,
+    pub jac_evals: u64,
+}
+
+impl From<SolverStats> for SolverReport {
+    fn from(s: SolverStats) -> Self {
+        SolverReport {
+            steps: s.steps,
+            rhs_evals: s.rhs_evals,
+            jac_evals: s.jac_evals,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Outcome {
+    pub metrics: Metrics,
+    pub cycles: u32,
+    pub converged: bool,
+    #[serde(skip)]
+    pub residual: f64,
+    pub solver: SolverReport,
+    #[serde(skip)]
+    pub waveforms: Option<Waveforms>,
+    /// State at the start of the final cycle (a warm start for nearby parameter sets).
+    #[serde(skip)]
+    pub final_state: Vec<f64>,
+}
+
+/// A failed run: CVODE's own message with the time and cycle it failed in.
+#[derive(Clone, Debug)]
+pub struct RunFailure {
+    pub cycle: u32,
+    pub error: SolveError,
+}
+
+impl std::fmt::Display for RunFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "simulation failed in cycle {} at t = {:.6} s: {}: {}",
+            self.cycle, self.error.t, self.error.flag_name, self.error.message
+        )
+    }
+}
+
+impl std::error::Error for RunFailure {}
+
+/// Everything needed to run one parameter set; reusable across parameter sets (one CVODE
+/// instance, one set of buffers), as the batch studies do.
+pub struct Simulator {
+    cvode: Option<Cvode<System>>,
+    plan: MetricPlan,
+    settings: circuitc_model::SimulationSettings,
+}
+
+/// The metric plan of a compiled system: which state and node feed which metric.
+pub fn metric_plan(system: &System, resolved: &Resolved) -> MetricPlan {
+    let mut chambers: Vec<(String, usize, usize)> = Vec::new();
+    for p in &resolved.primitives {
+        if let PrimitiveKind::Chamber { node, state, .. } = &p.kind {
+            if let (Some(s), Some(n)) = (system.state_index(state), system.node_index(node)) {
+                chambers.push((p.element.clone(), s, n));
+            }
+        }
+    }
+    // Ventricles first: the metrics researchers read first.
+    let rank = |name: &str| match name {
+        "LV" => 0,
+        "RV" => 1,
+        _ => 2,
+    };
+    chambers.sort_by_key(|c| rank(&c.0));
+    let pressures = resolved
+        .pressure_metrics
+        .iter()
+        .filter_map(|n| system.node_index(n).map(|i| (n.to_uppercase(), i)))
+        .collect();
+    let cardiac_output = resolved
+        .cardiac_output
+        .as_ref()
+        .and_then(|c| chambers.iter().position(|x| &x.0 == c));
+    MetricPlan {
+        chambers,
+        pressures,
+        cardiac_output,
+        period: resolved.simulation.period,
+    }
+}
+
+impl Simulator {
+    pub fn new(system: System, resolved: &Resolved) -> Result<Simulator, RunFailure> {
+        let plan = metric_plan(&system, resolved);
+        let s = &resolved.simulation;
+        let options = SolverOptions {
+            rtol: s.rtol,
+            atol: s.atol,
+            max_steps: 500_000,
+            ..SolverOptions::default()
+        };
+        let y0 = system.y0.clone();
+        let cvode = Cvode::new(system, 0.0, &y0, &options)
+            .map_err(|error| RunFailure { cycle: 0, error })?;
+        Ok(Simulator {
+            cvode: Some(cvode),
+            plan,
+            settings: s.clone(),
+        })
+    }
+
+    /// Compile and prepare a netlist in one call.
+    pub fn from_netlist(netlist: &Netlist) -> Result<(Simulator, Resolved), SetupError> {
+        let resolved = netlist.resolve().map_err(|d| SetupError::Input(d.into()))?;
+        let system = System::compile(netlist, &resolved).map_err(SetupError::Input)?;
+        let sim = Simulator::new(system, &resolved).map_err(SetupError::Run)?;
+        Ok((sim, resolved))
+    }
+
+    pub fn system(&self) -> &System {
+        self.cvode
+            .as_ref()
+            .expect("simulator holds a solver")
+            .system()
+    }
+
+    /// Swap in another compiled system of the same size (a new parameter set), keeping
+    /// CVODE's memory.
+    pub fn replace(&mut self, system: System, resolved: &Resolved) -> Result<(), RunFailure> {
+        let same_size = self.system().len() == system.len();
+        self.plan = metric_plan(&system, resolved);
+        self.settings = resolved.simulation.clone();
+        if same_size {
+            let cv = self.cvode.as_mut().expect("simulator holds a solver");
+            *cv.system_mut() = system;
+            cv.set_tolerances(self.settings.rtol, self.settings.atol)
+                .map_err(|error| RunFailure { cycle: 0, error })?;
+            Ok(())
+        } else {
+            *self = Simulator::new(system, resolved)?;
+            Ok(())
+        }
+    }
+
+    /// Run from the system's initial state (or `y0` if given).
+    pub fn run(&mut self, opts: &RunOptions, y0: Option<&[f64]>) -> Result<Outcome, RunFailure> {
+        let cv = self.cvode.as_mut().expect("simulator holds a solver");
+        let start = y0.map_or_else(|| cv.system().y0.clone(), <[f64]>::to_vec);
+        let before = cv.stats();
+        cv.reinit(0.0, &start)
+            .map_err(|error| RunFailure { cycle: 1, error })?;
+        let plan = &self.plan;
+        let s = &self.settings;
+        let nodes = cv.system().node_names.len();
+        let mut pressures = vec![0.0; nodes];
+        let mut acc = plan.start();
+        let mut waves = opts.waveforms.then(|| {
+            let sys = cv.system();
+            let mut columns = vec!["t".to_string()];
+            columns.extend(sys.node_names.iter().map(|n| format!("P[{n}]")));
+            columns.extend(sys.state_names.iter().cloned());
+            Waveforms {
+                columns,
+                rows: Vec::new(),
+            }
+        });
+        let mut sample = |sys: &mut System, t: f64, y: &[f64]| {
+            sys.node_pressures(t, y, &mut pressures);
+            if let Some(w) = waves.as_mut() {
+                let mut row = Vec::with_capacity(1 + pressures.len() + y.len());
+                row.push(t);
+                row.extend_from_slice(&pressures);
+                row.extend_from_slice(y);
+                w.rows.push(row);
+            }
+            plan.push(&mut acc, t, y, &pressures);
+        };
+        let whole_run = opts.whole_run && opts.waveforms;
+        let (cycles, converged, residual, final_start) = if let Some(duration) = s.duration {
+            sample_range(cv, duration, s.output_step, &mut sample)
+                .map_err(|error| RunFailure { cycle: 1, error })?;
+            (1, true, 0.0, 0.0)
+        } else {
+            let popts = PeriodicOptions {
+                t0: 0.0,
+                period: s.period,
+                fixed_cycles: opts.cycles.or(s.cycles),
+                max_cycles: s.max_cycles,
+                tol: s.steady_tol,
+                output_step: s.output_step,
+                sample_all: whole_run,
+            };
+            let run = run_periodic(cv, &popts, &mut sample).map_err(|e| RunFailure {
+                cycle: e.cycle,
+                error: e.error,
+            })?;
+            (
+                run.cycles,
+                run.converged,
+                run.residual,
+                run.final_cycle_start,
+            )
+        };
+        if whole_run {
+            // Every cycle was sampled: the metrics are those of the final one only.
+            acc = plan.start();
+            if let Some(w) = &waves {
+                for row in w.rows.iter().filter(|r| r[0] >= final_start - 1e-12) {
+                    plan.push(&mut acc, row[0], &row[1 + nodes..], &row[1..1 + nodes]);
+                }
+            }
+        }
+        let after = cv.stats();
+        let stats = SolverStats {
+            steps: after.steps - before.steps,
+            rhs_evals: after.rhs_evals - before.rhs_evals,
+            jac_evals: after.jac_evals - before.jac_evals,
+            ..SolverStats::default()
+        };
+        Ok(Outcome {
+            metrics: plan.finish(&acc),
+            cycles,
+            converged,
+            residual,
+            solver: stats.into(),
+            waveforms: waves,
+            final_state: cv.state().to_vec(),
+        })
+    }
+}
+
+/// Why a simulation could not even start.
+#[derive(Debug)]
+pub enum SetupError {
+    Input(Diagnostics),
+    Run(RunFailure),
+}

@@ -1,0 +1,160 @@
+//! `circuitc run | check | graph` on a circuit file.
+
+use crate::{load_circuit, Failure};
+use circuitc_analysis::{Outcome, RunOptions, SetupError, Simulator};
+use circuitc_compile::{to_dot, System};
+use std::io::Write;
+use std::path::Path;
+
+fn setup(
+    netlist: &circuitc_model::Netlist,
+) -> Result<(Simulator, circuitc_model::Resolved), Failure> {
+    Simulator::from_netlist(netlist).map_err(|e| match e {
+        SetupError::Input(d) => Failure::Input(d),
+        SetupError::Run(r) => Failure::Run(r.to_string()),
+    })
+}
+
+pub fn run(
+    path: &Path,
+    sets: &[String],
+    json: bool,
+    out: Option<&Path>,
+    cycles: Option<u32>,
+    whole_run: bool,
+) -> Result<(), Failure> {
+    let netlist = load_circuit(path, sets)?;
+    let (mut sim, _resolved) = setup(&netlist)?;
+    let opts = RunOptions {
+        cycles,
+        waveforms: out.is_some(),
+        whole_run,
+    };
+    let started = std::time::Instant::now();
+    let outcome = sim
+        .run(&opts, None)
+        .map_err(|e| Failure::Run(e.to_string()))?;
+    let elapsed = started.elapsed();
+    if let Some(dir) = out {
+        write_outputs(dir, &outcome).map_err(|e| {
+            Failure::Run(format!("cannot write results to `{}`: {e}", dir.display()))
+        })?;
+    }
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&outcome).unwrap_or_default()
+        );
+    } else {
+        print_metrics(&netlist.name, &outcome, elapsed);
+    }
+    if !outcome.converged {
+        return Err(Failure::Run(format!(
+            "no periodic steady state after {} cycles (last change between cycles {:.2e}, tolerance {:.0e}); raise `simulation: max_cycles` or run a fixed count with --cycles",
+            outcome.cycles,
+            outcome.residual,
+            sim_tol(&netlist)
+        )));
+    }
+    Ok(())
+}
+
+fn sim_tol(netlist: &circuitc_model::Netlist) -> f64 {
+    netlist
+        .resolve()
+        .map(|r| r.simulation.steady_tol)
+        .unwrap_or(f64::NAN)
+}
+
+fn print_metrics(name: &str, o: &Outcome, elapsed: std::time::Duration) {
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(
+        out,
+        "{name}: {} cycles, {}",
+        o.cycles,
+        if o.converged {
+            "periodic steady state"
+        } else {
+            "NOT converged"
+        }
+    );
+    for (k, v) in &o.metrics.0 {
+        let _ = writeln!(out, "  {k:<8} {v:>10.3} {}", unit_of(k));
+    }
+    let _ = writeln!(
+        out,
+        "solver: {} steps, {} rhs, {} jacobians, {:.2} ms",
+        o.solver.steps,
+        o.solver.rhs_evals,
+        o.solver.jac_evals,
+        elapsed.as_secs_f64() * 1e3
+    );
+}
+
+/// The unit a metric is reported in, from its name.
+pub fn unit_of(metric: &str) -> &'static str {
+    if metric == "CO" {
+        "l/min"
+    } else if metric.ends_with("EF") {
+        "%"
+    } else if metric.ends_with("DV")
+        || metric.ends_with("SV") && !metric.ends_with("ESV") && metric.len() > 2
+        || metric.ends_with("ESV")
+    {
+        "ml"
+    } else {
+        "mmHg"
+    }
+}
+
+fn write_outputs(dir: &Path, o: &Outcome) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    std::fs::write(
+        dir.join("metrics.json"),
+        serde_json::to_string_pretty(o).unwrap_or_default() + "\n",
+    )?;
+    if let Some(w) = &o.waveforms {
+        let mut csv = csv::Writer::from_path(dir.join("waveforms.csv"))?;
+        csv.write_record(&w.columns)?;
+        for row in &w.rows {
+            csv.write_record(row.iter().map(|v| format!("{v}")))?;
+        }
+        csv.flush()?;
+    }
+    Ok(())
+}
+
+pub fn check(path: &Path) -> Result<(), Failure> {
+    let netlist = load_circuit(path, &[])?;
+    let resolved = netlist.resolve()?;
+    let system = System::compile(&netlist, &resolved)?;
+    println!("{}: ok", path.display());
+    println!(
+        "nodes ({}): {}",
+        system.node_names.len(),
+        system.node_names.join(", ")
+    );
+    println!("elements ({}):", netlist.elements.len());
+    for e in &netlist.elements {
+        let ports: Vec<&str> = e.ports.iter().map(|p| p.value.as_str()).collect();
+        println!(
+            "  {:<12} {:<26} {}",
+            e.name.value,
+            e.kind.name,
+            ports.join(" -> ")
+        );
+    }
+    println!("states ({}):", system.len());
+    for (i, (name, v)) in system.state_names.iter().zip(&system.y0).enumerate() {
+        println!("  {i:>3}  {name:<16} initial {v}");
+    }
+    Ok(())
+}
+
+pub fn graph(path: &Path) -> Result<(), Failure> {
+    let netlist = load_circuit(path, &[])?;
+    let resolved = netlist.resolve()?;
+    System::compile(&netlist, &resolved)?;
+    print!("{}", to_dot(&netlist.name, &resolved.primitives));
+    Ok(())
+}

@@ -1,0 +1,274 @@
+//! The circuit as a graph (petgraph): nodes are pressures, primitives are edges. Structural
+//! checks live here, each naming the nodes and elements involved and pointing at their lines.
+
+use circuitc_model::{Netlist, Primitive, PrimitiveKind, GROUND};
+use circuitc_syntax::{Diagnostic, Diagnostics, Span};
+use petgraph::graph::{NodeIndex, UnGraph};
+use petgraph::unionfind::UnionFind;
+use std::collections::HashMap;
+
+/// How a node's pressure is known.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NodeRole {
+    Ground,
+    /// Pressure follows from the state of the storage primitive with this index.
+    Storage(usize),
+    /// Pressure is an unknown of the flow-balance solve.
+    Algebraic,
+}
+
+pub struct CircuitGraph {
+    /// Node names; index 0 is `ground`.
+    pub names: Vec<String>,
+    pub roles: Vec<NodeRole>,
+    pub index: HashMap<String, usize>,
+    pub graph: UnGraph<usize, usize>,
+}
+
+pub const GROUND_INDEX: usize = 0;
+
+fn element_span(netlist: &Netlist, element: &str) -> Span {
+    netlist
+        .element(element)
+        .map_or_else(|| Span::new(&netlist.file, 0, 0), |e| e.name.span.clone())
+}
+
+fn node_span(netlist: &Netlist, node: &str, prims: &[Primitive]) -> Span {
+    if let Some(n) = netlist.nodes.iter().find(|n| n.value == node) {
+        return n.span.clone();
+    }
+    let owner = prims
+        .iter()
+        .find(|p| p.kind.nodes().contains(&node))
+        .map_or("", |p| p.element.as_str());
+    element_span(netlist, owner)
+}
+
+impl CircuitGraph {
+    /// Build the graph and run every structural check; all problems are reported together.
+    pub fn build(netlist: &Netlist, prims: &[Primitive]) -> Result<CircuitGraph, Diagnostics> {
+        let mut names = vec![GROUND.to_string()];
+        names.extend(netlist.nodes.iter().map(|n| n.value.clone()));
+        for p in prims {
+            for n in p.kind.nodes() {
+                if !names.iter().any(|m| m == n) {
+                    names.push(n.to_string());
+                }
+            }
+        }
+        let index: HashMap<String, usize> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.clone(), i))
+            .collect();
+        let mut graph = UnGraph::<usize, usize>::new_undirected();
+        let ids: Vec<NodeIndex> = (0..names.len()).map(|i| graph.add_node(i)).collect();
+        for (k, p) in prims.iter().enumerate() {
+            let ns = p.kind.nodes();
+            graph.add_edge(ids[index[ns[0]]], ids[index[ns[1]]], k);
+        }
+        let mut errors = Vec::new();
+
+        // Roles: one storage element per node at most.
+        let mut roles = vec![NodeRole::Algebraic; names.len()];
+        roles[GROUND_INDEX] = NodeRole::Ground;
+        let mut storage_owner: HashMap<usize, usize> = HashMap::new();
+        let mut storage_count = 0;
+        for (k, p) in prims.iter().enumerate() {
+            if let PrimitiveKind::Compliance { node, .. } | PrimitiveKind::Chamber { node, .. } =
+                &p.kind
+            {
+                let i = index[node.as_str()];
+                if i == GROUND_INDEX {
+                    errors.push(
+                        Diagnostic::at(
+                            &element_span(netlist, &p.element),
+                            format!("`{}` stores volume at `ground`", p.element),
+                        )
+                        .label("expected a node other than ground"),
+                    );
+                } else if let Some(&first) = storage_owner.get(&i) {
+                    errors.push(
+                        Diagnostic::at(&element_span(netlist, &p.element), format!("node `{node}` has two elements that each make its pressure a state (`{}` and `{}`)", prims[first].element, p.element))
+                            .label("two state pressures would be forced equal")
+                            .related(&element_span(netlist, &prims[first].element), "the other one")
+                            .help("merge them into one element, or put a resistor between them"),
+                    );
+                } else {
+                    storage_owner.insert(i, k);
+                    roles[i] = NodeRole::Storage(storage_count);
+                    storage_count += 1;
+                }
+            }
+        }
+
+        // Every declared node must be used, and by at least two connections.
+        for (i, name) in names.iter().enumerate().skip(1) {
+            let degree = graph.edges(ids[i]).count();
+            let span = node_span(netlist, name, prims);
+            if degree == 0 {
+                errors.push(
+                    Diagnostic::at(
+                        &span,
+                        format!("node `{name}` is not connected to any element"),
+                    )
+                    .label("expected at least two elements to meet here")
+                    .help("remove the node or connect elements to it"),
+                );
+            } else if degree == 1 {
+                let only = graph
+                    .edges(ids[i])
+                    .next()
+                    .map(|e| prims[*e.weight()].element.clone())
+                    .unwrap_or_default();
+                errors.push(
+                    Diagnostic::at(
+                        &span,
+                        format!("node `{name}` is dangling: only `{only}` connects to it"),
+                    )
+                    .label("expected at least two elements to meet here")
+                    .related(&element_span(netlist, &only), "the only element on it"),
+                );
+            }
+        }
+
+        // The circuit must be one piece (ground does not join pieces: it is a reference).
+        let mut pieces = UnionFind::<usize>::new(names.len());
+        for p in prims {
+            let ns = p.kind.nodes();
+            let (a, b) = (index[ns[0]], index[ns[1]]);
+            if a != GROUND_INDEX && b != GROUND_INDEX {
+                pieces.union(a, b);
+            }
+        }
+        let mut groups: HashMap<usize, Vec<usize>> = HashMap::new();
+        for i in 1..names.len() {
+            if graph.edges(ids[i]).count() > 0 {
+                groups.entry(pieces.find(i)).or_default().push(i);
+            }
+        }
+        if groups.len() > 1 {
+            let mut parts: Vec<Vec<usize>> = groups.into_values().collect();
+            parts.sort_by_key(|g| std::cmp::Reverse(g.len()));
+            for part in &parts[1..] {
+                let list: Vec<&str> = part.iter().map(|&i| names[i].as_str()).collect();
+                let elements: Vec<&str> = prims
+                    .iter()
+                    .filter(|p| p.kind.nodes().iter().any(|n| list.contains(n)))
+                    .map(|p| p.element.as_str())
+                    .collect::<std::collections::BTreeSet<_>>()
+                    .into_iter()
+                    .collect();
+                errors.push(
+                    Diagnostic::at(
+                        &node_span(netlist, list[0], prims),
+                        format!(
+                            "nodes {} form a sub-circuit not connected to the rest",
+                            quoted(&list)
+                        ),
+                    )
+                    .label(format!("its elements: {}", quoted(&elements)))
+                    .help("connect it to the main circuit or remove it"),
+                );
+            }
+        }
+
+        // Every algebraic node needs a path through resistors or pressure sources to a node
+        // whose pressure is known (a state or ground); otherwise flow balance cannot fix it.
+        let mut fixed = UnionFind::<usize>::new(names.len());
+        for p in prims {
+            match &p.kind {
+                PrimitiveKind::Resistor { from, to, .. }
+                | PrimitiveKind::FlowControlledPressure { from, to, .. } => {
+                    fixed.union(index[from.as_str()], index[to.as_str()]);
+                }
+                PrimitiveKind::PressureSource { node, .. } => {
+                    fixed.union(index[node.as_str()], GROUND_INDEX);
+                }
+                _ => {}
+            }
+        }
+        let known_roots: Vec<usize> = (0..names.len())
+            .filter(|&i| roles[i] != NodeRole::Algebraic)
+            .map(|i| fixed.find(i))
+            .collect();
+        for i in 1..names.len() {
+            if roles[i] == NodeRole::Algebraic
+                && graph.edges(ids[i]).count() > 1
+                && !known_roots.contains(&fixed.find(i))
+            {
+                let around: Vec<&str> = graph
+                    .edges(ids[i])
+                    .map(|e| prims[*e.weight()].element.as_str())
+                    .collect();
+                errors.push(
+                    Diagnostic::at(&node_span(netlist, &names[i], prims), format!("nothing defines the pressure of node `{}`", names[i]))
+                        .label(format!("its elements ({}) all carry a flow fixed elsewhere", quoted(&around)))
+                        .help("add a compliance at this node, or a resistor to a node whose pressure is known"),
+                );
+            }
+        }
+
+        // A pressure source across two known pressures over-determines them.
+        for p in prims {
+            let (a, b) = match &p.kind {
+                PrimitiveKind::FlowControlledPressure { from, to, .. } => {
+                    (index[from.as_str()], index[to.as_str()])
+                }
+                PrimitiveKind::PressureSource { node, .. } => (index[node.as_str()], GROUND_INDEX),
+                _ => continue,
+            };
+            if roles[a] != NodeRole::Algebraic && roles[b] != NodeRole::Algebraic {
+                errors.push(
+                    Diagnostic::at(&element_span(netlist, &p.element), format!("`{}` prescribes the pressure difference between `{}` and `{}`, whose pressures are both already states", p.element, names[a], names[b]))
+                        .label("two state pressures would be forced apart by a fixed amount")
+                        .help("put a resistor in series with the source"),
+                );
+            }
+        }
+
+        if errors.is_empty() {
+            Ok(CircuitGraph {
+                names,
+                roles,
+                index,
+                graph,
+            })
+        } else {
+            Err(Diagnostics(errors))
+        }
+    }
+}
+
+fn quoted(items: &[&str]) -> String {
+    items
+        .iter()
+        .map(|s| format!("`{s}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The circuit as Graphviz DOT: chambers and compliances as filled nodes, branches as edges.
+pub fn to_dot(name: &str, prims: &[Primitive]) -> String {
+    let mut out = format!(
+        "digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=circle, fontname=\"Helvetica\"];\n",
+        name.replace('"', "'")
+    );
+    out.push_str("  ground [shape=point, label=\"\"];\n");
+    for p in prims {
+        let line = match &p.kind {
+            PrimitiveKind::Resistor { from, to, r } => format!("  \"{from}\" -> \"{to}\" [label=\"{}\\nR={r:.4}\"];\n", p.label),
+            PrimitiveKind::Flow { from, to, .. } => format!("  \"{from}\" -> \"{to}\" [label=\"{}\", penwidth=2];\n", p.label),
+            PrimitiveKind::FlowSource { from, to, .. } => format!("  \"{from}\" -> \"{to}\" [label=\"{} (flow source)\", style=dashed];\n", p.label),
+            PrimitiveKind::FlowControlledPressure { from, to, gain, control } => {
+                format!("  \"{from}\" -> \"{to}\" [label=\"{}\\n{gain:.4} x q({control})\", style=dotted];\n", p.label)
+            }
+            PrimitiveKind::PressureSource { node, .. } => format!("  ground -> \"{node}\" [label=\"{} (pressure source)\", style=dashed];\n", p.label),
+            PrimitiveKind::Compliance { node, c, .. } => format!("  \"{node}\" [style=filled, fillcolor=lightblue, xlabel=\"{} C={c:.4}\"];\n", p.label),
+            PrimitiveKind::Chamber { node, .. } => format!("  \"{node}\" [style=filled, fillcolor=salmon, shape=doublecircle, xlabel=\"{}\"];\n", p.label),
+        };
+        out.push_str(&line);
+    }
+    out.push_str("}\n");
+    out
+}

@@ -1,0 +1,8 @@
+//! The circuit compiler: netlist primitives -> graph -> checked structure -> an ODE system
+//! with its state vector, right-hand side and exact Jacobian.
+
+pub mod graph;
+pub mod system;
+
+pub use graph::{to_dot, CircuitGraph};
+pub use system::{compile_netlist, System};

@@ -1,0 +1,62 @@
+//! Inertance: the inertia of blood in a vessel segment; its flow is a state.
+
+use crate::primitive::{FlowLaw, Primitive, PrimitiveKind};
+use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec, StateSpec};
+use circuitc_expr::Dim;
+use std::sync::Arc;
+
+pub static KIND: ElementKind = ElementKind {
+    name: "inertance",
+    summary: "blood inertia between two nodes; its flow is a state",
+    equations: "L dq/dt = P_from - P_to",
+    ports: &["from", "to"],
+    params: &[ParamSpec {
+        name: "L",
+        dim: Dim::INERTANCE,
+        default: None,
+        constraint: Constraint::Positive,
+        time_varying: false,
+        doc: "inertance",
+    }],
+    states: &[StateSpec {
+        name: "q",
+        dim: Dim::FLOW,
+        default_init: 0.0,
+        doc: "flow from -> to",
+    }],
+    references: &[],
+    expand,
+};
+
+#[derive(Debug)]
+struct Inertance {
+    inv_l: f64,
+}
+
+impl FlowLaw for Inertance {
+    fn len(&self) -> usize {
+        1
+    }
+    fn rhs(&self, dp: f64, _y: &[f64], dy: &mut [f64]) {
+        dy[0] = dp * self.inv_l;
+    }
+    fn jacobian(&self, _dp: f64, _y: &[f64], _d_dy: &mut [f64], d_ddp: &mut [f64]) {
+        d_ddp[0] = self.inv_l;
+    }
+}
+
+fn expand(e: &Expansion) -> Vec<Primitive> {
+    vec![Primitive {
+        label: e.name.to_string(),
+        element: e.name.to_string(),
+        kind: PrimitiveKind::Flow {
+            from: e.port(0),
+            to: e.port(1),
+            law: Arc::new(Inertance {
+                inv_l: 1.0 / e.value("L"),
+            }),
+            states: vec![e.label("q")],
+            init: vec![e.init("q")],
+        },
+    }]
+}

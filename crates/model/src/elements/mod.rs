@@ -1,0 +1,11 @@
+//! One file per element kind; each is registered in [`crate::registry::KINDS`].
+
+pub mod chamber;
+pub mod compliance;
+pub mod flow_controlled_pressure;
+pub mod flow_source;
+pub mod inertance;
+pub mod pressure_source;
+pub mod rcr;
+pub mod resistor;
+pub mod valve;

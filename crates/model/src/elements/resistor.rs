@@ -1,0 +1,35 @@
+//! Linear resistor (Poiseuille resistance of a vessel segment).
+
+use crate::primitive::{Primitive, PrimitiveKind};
+use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
+use circuitc_expr::Dim;
+
+pub static KIND: ElementKind = ElementKind {
+    name: "resistor",
+    summary: "linear resistance between two nodes",
+    equations: "q = (P_from - P_to) / R",
+    ports: &["from", "to"],
+    params: &[ParamSpec {
+        name: "R",
+        dim: Dim::RESISTANCE,
+        default: None,
+        constraint: Constraint::Positive,
+        time_varying: false,
+        doc: "resistance",
+    }],
+    states: &[],
+    references: &[],
+    expand,
+};
+
+fn expand(e: &Expansion) -> Vec<Primitive> {
+    vec![Primitive {
+        label: e.name.to_string(),
+        element: e.name.to_string(),
+        kind: PrimitiveKind::Resistor {
+            from: e.port(0),
+            to: e.port(1),
+            r: e.value("R"),
+        },
+    }]
+}

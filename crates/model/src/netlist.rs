@@ -1,0 +1,903 @@
+//! The netlist: a circuit's named nodes and typed elements, with every value still an
+//! expression so that `--set`, sweeps and samples can change a global parameter and have
+//! everything that depends on it follow. [`Netlist::resolve`] turns it into numbers in
+//! internal units (mmHg, ml, s) and expands the elements into primitives.
+
+use crate::primitive::{Primitive, GROUND};
+use crate::registry::{self, Constraint, ElementKind, Expansion};
+use circuitc_expr::{Dim, Expr, ExprError, Quantity, TimeFn};
+use circuitc_syntax::{
+    CircuitAst, Diagnostic, Diagnostics, ElementAst, SourceFile, Span, Spanned, Tree,
+};
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// Hostile-input limit on the number of elements in one circuit.
+pub const MAX_ELEMENTS: usize = 100_000;
+
+/// A value as the netlist holds it: an expression from a file or the command line, or a
+/// number set by a study (already in internal units).
+#[derive(Clone, Debug)]
+pub enum Value {
+    Expr(Expr),
+    Number(f64),
+}
+
+#[derive(Clone, Debug)]
+pub struct Setting {
+    pub value: Value,
+    /// Where the value was written (an expression's first byte is at `span.start`).
+    pub span: Span,
+}
+
+impl Setting {
+    fn from_text(text: &Spanned<String>) -> Result<Setting, Diagnostic> {
+        let expr =
+            circuitc_expr::parse(&text.value).map_err(|e| expr_diagnostic(&text.span, &e))?;
+        Ok(Setting {
+            value: Value::Expr(expr),
+            span: text.span.clone(),
+        })
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Global {
+    pub name: Spanned<String>,
+    pub setting: Setting,
+}
+
+#[derive(Clone, Debug)]
+pub struct Element {
+    pub name: Spanned<String>,
+    pub kind: &'static ElementKind,
+    pub kind_span: Span,
+    /// Node names by the kind's port order.
+    pub ports: Vec<Spanned<String>>,
+    /// One per parameter of the kind, defaults filled in.
+    pub params: Vec<Setting>,
+    /// Initial values, one per state of the kind.
+    pub init: Vec<Setting>,
+    pub refs: Vec<Spanned<String>>,
+    pub span: Span,
+}
+
+impl Element {
+    pub fn param(&self, name: &str) -> Option<&Setting> {
+        self.kind.param_index(name).map(|i| &self.params[i])
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Netlist {
+    pub file: Arc<SourceFile>,
+    pub name: String,
+    pub globals: Vec<Global>,
+    pub nodes: Vec<Spanned<String>>,
+    pub elements: Vec<Element>,
+    pub simulation: Vec<(Spanned<String>, Setting)>,
+    /// Node names whose pressures are reported as metrics (`PASP`, `PADP`, `mPAP` for `pa`).
+    pub pressure_metrics: Vec<Spanned<String>>,
+    /// Chamber whose stroke volume gives the cardiac output.
+    pub cardiac_output: Option<Spanned<String>>,
+}
+
+/// Settings in `simulation:` and what they mean, for validation and docs.
+pub const SIMULATION_KEYS: &[(&str, Dim, &str)] = &[
+    ("period", Dim::TIME, "cycle length for steady-state detection and metrics (default: global T)"),
+    ("cycles", Dim::DIMENSIONLESS, "run exactly this many cycles and read the last (default: run to periodic steady state)"),
+    ("max_cycles", Dim::DIMENSIONLESS, "give up on steady state after this many cycles (default 200)"),
+    ("steady_tol", Dim::DIMENSIONLESS, "steady state when the state at a cycle boundary changes by less than this, relative (default 1e-6)"),
+    ("rtol", Dim::DIMENSIONLESS, "CVODE relative tolerance (default 1e-6)"),
+    ("atol", Dim::DIMENSIONLESS, "CVODE absolute tolerance (default 1e-8)"),
+    ("output_step", Dim::TIME, "time step of the grid metrics and waveforms are read on (default period/1000)"),
+    ("duration", Dim::TIME, "for a circuit without a heartbeat: integrate once to this time"),
+];
+
+/// Numbers of the `simulation:` section after resolution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimulationSettings {
+    pub period: f64,
+    pub cycles: Option<u32>,
+    pub max_cycles: u32,
+    pub steady_tol: f64,
+    pub rtol: f64,
+    pub atol: f64,
+    pub output_step: f64,
+    pub duration: Option<f64>,
+}
+
+/// A netlist turned into numbers: what the compiler consumes.
+#[derive(Clone, Debug)]
+pub struct Resolved {
+    pub primitives: Vec<Primitive>,
+    pub globals: Vec<(String, f64)>,
+    pub simulation: SimulationSettings,
+    pub pressure_metrics: Vec<String>,
+    pub chambers: Vec<String>,
+    pub cardiac_output: Option<String>,
+}
+
+pub fn expr_diagnostic(span: &Span, e: &ExprError) -> Diagnostic {
+    let sub = span.sub(e.span.start, e.span.end.max(e.span.start + 1));
+    let mut d = Diagnostic::at(&sub, e.message.clone());
+    if let Some(expected) = &e.expected {
+        d = d.label(format!("expected {expected}"));
+    }
+    d
+}
+
+impl Netlist {
+    /// Parse and check YAML circuit text (for tests, examples and embedding).
+    pub fn from_yaml_str(name: &str, text: &str) -> Result<Netlist, Diagnostics> {
+        let file = SourceFile::new(name, text);
+        let ast = circuitc_syntax::parse_circuit_yaml(&file)?;
+        Netlist::from_ast(&ast)
+    }
+
+    /// Check a circuit's syntax tree against the registry and build the netlist. Every
+    /// problem found is reported, not only the first.
+    pub fn from_ast(ast: &CircuitAst) -> Result<Netlist, Diagnostics> {
+        let mut errors = Vec::new();
+        let mut globals = Vec::new();
+        for (name, text) in &ast.parameters {
+            if let Err(d) = check_identifier(name, "parameter") {
+                errors.push(d);
+                continue;
+            }
+            match Setting::from_text(text) {
+                Ok(setting) => globals.push(Global {
+                    name: name.clone(),
+                    setting,
+                }),
+                Err(d) => errors.push(d),
+            }
+        }
+        if ast.elements.len() > MAX_ELEMENTS {
+            return Err(Diagnostic::at(
+                &ast.elements[MAX_ELEMENTS].name.span,
+                format!("more than {MAX_ELEMENTS} elements"),
+            )
+            .into());
+        }
+        for n in &ast.nodes {
+            if n.value == GROUND {
+                errors.push(
+                    Diagnostic::at(
+                        &n.span,
+                        "`ground` is the built-in reference node and cannot be declared",
+                    )
+                    .label("remove this node"),
+                );
+            } else if let Err(d) = check_identifier(n, "node") {
+                errors.push(d);
+            }
+        }
+        let node_names: Vec<&str> = ast.nodes.iter().map(|n| n.value.as_str()).collect();
+        let mut elements = Vec::new();
+        for el in &ast.elements {
+            if let Some(node) = ast.nodes.iter().find(|n| n.value == el.name.value) {
+                let _ = node; // element and node names live in different namespaces; allowed
+            }
+            match element_from_ast(el, &node_names) {
+                Ok(e) => elements.push(e),
+                Err(mut ds) => errors.append(&mut ds.0),
+            }
+        }
+        // References to other elements must exist.
+        for el in &elements {
+            for r in &el.refs {
+                if !elements.iter().any(|e| e.name.value == r.value) {
+                    errors.push(
+                        Diagnostic::at(
+                            &r.span,
+                            format!(
+                                "element `{}` refers to an unknown element `{}`",
+                                el.name.value, r.value
+                            ),
+                        )
+                        .label("expected the name of an element in this circuit")
+                        .suggest(&r.value, elements.iter().map(|e| e.name.value.as_str())),
+                    );
+                }
+            }
+        }
+        let mut simulation = Vec::new();
+        for (key, text) in &ast.simulation {
+            if !SIMULATION_KEYS.iter().any(|(k, _, _)| *k == key.value) {
+                errors.push(
+                    Diagnostic::at(
+                        &key.span,
+                        format!("unknown simulation setting `{}`", key.value),
+                    )
+                    .label(format!(
+                        "expected one of: {}",
+                        SIMULATION_KEYS
+                            .iter()
+                            .map(|k| k.0)
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ))
+                    .suggest(&key.value, SIMULATION_KEYS.iter().map(|k| k.0)),
+                );
+                continue;
+            }
+            match Setting::from_text(text) {
+                Ok(s) => simulation.push((key.clone(), s)),
+                Err(d) => errors.push(d),
+            }
+        }
+        let (pressure_metrics, cardiac_output) = match metrics_from_ast(ast, &elements) {
+            Ok(m) => m,
+            Err(d) => {
+                errors.push(d);
+                (Vec::new(), None)
+            }
+        };
+        if !errors.is_empty() {
+            return Err(Diagnostics(errors));
+        }
+        Ok(Netlist {
+            file: ast.file.clone(),
+            name: ast
+                .name
+                .as_ref()
+                .map_or_else(|| "circuit".to_string(), |n| n.value.clone()),
+            globals,
+            nodes: ast.nodes.clone(),
+            elements,
+            simulation,
+            pressure_metrics,
+            cardiac_output,
+        })
+    }
+
+    pub fn element(&self, name: &str) -> Option<&Element> {
+        self.elements.iter().find(|e| e.name.value == name)
+    }
+
+    /// Every path `--set` accepts: global parameters (`T`) and element parameters (`RV.Emax`).
+    pub fn parameter_paths(&self) -> Vec<String> {
+        let mut paths: Vec<String> = self.globals.iter().map(|g| g.name.value.clone()).collect();
+        for el in &self.elements {
+            for p in el.kind.params {
+                paths.push(format!("{}.{}", el.name.value, p.name));
+            }
+        }
+        paths
+    }
+
+    /// The setting a path names, for reading or replacing.
+    pub fn setting_mut(&mut self, path: &str) -> Option<&mut Setting> {
+        if let Some(g) = self.globals.iter_mut().find(|g| g.name.value == path) {
+            return Some(&mut g.setting);
+        }
+        let (element, param) = path.split_once('.')?;
+        let el = self.elements.iter_mut().find(|e| e.name.value == element)?;
+        let i = el.kind.param_index(param)?;
+        Some(&mut el.params[i])
+    }
+
+    pub fn setting(&self, path: &str) -> Option<&Setting> {
+        if let Some(g) = self.globals.iter().find(|g| g.name.value == path) {
+            return Some(&g.setting);
+        }
+        let (element, param) = path.split_once('.')?;
+        self.element(element)?.param(param)
+    }
+
+    /// Replace a parameter's value. `span` is where the new value came from (a `--set`
+    /// argument, a study file's sweep); an unknown path is reported there.
+    pub fn set(&mut self, path: &str, value: Value, span: &Span) -> Result<(), Diagnostic> {
+        let candidates = self.parameter_paths();
+        match self.setting_mut(path) {
+            Some(s) => {
+                *s = Setting {
+                    value,
+                    span: span.clone(),
+                };
+                Ok(())
+            }
+            None => Err(Diagnostic::at(span, format!("unknown parameter `{path}`"))
+                .label("expected a global parameter (`T`) or an element parameter (`RV.Emax`)")
+                .suggest(path, candidates.iter().map(String::as_str))),
+        }
+    }
+
+    /// Apply a `PATH=VALUE` argument from the command line.
+    pub fn set_from_arg(&mut self, arg: &str) -> Result<(), Diagnostic> {
+        let file = SourceFile::new("<--set>", arg.to_string());
+        let Some((path, value)) = arg.split_once('=') else {
+            return Err(Diagnostic::at(
+                &Span::new(&file, 0, arg.len()),
+                "`--set` needs PATH=VALUE",
+            )
+            .label("expected e.g. `--set RV.Emax=0.4` or `--set \"T=0.9 s\"`"));
+        };
+        let path_span = Span::new(&file, 0, path.len());
+        let value_span = Span::new(&file, path.len() + 1, arg.len());
+        let expr = circuitc_expr::parse(value).map_err(|e| expr_diagnostic(&value_span, &e))?;
+        self.set(path.trim(), Value::Expr(expr), &path_span)?;
+        // Point later errors (wrong unit, negative value) at the value, not the path.
+        if let Some(s) = self.setting_mut(path.trim()) {
+            s.span = value_span;
+        }
+        Ok(())
+    }
+
+    /// Evaluate everything and expand the elements into primitives.
+    pub fn resolve(&self) -> Result<Resolved, Diagnostic> {
+        let globals = self.eval_globals()?;
+        let lookup_globals = |name: &str| globals.get(name).copied();
+        let mut primitives = Vec::new();
+        for el in &self.elements {
+            let mut values = Vec::with_capacity(el.params.len());
+            let mut waveforms = Vec::with_capacity(el.params.len());
+            for (spec, setting) in el.kind.params.iter().zip(&el.params) {
+                let what = format!("`{}.{}`", el.name.value, spec.name);
+                if spec.time_varying {
+                    let (f, v) = eval_waveform(setting, &lookup_globals, spec.dim, &what)?;
+                    values.push(v);
+                    waveforms.push(Some(f));
+                } else {
+                    let v = eval_setting(setting, &lookup_globals, spec.dim, &what)?;
+                    check_constraint(setting, spec.constraint, v, &what)?;
+                    values.push(v);
+                    waveforms.push(None);
+                }
+            }
+            let mut init = Vec::with_capacity(el.init.len());
+            for (spec, setting) in el.kind.states.iter().zip(&el.init) {
+                let what = format!("initial `{}` of `{}`", spec.name, el.name.value);
+                init.push(eval_setting(setting, &lookup_globals, spec.dim, &what)?);
+            }
+            let nodes: Vec<String> = el.ports.iter().map(|p| p.value.clone()).collect();
+            let refs: Vec<String> = el.refs.iter().map(|r| r.value.clone()).collect();
+            let expansion = Expansion {
+                name: &el.name.value,
+                kind: el.kind,
+                nodes: &nodes,
+                values: &values,
+                waveforms: &waveforms,
+                init: &init,
+                refs: &refs,
+            };
+            primitives.extend((el.kind.expand)(&expansion));
+        }
+        let simulation = self.eval_simulation(&lookup_globals)?;
+        let chambers = self
+            .elements
+            .iter()
+            .filter(|e| e.kind.name == "chamber")
+            .map(|e| e.name.value.clone())
+            .collect();
+        Ok(Resolved {
+            primitives,
+            globals: self
+                .globals
+                .iter()
+                .map(|g| (g.name.value.clone(), globals[&g.name.value].value))
+                .collect(),
+            simulation,
+            pressure_metrics: self
+                .pressure_metrics
+                .iter()
+                .map(|n| n.value.clone())
+                .collect(),
+            chambers,
+            cardiac_output: self.cardiac_output.as_ref().map(|c| c.value.clone()),
+        })
+    }
+
+    /// Global parameters in dependency order; a cycle is an error naming the whole loop.
+    fn eval_globals(&self) -> Result<HashMap<String, Quantity>, Diagnostic> {
+        let index: HashMap<&str, usize> = self
+            .globals
+            .iter()
+            .enumerate()
+            .map(|(i, g)| (g.name.value.as_str(), i))
+            .collect();
+        let mut done: HashMap<String, Quantity> = HashMap::new();
+        // Iterative depth-first evaluation so a long chain cannot overflow the stack.
+        for start in 0..self.globals.len() {
+            let mut stack: Vec<usize> = vec![start];
+            while let Some(&i) = stack.last() {
+                let g = &self.globals[i];
+                if done.contains_key(&g.name.value) {
+                    stack.pop();
+                    continue;
+                }
+                let pending = match &g.setting.value {
+                    Value::Expr(e) => e
+                        .names()
+                        .into_iter()
+                        .find(|(n, _)| index.contains_key(n.as_str()) && !done.contains_key(n)),
+                    Value::Number(_) => None,
+                };
+                if let Some((dep, dep_span)) = pending {
+                    let j = index[dep.as_str()];
+                    if let Some(pos) = stack.iter().position(|&k| k == j) {
+                        let chain: Vec<&str> = stack[pos..]
+                            .iter()
+                            .map(|&k| self.globals[k].name.value.as_str())
+                            .chain([dep.as_str()])
+                            .collect();
+                        return Err(Diagnostic::at(
+                            &g.setting.span.sub(dep_span.start, dep_span.end),
+                            format!("parameter `{dep}` depends on itself"),
+                        )
+                        .label(format!("cycle: {}", chain.join(" -> ")))
+                        .related(&self.globals[j].name.span, "defined here"));
+                    }
+                    stack.push(j);
+                    continue;
+                }
+                let q = eval_quantity(
+                    &g.setting,
+                    &|n| done.get(n).copied(),
+                    &format!("parameter `{}`", g.name.value),
+                )?;
+                done.insert(g.name.value.clone(), q);
+                stack.pop();
+            }
+        }
+        Ok(done)
+    }
+
+    fn eval_simulation(
+        &self,
+        globals: &dyn Fn(&str) -> Option<Quantity>,
+    ) -> Result<SimulationSettings, Diagnostic> {
+        let get = |key: &str| {
+            self.simulation
+                .iter()
+                .find(|(k, _)| k.value == key)
+                .map(|(_, s)| s)
+        };
+        let num =
+            |key: &str, dim: Dim, constraint: Constraint| -> Result<Option<f64>, Diagnostic> {
+                match get(key) {
+                    Some(s) => {
+                        let what = format!("simulation setting `{key}`");
+                        let v = eval_setting(s, globals, dim, &what)?;
+                        check_constraint(s, constraint, v, &what)?;
+                        Ok(Some(v))
+                    }
+                    None => Ok(None),
+                }
+            };
+        let count = |key: &str| -> Result<Option<u32>, Diagnostic> {
+            match num(key, Dim::DIMENSIONLESS, Constraint::Positive)? {
+                Some(v) if v.fract() == 0.0 && v <= 1e6 => Ok(Some(v as u32)),
+                Some(_) => Err(Diagnostic::at(
+                    &get(key)
+                        .map(|s| s.span.clone())
+                        .unwrap_or_else(|| Span::new(&self.file, 0, 0)),
+                    format!("`{key}` must be a whole number of cycles"),
+                )
+                .label("expected a whole number such as 11")),
+                None => Ok(None),
+            }
+        };
+        let duration = num("duration", Dim::TIME, Constraint::Positive)?;
+        let period = match num("period", Dim::TIME, Constraint::Positive)? {
+            Some(p) => p,
+            None => match globals("T") {
+                Some(q) if q.dim.is_none_or(|d| d == Dim::TIME) && q.value > 0.0 => q.value,
+                _ => match duration {
+                    Some(d) => d,
+                    None => {
+                        return Err(Diagnostic::at(&Span::new(&self.file, 0, 0), "the circuit has no period")
+                            .label("expected `simulation: {period: ...}`, a global parameter `T`, or `simulation: {duration: ...}`"))
+                    }
+                },
+            },
+        };
+        Ok(SimulationSettings {
+            period,
+            cycles: count("cycles")?,
+            max_cycles: count("max_cycles")?.unwrap_or(200),
+            steady_tol: num("steady_tol", Dim::DIMENSIONLESS, Constraint::Positive)?
+                .unwrap_or(1e-6),
+            rtol: num("rtol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-6),
+            atol: num("atol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-8),
+            output_step: num("output_step", Dim::TIME, Constraint::Positive)?
+                .unwrap_or(period / 1000.0),
+            duration,
+        })
+    }
+}
+
+fn check_identifier(name: &Spanned<String>, what: &str) -> Result<(), Diagnostic> {
+    let ok = name
+        .value
+        .chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && name
+            .value
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if ok {
+        Ok(())
+    } else {
+        Err(Diagnostic::at(
+            &name.span,
+            format!("`{}` is not a valid {what} name", name.value),
+        )
+        .label("expected letters, digits and `_`, starting with a letter"))
+    }
+}
+
+fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Diagnostics> {
+    let mut errors = Vec::new();
+    if let Err(d) = check_identifier(&el.name, "element") {
+        return Err(d.into());
+    }
+    let Some(kind) = registry::lookup(&el.kind.value) else {
+        let names = registry::KINDS.iter().map(|k| k.name);
+        return Err(Diagnostic::at(
+            &el.kind.span,
+            format!("unknown element kind `{}`", el.kind.value),
+        )
+        .label(format!(
+            "expected one of: {}",
+            registry::KINDS
+                .iter()
+                .map(|k| k.name)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+        .suggest(&el.kind.value, names)
+        .into());
+    };
+    let mut ports: Vec<Option<Spanned<String>>> = vec![None; kind.ports.len()];
+    let mut params: Vec<Option<Setting>> = vec![None; kind.params.len()];
+    let mut init: Vec<Option<Setting>> = vec![None; kind.states.len()];
+    let mut refs: Vec<Option<Spanned<String>>> = vec![None; kind.references.len()];
+    let field_names: Vec<&str> = kind
+        .ports
+        .iter()
+        .copied()
+        .chain(kind.params.iter().map(|p| p.name))
+        .chain(kind.references.iter().map(|r| r.name))
+        .chain(["init"])
+        .collect();
+    for (key, value) in &el.fields {
+        if let Some(i) = kind.ports.iter().position(|p| *p == key.value) {
+            match circuitc_syntax::circuit::expect_scalar(value, &format!("port `{}`", key.value)) {
+                Ok(node) => {
+                    if node.value != GROUND && !node_names.contains(&node.value.as_str()) {
+                        errors.push(
+                            Diagnostic::at(
+                                &node.span,
+                                format!(
+                                    "element `{}` connects to undeclared node `{}`",
+                                    el.name.value, node.value
+                                ),
+                            )
+                            .label("expected a node listed under `nodes:` (or `ground`)")
+                            .suggest(&node.value, node_names.iter().copied().chain([GROUND])),
+                        );
+                    }
+                    ports[i] = Some(node);
+                }
+                Err(d) => errors.push(d),
+            }
+        } else if let Some(i) = kind.param_index(&key.value) {
+            match circuitc_syntax::circuit::expect_scalar(
+                value,
+                &format!("parameter `{}`", key.value),
+            )
+            .and_then(|t| Setting::from_text(&t))
+            {
+                Ok(s) => params[i] = Some(s),
+                Err(d) => errors.push(d),
+            }
+        } else if let Some(i) = kind.references.iter().position(|r| r.name == key.value) {
+            match circuitc_syntax::circuit::expect_scalar(value, &format!("`{}`", key.value)) {
+                Ok(name) => refs[i] = Some(name),
+                Err(d) => errors.push(d),
+            }
+        } else if key.value == "init" {
+            let entries = match &value.value {
+                Tree::Map(m) => m.as_slice(),
+                _ => {
+                    errors.push(
+                        Diagnostic::at(
+                            &value.span,
+                            "`init` must be a mapping of state names to values",
+                        )
+                        .label(format!(
+                            "expected e.g. `init: {{{}: ...}}`",
+                            kind.states.first().map_or("V", |s| s.name)
+                        )),
+                    );
+                    continue;
+                }
+            };
+            if let Err(d) = circuitc_syntax::circuit::check_unique_keys(entries, "initial value") {
+                errors.push(d);
+            }
+            for (sk, sv) in entries {
+                match kind.state_index(&sk.value) {
+                    Some(i) => {
+                        match circuitc_syntax::circuit::expect_scalar(sv, "an initial value")
+                            .and_then(|t| Setting::from_text(&t))
+                        {
+                            Ok(s) => init[i] = Some(s),
+                            Err(d) => errors.push(d),
+                        }
+                    }
+                    None => {
+                        let states: Vec<&str> = kind.states.iter().map(|s| s.name).collect();
+                        errors.push(
+                            Diagnostic::at(
+                                &sk.span,
+                                format!("a {} has no state `{}`", kind.name, sk.value),
+                            )
+                            .label(if states.is_empty() {
+                                "this element has no states".to_string()
+                            } else {
+                                format!("expected one of: {}", states.join(", "))
+                            })
+                            .suggest(&sk.value, states.iter().copied()),
+                        )
+                    }
+                }
+            }
+        } else {
+            errors.push(
+                Diagnostic::at(
+                    &key.span,
+                    format!("a {} has no field `{}`", kind.name, key.value),
+                )
+                .label(format!("expected one of: {}", field_names.join(", ")))
+                .suggest(&key.value, field_names.iter().copied()),
+            );
+        }
+    }
+    let missing = |what: &str, name: &str, extra: String| {
+        Diagnostic::at(
+            &el.name.span,
+            format!(
+                "element `{}` ({}) is missing its {what} `{name}`",
+                el.name.value, kind.name
+            ),
+        )
+        .label(extra)
+    };
+    for (i, p) in kind.ports.iter().enumerate() {
+        if ports[i].is_none() {
+            errors.push(missing("node", p, format!("expected `{p}: <node name>`")));
+        }
+    }
+    for (i, r) in kind.references.iter().enumerate() {
+        if refs[i].is_none() {
+            errors.push(missing(
+                "reference",
+                r.name,
+                format!("expected `{}: <element name>` ({})", r.name, r.doc),
+            ));
+        }
+    }
+    let default_setting = |text: &str| -> Setting {
+        // Defaults are written in the element files and parsed by a test; they cannot fail.
+        let expr =
+            circuitc_expr::parse(text).unwrap_or_else(|e| panic!("bad default `{text}`: {e}"));
+        Setting {
+            value: Value::Expr(expr),
+            span: el.name.span.clone(),
+        }
+    };
+    let mut params_out = Vec::new();
+    for (i, spec) in kind.params.iter().enumerate() {
+        match (params[i].take(), spec.default) {
+            (Some(s), _) => params_out.push(s),
+            (None, Some(d)) => params_out.push(default_setting(d)),
+            (None, None) => errors.push(missing(
+                "parameter",
+                spec.name,
+                format!(
+                    "expected `{}: <{} in {}>` ({})",
+                    spec.name,
+                    spec.dim.name().unwrap_or("value"),
+                    spec.dim,
+                    spec.doc
+                ),
+            )),
+        }
+    }
+    let init_out: Vec<Setting> = kind
+        .states
+        .iter()
+        .enumerate()
+        .map(|(i, spec)| {
+            init[i].take().unwrap_or_else(|| Setting {
+                value: Value::Number(spec.default_init),
+                span: el.name.span.clone(),
+            })
+        })
+        .collect();
+    if !errors.is_empty() {
+        return Err(Diagnostics(errors));
+    }
+    Ok(Element {
+        name: el.name.clone(),
+        kind,
+        kind_span: el.kind.span.clone(),
+        ports: ports.into_iter().flatten().collect(),
+        params: params_out,
+        init: init_out,
+        refs: refs.into_iter().flatten().collect(),
+        span: el.span.clone(),
+    })
+}
+
+fn metrics_from_ast(
+    ast: &CircuitAst,
+    elements: &[Element],
+) -> Result<(Vec<Spanned<String>>, Option<Spanned<String>>), Diagnostic> {
+    let chamber_nodes: Vec<&str> = elements
+        .iter()
+        .filter(|e| e.kind.name == "chamber")
+        .flat_map(|e| e.ports.iter().map(|p| p.value.as_str()))
+        .collect();
+    let mut pressures: Vec<Spanned<String>> = ast
+        .nodes
+        .iter()
+        .filter(|n| !chamber_nodes.contains(&n.value.as_str()))
+        .cloned()
+        .collect();
+    let mut co = elements
+        .iter()
+        .find(|e| e.kind.name == "chamber" && e.name.value == "LV")
+        .map(|e| e.name.clone());
+    for (key, value) in &ast.metrics {
+        match key.value.as_str() {
+            "pressures" => {
+                pressures = circuitc_syntax::circuit::expect_list(value, "`pressures`")?
+                    .iter()
+                    .map(|n| circuitc_syntax::circuit::expect_scalar(n, "a node name"))
+                    .collect::<Result<_, _>>()?;
+                for p in &pressures {
+                    if !ast.nodes.iter().any(|n| n.value == p.value) {
+                        return Err(
+                            Diagnostic::at(&p.span, format!("unknown node `{}`", p.value))
+                                .label("expected a node listed under `nodes:`")
+                                .suggest(&p.value, ast.nodes.iter().map(|n| n.value.as_str())),
+                        );
+                    }
+                }
+            }
+            "cardiac_output" => {
+                let c = circuitc_syntax::circuit::expect_scalar(value, "`cardiac_output`")?;
+                if !elements
+                    .iter()
+                    .any(|e| e.kind.name == "chamber" && e.name.value == c.value)
+                {
+                    return Err(Diagnostic::at(&c.span, format!("`{}` is not a chamber of this circuit", c.value)).label("expected the name of the chamber whose stroke volume is the cardiac output"));
+                }
+                co = Some(c);
+            }
+            other => {
+                return Err(Diagnostic::at(
+                    &key.span,
+                    format!("unknown metrics setting `{other}`"),
+                )
+                .label("expected `pressures` or `cardiac_output`")
+                .suggest(other, ["pressures", "cardiac_output"]));
+            }
+        }
+    }
+    Ok((pressures, co))
+}
+
+fn eval_quantity(
+    setting: &Setting,
+    globals: &dyn Fn(&str) -> Option<Quantity>,
+    what: &str,
+) -> Result<Quantity, Diagnostic> {
+    match &setting.value {
+        Value::Number(v) => Ok(Quantity {
+            value: *v,
+            dim: None,
+        }),
+        Value::Expr(e) => {
+            let mut lookup = |n: &str| globals(n);
+            e.eval(&mut lookup).map_err(|err| {
+                let d = expr_diagnostic(&setting.span, &err);
+                if err.kind == circuitc_expr::ErrorKind::UnknownName {
+                    d.label(format!("expected a global parameter in {what}"))
+                } else {
+                    d
+                }
+            })
+        }
+    }
+}
+
+fn check_dim(
+    setting: &Setting,
+    found: Option<Dim>,
+    expected: Dim,
+    what: &str,
+) -> Result<(), Diagnostic> {
+    match found {
+        Some(d) if d != expected => Err(Diagnostic::at(
+            &setting.span,
+            format!(
+                "wrong unit for {what}: this is {}, not {}",
+                describe(d),
+                describe(expected)
+            ),
+        )
+        .label(format!(
+            "expected {} in {} (or a plain number in {})",
+            expected.name().unwrap_or("a value"),
+            expected,
+            expected
+        ))),
+        _ => Ok(()),
+    }
+}
+
+fn describe(d: Dim) -> String {
+    match d.name() {
+        Some(n) => format!("a {n} ({d})"),
+        None => format!("`{d}`"),
+    }
+}
+
+fn eval_setting(
+    setting: &Setting,
+    globals: &dyn Fn(&str) -> Option<Quantity>,
+    dim: Dim,
+    what: &str,
+) -> Result<f64, Diagnostic> {
+    let q = eval_quantity(setting, globals, what)?;
+    check_dim(setting, q.dim, dim, what)?;
+    Ok(q.value)
+}
+
+fn eval_waveform(
+    setting: &Setting,
+    globals: &dyn Fn(&str) -> Option<Quantity>,
+    dim: Dim,
+    what: &str,
+) -> Result<(TimeFn, f64), Diagnostic> {
+    match &setting.value {
+        Value::Number(v) => Ok((TimeFn::constant(*v), *v)),
+        Value::Expr(e) => {
+            let mut lookup = |n: &str| globals(n);
+            let (f, d) = e
+                .compile_time_fn(&mut lookup)
+                .map_err(|err| expr_diagnostic(&setting.span, &err))?;
+            check_dim(setting, d, dim, what)?;
+            let v0 = f.eval(0.0);
+            if !v0.is_finite() {
+                return Err(Diagnostic::at(
+                    &setting.span,
+                    format!("{what} is not finite at t = 0"),
+                )
+                .label("expected a finite waveform"));
+            }
+            Ok((f, v0))
+        }
+    }
+}
+
+fn check_constraint(
+    setting: &Setting,
+    constraint: Constraint,
+    v: f64,
+    what: &str,
+) -> Result<(), Diagnostic> {
+    constraint.check(v).map_err(|expected| {
+        Diagnostic::at(
+            &setting.span,
+            format!("{what} is {v}, which the physics does not allow"),
+        )
+        .label(format!("expected {expected}"))
+    })
+}

@@ -1,0 +1,166 @@
+//! The element registry: the one place that knows which element kinds exist.
+//!
+//! Each kind lives in one file under `elements/` and declares its name, ports, parameters
+//! (dimension, default, constraint, doc), states (with initial values) and its equations,
+//! as text for `circuitc elements` and as code in its expansion into primitives. Adding an
+//! element kind means adding one file and one line to [`KINDS`].
+
+use crate::elements;
+use crate::primitive::Primitive;
+use circuitc_expr::Dim;
+
+#[derive(Debug)]
+pub struct ElementKind {
+    pub name: &'static str,
+    pub summary: &'static str,
+    /// The element's equations in plain text (units: mmHg, ml, s).
+    pub equations: &'static str,
+    /// Port names in order: `["node"]` for an element to ground, `["from", "to"]` for a branch.
+    pub ports: &'static [&'static str],
+    pub params: &'static [ParamSpec],
+    pub states: &'static [StateSpec],
+    /// Fields naming another element (the controlling flow of a controlled source).
+    pub references: &'static [RefSpec],
+    pub expand: fn(&Expansion) -> Vec<Primitive>,
+}
+
+#[derive(Debug)]
+pub struct ParamSpec {
+    pub name: &'static str,
+    pub dim: Dim,
+    /// Default as an expression over global parameters (`"T"`, `"1.06 g/cm^3"`); `None` = required.
+    pub default: Option<&'static str>,
+    pub constraint: Constraint,
+    /// Whether the value may depend on time `t` (source waveforms).
+    pub time_varying: bool,
+    pub doc: &'static str,
+}
+
+#[derive(Debug)]
+pub struct StateSpec {
+    pub name: &'static str,
+    pub dim: Dim,
+    pub default_init: f64,
+    pub doc: &'static str,
+}
+
+#[derive(Debug)]
+pub struct RefSpec {
+    pub name: &'static str,
+    pub doc: &'static str,
+}
+
+/// What the physics allows a parameter to be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Constraint {
+    Any,
+    Positive,
+    NonNegative,
+    /// In [0, 1].
+    Fraction,
+    /// In (0, 1]: a fraction that must not vanish (a closed valve's leak area).
+    PositiveFraction,
+}
+
+impl Constraint {
+    pub fn check(self, v: f64) -> Result<(), &'static str> {
+        if !v.is_finite() {
+            return Err("a finite number");
+        }
+        match self {
+            Constraint::Any => Ok(()),
+            Constraint::Positive if v > 0.0 => Ok(()),
+            Constraint::Positive => Err("a value greater than zero"),
+            Constraint::NonNegative if v >= 0.0 => Ok(()),
+            Constraint::NonNegative => Err("a value of zero or more"),
+            Constraint::Fraction if (0.0..=1.0).contains(&v) => Ok(()),
+            Constraint::Fraction => Err("a value between 0 and 1"),
+            Constraint::PositiveFraction if v > 0.0 && v <= 1.0 => Ok(()),
+            Constraint::PositiveFraction => Err("a value greater than 0 and at most 1"),
+        }
+    }
+}
+
+/// Every element kind circuitc knows, in catalog order.
+pub static KINDS: &[&ElementKind] = &[
+    &elements::resistor::KIND,
+    &elements::compliance::KIND,
+    &elements::inertance::KIND,
+    &elements::chamber::KIND,
+    &elements::valve::KIND,
+    &elements::rcr::KIND,
+    &elements::pressure_source::KIND,
+    &elements::flow_source::KIND,
+    &elements::flow_controlled_pressure::KIND,
+];
+
+pub fn lookup(name: &str) -> Option<&'static ElementKind> {
+    KINDS.iter().copied().find(|k| k.name == name)
+}
+
+impl ElementKind {
+    pub fn param_index(&self, name: &str) -> Option<usize> {
+        self.params.iter().position(|p| p.name == name)
+    }
+    pub fn state_index(&self, name: &str) -> Option<usize> {
+        self.states.iter().position(|s| s.name == name)
+    }
+}
+
+/// What an element's expansion sees: its resolved values, in the order its kind declares them.
+pub struct Expansion<'a> {
+    pub name: &'a str,
+    pub kind: &'static ElementKind,
+    /// Node names, by port order.
+    pub nodes: &'a [String],
+    /// Parameter values in internal units (mmHg, ml, s), by `params` order.
+    pub values: &'a [f64],
+    /// For time-varying parameters, the compiled waveform.
+    pub waveforms: &'a [Option<circuitc_expr::TimeFn>],
+    /// Initial state values, by `states` order.
+    pub init: &'a [f64],
+    /// Referenced element names, by `references` order.
+    pub refs: &'a [String],
+}
+
+impl Expansion<'_> {
+    /// A declared parameter's value. Kinds only ask for parameters they declare, which
+    /// the registry test checks, so a miss is a bug in the element file.
+    pub fn value(&self, name: &str) -> f64 {
+        let i = self.kind.param_index(name).unwrap_or_else(|| {
+            panic!(
+                "element kind `{}` has no parameter `{name}`",
+                self.kind.name
+            )
+        });
+        self.values[i]
+    }
+    pub fn waveform(&self, name: &str) -> circuitc_expr::TimeFn {
+        let i = self.kind.param_index(name).unwrap_or_else(|| {
+            panic!(
+                "element kind `{}` has no parameter `{name}`",
+                self.kind.name
+            )
+        });
+        self.waveforms[i]
+            .clone()
+            .unwrap_or_else(|| circuitc_expr::TimeFn::constant(self.values[i]))
+    }
+    pub fn init(&self, name: &str) -> f64 {
+        let i = self
+            .kind
+            .state_index(name)
+            .unwrap_or_else(|| panic!("element kind `{}` has no state `{name}`", self.kind.name));
+        self.init[i]
+    }
+    pub fn port(&self, i: usize) -> String {
+        self.nodes[i].clone()
+    }
+    /// The name of a node private to this element (the compliance node inside an RCR).
+    pub fn internal_node(&self, suffix: &str) -> String {
+        format!("{}.{}", self.name, suffix)
+    }
+    pub fn label(&self, suffix: &str) -> String {
+        format!("{}.{}", self.name, suffix)
+    }
+}

@@ -1,0 +1,146 @@
+//! Periodic steady state: integrate cycle by cycle until the state at the cycle boundary
+//! stops changing, then read one more cycle on a fine grid from CVODE's dense output.
+
+use crate::{Cvode, OdeSystem, SolveError};
+
+#[derive(Clone, Debug)]
+pub struct PeriodicOptions {
+    pub t0: f64,
+    pub period: f64,
+    /// Run exactly this many cycles and read the last one (the paper's protocol).
+    pub fixed_cycles: Option<u32>,
+    pub max_cycles: u32,
+    /// Converged when max_i |y_i(kT) - y_i((k-1)T)| / (|y_i(kT)| + 1) < tol.
+    pub tol: f64,
+    /// Grid step of the sampled cycle.
+    pub output_step: f64,
+    /// Sample every cycle, not only the final one (to show the approach to steady state).
+    pub sample_all: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PeriodicRun {
+    /// Cycles integrated, the sampled final one included.
+    pub cycles: u32,
+    pub converged: bool,
+    /// Start time of the final (sampled) cycle.
+    pub final_cycle_start: f64,
+    /// Last boundary-to-boundary change (the convergence measure).
+    pub residual: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct PeriodicError {
+    /// 1-based cycle during which CVODE failed.
+    pub cycle: u32,
+    pub error: SolveError,
+}
+
+impl std::fmt::Display for PeriodicError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "in cycle {}: {}", self.cycle, self.error)
+    }
+}
+
+impl std::error::Error for PeriodicError {}
+
+/// Relative change between two states, with a floor of 1 so states near zero (a closed
+/// valve's opening) are judged absolutely.
+pub fn cycle_change(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs() / (y.abs() + 1.0))
+        .fold(0.0, f64::max)
+}
+
+/// Sample the solution on the grid t_a, t_a + dt, ..., t_b while integrating from t_a
+/// (the current time) to t_b. `sample` gets the system, the time and the state.
+pub fn sample_range<S: OdeSystem>(
+    cv: &mut Cvode<S>,
+    t_b: f64,
+    dt: f64,
+    sample: &mut dyn FnMut(&mut S, f64, &[f64]),
+) -> Result<(), SolveError> {
+    let t_a = cv.t();
+    let points = (((t_b - t_a) / dt).round() as u64).max(1);
+    let grid = |k: u64| {
+        if k == points {
+            t_b
+        } else {
+            t_a + (t_b - t_a) * k as f64 / points as f64
+        }
+    };
+    let mut y = cv.state().to_vec();
+    sample(cv.system_mut(), t_a, &y);
+    let mut k = 1;
+    while k <= points {
+        let t = cv.step(t_b)?;
+        while k <= points && grid(k) <= t {
+            if k == points && t >= t_b {
+                y.copy_from_slice(cv.state());
+            } else {
+                cv.interpolate(grid(k), &mut y)?;
+            }
+            sample(cv.system_mut(), grid(k), &y);
+            k += 1;
+        }
+    }
+    Ok(())
+}
+
+/// Run to periodic steady state (or a fixed cycle count) from the solver's current state,
+/// sampling the final cycle.
+pub fn run_periodic<S: OdeSystem>(
+    cv: &mut Cvode<S>,
+    opts: &PeriodicOptions,
+    sample: &mut dyn FnMut(&mut S, f64, &[f64]),
+) -> Result<PeriodicRun, PeriodicError> {
+    let mut previous = cv.state().to_vec();
+    let mut cycle = 0u32;
+    let mut residual = f64::INFINITY;
+    let mut converged = false;
+    let target = opts.fixed_cycles.unwrap_or(opts.max_cycles).max(1);
+    // Integrate whole cycles, leaving the last one to be sampled.
+    while cycle + 1 < target {
+        let t_end = opts.t0 + opts.period * f64::from(cycle + 1);
+        if opts.sample_all {
+            sample_range(cv, t_end, opts.output_step, sample).map_err(|error| PeriodicError {
+                cycle: cycle + 1,
+                error,
+            })?;
+        } else {
+            cv.advance_to(t_end).map_err(|error| PeriodicError {
+                cycle: cycle + 1,
+                error,
+            })?;
+        }
+        cycle += 1;
+        residual = cycle_change(cv.state(), &previous);
+        previous.copy_from_slice(cv.state());
+        if opts.fixed_cycles.is_none() && residual < opts.tol {
+            converged = true;
+            break;
+        }
+    }
+    let start = cv.t();
+    let t_end = opts.t0 + opts.period * f64::from(cycle + 1);
+    sample_range(cv, t_end, opts.output_step, sample).map_err(|error| PeriodicError {
+        cycle: cycle + 1,
+        error,
+    })?;
+    cycle += 1;
+    let last = cycle_change(cv.state(), &previous);
+    if opts.fixed_cycles.is_some() {
+        residual = last;
+        converged = last < opts.tol;
+    } else if !converged {
+        residual = last;
+        converged = last < opts.tol;
+    }
+    Ok(PeriodicRun {
+        cycles: cycle,
+        converged,
+        final_cycle_start: start,
+        residual,
+    })
+}

@@ -1,0 +1,264 @@
+//! The circuit syntax tree: what a circuit file says, before any meaning is checked.
+//!
+//! Both front ends (YAML here, the compact text language later) produce this tree. Values
+//! stay as the text the user wrote; the model crate parses them as expressions with units.
+
+use crate::diagnostic::Diagnostic;
+use crate::source::{SourceFile, Span, Spanned};
+use crate::tree::{parse_yaml, Tree};
+use std::sync::Arc;
+
+/// A `key: value` pair where the value is a scalar (an expression, a name, a number).
+pub type Entry = (Spanned<String>, Spanned<String>);
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct CircuitAst {
+    pub file: Arc<SourceFile>,
+    pub name: Option<Spanned<String>>,
+    pub description: Option<Spanned<String>>,
+    /// Global parameters, in file order.
+    pub parameters: Vec<Entry>,
+    pub nodes: Vec<Spanned<String>>,
+    pub elements: Vec<ElementAst>,
+    pub simulation: Vec<Entry>,
+    /// Which metrics to report (`pressures: [pa, ao]`, `cardiac_output: LV`).
+    pub metrics: Vec<(Spanned<String>, Spanned<Tree>)>,
+    /// Netlist transforms applied before compiling, in order (`- resect: {...}`).
+    pub transforms: Vec<Spanned<Tree>>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ElementAst {
+    pub name: Spanned<String>,
+    pub kind: Spanned<String>,
+    /// Every other field as written: ports (`node`, `from`, `to`), parameters, `init`.
+    pub fields: Vec<(Spanned<String>, Spanned<Tree>)>,
+    /// The whole element entry, for errors about the element as a whole.
+    pub span: Span,
+}
+
+impl ElementAst {
+    pub fn field(&self, key: &str) -> Option<&Spanned<Tree>> {
+        self.fields
+            .iter()
+            .find(|(k, _)| k.value == key)
+            .map(|(_, v)| v)
+    }
+}
+
+pub const CIRCUIT_KEYS: &[&str] = &[
+    "name",
+    "description",
+    "parameters",
+    "nodes",
+    "elements",
+    "simulation",
+    "metrics",
+    "transforms",
+];
+
+/// Read a YAML circuit file's text.
+pub fn parse_circuit_yaml(file: &Arc<SourceFile>) -> Result<CircuitAst, Diagnostic> {
+    let tree = parse_yaml(file)?;
+    circuit_from_tree(file, &tree, &[])
+}
+
+/// Build a circuit from a spanned tree. `extra_keys` are top-level keys the caller handles
+/// itself (a study file embeds a circuit next to its `studies`).
+pub fn circuit_from_tree(
+    file: &Arc<SourceFile>,
+    tree: &Spanned<Tree>,
+    extra_keys: &[&str],
+) -> Result<CircuitAst, Diagnostic> {
+    let top = expect_map(
+        tree,
+        "the circuit file",
+        "a mapping with `parameters`, `nodes`, `elements`, `simulation`",
+    )?;
+    let mut ast = CircuitAst {
+        file: file.clone(),
+        name: None,
+        description: None,
+        parameters: Vec::new(),
+        nodes: Vec::new(),
+        elements: Vec::new(),
+        simulation: Vec::new(),
+        metrics: Vec::new(),
+        transforms: Vec::new(),
+    };
+    check_unique_keys(top, "top-level key")?;
+    for (key, value) in top {
+        match key.value.as_str() {
+            "name" => ast.name = Some(expect_scalar(value, "`name`")?),
+            "description" => ast.description = Some(expect_scalar(value, "`description`")?),
+            "parameters" => ast.parameters = scalar_entries(value, "`parameters`", "parameter")?,
+            "nodes" => {
+                ast.nodes = expect_list(value, "`nodes`")?
+                    .iter()
+                    .map(|n| expect_scalar(n, "a node name"))
+                    .collect::<Result<_, _>>()?;
+                let mut seen: Vec<&Spanned<String>> = Vec::new();
+                for n in &ast.nodes {
+                    if let Some(first) = seen.iter().find(|s| s.value == n.value) {
+                        return Err(Diagnostic::at(
+                            &n.span,
+                            format!("node `{}` is declared twice", n.value),
+                        )
+                        .label("second declaration")
+                        .related(&first.span, "first declared here"));
+                    }
+                    seen.push(n);
+                }
+            }
+            "elements" => {
+                let entries = expect_map(
+                    value,
+                    "`elements`",
+                    "a mapping from element names to their kind, nodes and parameters",
+                )?;
+                check_unique_keys(entries, "element")?;
+                for (name, body) in entries {
+                    ast.elements.push(element_from_tree(name, body)?);
+                }
+            }
+            "simulation" => {
+                ast.simulation = scalar_entries(value, "`simulation`", "simulation setting")?
+            }
+            "metrics" => {
+                let entries = expect_map(
+                    value,
+                    "`metrics`",
+                    "a mapping such as `pressures: [pa, ao]`",
+                )?;
+                check_unique_keys(entries, "metrics setting")?;
+                ast.metrics = entries.to_vec();
+            }
+            "transforms" => ast.transforms = expect_list(value, "`transforms`")?.to_vec(),
+            other if extra_keys.contains(&other) => {}
+            other => {
+                let all: Vec<&str> = CIRCUIT_KEYS.iter().chain(extra_keys).copied().collect();
+                return Err(Diagnostic::at(
+                    &key.span,
+                    format!("unknown key `{other}` in the circuit file"),
+                )
+                .label(format!("expected one of: {}", all.join(", ")))
+                .suggest(other, all.iter().copied()));
+            }
+        }
+    }
+    Ok(ast)
+}
+
+fn element_from_tree(
+    name: &Spanned<String>,
+    body: &Spanned<Tree>,
+) -> Result<ElementAst, Diagnostic> {
+    let fields = expect_map(
+        body,
+        &format!("element `{}`", name.value),
+        "a mapping with `kind`, its nodes and its parameters",
+    )?;
+    check_unique_keys(fields, "field")?;
+    let kind = match fields.iter().find(|(k, _)| k.value == "kind") {
+        Some((_, v)) => expect_scalar(v, "`kind`")?,
+        None => {
+            return Err(Diagnostic::at(
+                &name.span,
+                format!("element `{}` has no `kind`", name.value),
+            )
+            .label("expected a `kind:` field, e.g. `kind: resistor`")
+            .help("`circuitc elements` lists the element kinds"))
+        }
+    };
+    let span = Span::new(
+        &name.span.file,
+        name.span.start,
+        body.span.end.max(name.span.end),
+    );
+    Ok(ElementAst {
+        name: name.clone(),
+        kind,
+        fields: fields
+            .iter()
+            .filter(|(k, _)| k.value != "kind")
+            .cloned()
+            .collect(),
+        span,
+    })
+}
+
+/// Reject a mapping that repeats a key, pointing at both.
+pub fn check_unique_keys(
+    entries: &[(Spanned<String>, Spanned<Tree>)],
+    what: &str,
+) -> Result<(), Diagnostic> {
+    for (i, (k, _)) in entries.iter().enumerate() {
+        if let Some((first, _)) = entries[..i].iter().find(|(f, _)| f.value == k.value) {
+            return Err(
+                Diagnostic::at(&k.span, format!("duplicate {what} `{}`", k.value))
+                    .label("defined again here")
+                    .related(&first.span, "first defined here"),
+            );
+        }
+    }
+    Ok(())
+}
+
+pub fn expect_map<'a>(
+    tree: &'a Spanned<Tree>,
+    what: &str,
+    expected: &str,
+) -> Result<&'a [(Spanned<String>, Spanned<Tree>)], Diagnostic> {
+    match &tree.value {
+        Tree::Map(m) => Ok(m),
+        Tree::Null => Ok(&[]),
+        other => Err(Diagnostic::at(
+            &tree.span,
+            format!("{what} is {}, not a mapping", other.kind_name()),
+        )
+        .label(format!("expected {expected}"))),
+    }
+}
+
+pub fn expect_list<'a>(
+    tree: &'a Spanned<Tree>,
+    what: &str,
+) -> Result<&'a [Spanned<Tree>], Diagnostic> {
+    match &tree.value {
+        Tree::List(l) => Ok(l),
+        Tree::Null => Ok(&[]),
+        other => Err(Diagnostic::at(
+            &tree.span,
+            format!("{what} is {}, not a list", other.kind_name()),
+        )
+        .label("expected a list, e.g. `[a, b]`")),
+    }
+}
+
+pub fn expect_scalar(tree: &Spanned<Tree>, what: &str) -> Result<Spanned<String>, Diagnostic> {
+    match &tree.value {
+        Tree::Scalar(s) => Ok(Spanned::new(s.clone(), tree.span.clone())),
+        other => Err(
+            Diagnostic::at(&tree.span, format!("{what} is {}", other.kind_name()))
+                .label("expected a single value (a number, an expression or a name)"),
+        ),
+    }
+}
+
+pub fn scalar_entries(
+    tree: &Spanned<Tree>,
+    what: &str,
+    item: &str,
+) -> Result<Vec<Entry>, Diagnostic> {
+    let entries = expect_map(tree, what, &format!("a mapping of {item} names to values"))?;
+    check_unique_keys(entries, item)?;
+    entries
+        .iter()
+        .map(|(k, v)| {
+            Ok((
+                k.clone(),
+                expect_scalar(v, &format!("{item} `{}`", k.value))?,
+            ))
+        })
+        .collect()
+}

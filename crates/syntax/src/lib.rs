@@ -1,0 +1,25 @@
+//! Front end of circuitc: circuit files as a syntax tree with spans, and located diagnostics.
+//!
+//! Text goes in (YAML today), a [`CircuitAst`] comes out whose every name and value remembers
+//! the file, line and column it came from, so later stages can point at the user's mistake.
+
+pub mod circuit;
+pub mod diagnostic;
+pub mod source;
+pub mod tree;
+
+pub use circuit::{circuit_from_tree, parse_circuit_yaml, CircuitAst, ElementAst, Entry};
+pub use diagnostic::{closest, Diagnostic, Diagnostics};
+pub use source::{SourceFile, Span, Spanned};
+pub use tree::{parse_yaml, Tree};
+
+/// Read a circuit file from disk; the error for a missing file is a diagnostic like any other.
+pub fn read_source(path: &std::path::Path) -> Result<std::sync::Arc<SourceFile>, Diagnostic> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok(SourceFile::new(path.display().to_string(), text)),
+        Err(e) => Err(
+            Diagnostic::new(format!("cannot read `{}`: {e}", path.display()))
+                .label("expected a readable circuit or study file"),
+        ),
+    }
+}

@@ -1,0 +1,58 @@
+//! Shared helpers for the end-to-end tests.
+#![allow(dead_code)]
+
+use circuitc_compile::System;
+use circuitc_model::Netlist;
+use std::path::PathBuf;
+
+pub fn repo_path(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(rel)
+}
+
+pub fn load(rel: &str) -> Netlist {
+    let path = repo_path(rel);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    Netlist::from_yaml_str(rel, &text).unwrap_or_else(|d| panic!("{d}"))
+}
+
+pub fn compile(netlist: &Netlist) -> System {
+    circuitc_compile::compile_netlist(netlist)
+        .unwrap_or_else(|d| panic!("{d}"))
+        .1
+}
+
+/// Small deterministic generator (xorshift64*), so the tests need no RNG crate.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// A random but physiological state of the seed model, by state name.
+pub fn random_seed_state(system: &System, rng: &mut Rng) -> Vec<f64> {
+    system
+        .state_names
+        .iter()
+        .map(|name| {
+            if name.ends_with(".V") {
+                rng.range(15.0, 200.0)
+            } else if name.ends_with(".q") {
+                rng.range(-50.0, 500.0)
+            } else if name.ends_with(".xi") {
+                rng.range(0.01, 0.99)
+            } else {
+                rng.range(0.0, 120.0)
+            }
+        })
+        .collect()
+}

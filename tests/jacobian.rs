@@ -1,0 +1,47 @@
+//! The exact Jacobian against central finite differences at random states (1e-6 relative).
+
+mod common;
+use common::*;
+
+fn check(rel: &str) {
+    let netlist = load(rel);
+    let mut system = compile(&netlist);
+    let n = system.len();
+    let mut rng = Rng(42);
+    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+    for _ in 0..200 {
+        let y = random_seed_state(&system, &mut rng);
+        let t = rng.range(0.0, 8.0);
+        let mut jac = vec![0.0; n * n];
+        system.jacobian(t, &y, &mut jac);
+        for j in 0..n {
+            let h = 1e-6 * y[j].abs().max(1.0);
+            let (mut yp, mut ym) = (y.clone(), y.clone());
+            yp[j] += h;
+            ym[j] -= h;
+            system.rhs(t, &yp, &mut fp);
+            system.rhs(t, &ym, &mut fm);
+            // Scale of column j: the largest entry, so tiny entries are judged against it.
+            let fd: Vec<f64> = (0..n).map(|i| (fp[i] - fm[i]) / (2.0 * h)).collect();
+            let scale = fd
+                .iter()
+                .chain(&jac[j * n..(j + 1) * n])
+                .fold(1e-8f64, |m, v| m.max(v.abs()));
+            for i in 0..n {
+                let exact = jac[i + j * n];
+                assert!(
+                    (exact - fd[i]).abs() <= 1e-6 * scale,
+                    "{rel}: d f[{}] / d y[{}] = {exact}, finite difference {} (t = {t})",
+                    system.state_names[i],
+                    system.state_names[j],
+                    fd[i]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn seed_model_jacobian_matches_finite_differences() {
+    check("models/heart_lung.yaml");
+}

@@ -39,7 +39,7 @@ simulation:
   period: T
   rtol: 1e-6
   atol: 1e-8
-  steady_tol: 1e-6
+  steady_tol: 1e-5
   max_cycles: 200
   output_step: 0.0005 s
 

@@ -221,6 +221,7 @@ impl Simulator {
                 tol: s.steady_tol,
                 output_step: s.output_step,
                 sample_all: whole_run,
+                compare: cv.system().storage_states(),
             };
             let run = run_periodic(cv, &popts, &mut sample).map_err(|e| RunFailure {
                 cycle: e.cycle,

@@ -488,6 +488,12 @@ impl System {
             .sum()
     }
 
+    /// Indices of the storage states (volumes and compliance pressures): the slow states
+    /// that carry a circuit's memory from one cycle to the next.
+    pub fn storage_states(&self) -> Vec<usize> {
+        self.storages.iter().map(|s| s.state).collect()
+    }
+
     pub fn state_index(&self, name: &str) -> Option<usize> {
         self.state_names.iter().position(|s| s == name)
     }

@@ -87,7 +87,7 @@ pub const SIMULATION_KEYS: &[(&str, Dim, &str)] = &[
     ("period", Dim::TIME, "cycle length for steady-state detection and metrics (default: global T)"),
     ("cycles", Dim::DIMENSIONLESS, "run exactly this many cycles and read the last (default: run to periodic steady state)"),
     ("max_cycles", Dim::DIMENSIONLESS, "give up on steady state after this many cycles (default 200)"),
-    ("steady_tol", Dim::DIMENSIONLESS, "steady state when the state at a cycle boundary changes by less than this, relative (default 1e-6)"),
+    ("steady_tol", Dim::DIMENSIONLESS, "steady state when volumes and pressures at a cycle boundary change by less than this, relative (default 1e-5)"),
     ("rtol", Dim::DIMENSIONLESS, "CVODE relative tolerance (default 1e-6)"),
     ("atol", Dim::DIMENSIONLESS, "CVODE absolute tolerance (default 1e-8)"),
     ("output_step", Dim::TIME, "time step of the grid metrics and waveforms are read on (default period/1000)"),

@@ -16,6 +16,10 @@ pub struct PeriodicOptions {
     pub output_step: f64,
     /// Sample every cycle, not only the final one (to show the approach to steady state).
     pub sample_all: bool,
+    /// States compared at cycle boundaries (all if empty). Circuits pass their slow states
+    /// (volumes, pressures): fast valve states are slaved to them, and at a boundary that
+    /// falls mid-closure they change so fast that timing noise would mask convergence.
+    pub compare: Vec<usize>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,11 +50,13 @@ impl std::error::Error for PeriodicError {}
 
 /// Relative change between two states, with a floor of 1 so states near zero (a closed
 /// valve's opening) are judged absolutely.
-pub fn cycle_change(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs() / (y.abs() + 1.0))
-        .fold(0.0, f64::max)
+pub fn cycle_change(a: &[f64], b: &[f64], compare: &[usize]) -> f64 {
+    let change = |i: usize| (a[i] - b[i]).abs() / (b[i].abs() + 1.0);
+    if compare.is_empty() {
+        (0..a.len()).map(change).fold(0.0, f64::max)
+    } else {
+        compare.iter().map(|&i| change(i)).fold(0.0, f64::max)
+    }
 }
 
 /// Sample the solution on the grid t_a, t_a + dt, ..., t_b while integrating from t_a
@@ -115,7 +121,7 @@ pub fn run_periodic<S: OdeSystem>(
             })?;
         }
         cycle += 1;
-        residual = cycle_change(cv.state(), &previous);
+        residual = cycle_change(cv.state(), &previous, &opts.compare);
         previous.copy_from_slice(cv.state());
         if opts.fixed_cycles.is_none() && residual < opts.tol {
             converged = true;
@@ -129,7 +135,7 @@ pub fn run_periodic<S: OdeSystem>(
         error,
     })?;
     cycle += 1;
-    let last = cycle_change(cv.state(), &previous);
+    let last = cycle_change(cv.state(), &previous, &opts.compare);
     if opts.fixed_cycles.is_some() {
         residual = last;
         converged = last < opts.tol;

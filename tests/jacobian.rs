@@ -15,14 +15,20 @@ fn check(rel: &str) {
         let mut jac = vec![0.0; n * n];
         system.jacobian(t, &y, &mut jac);
         for j in 0..n {
-            let h = 1e-6 * y[j].abs().max(1.0);
-            let (mut yp, mut ym) = (y.clone(), y.clone());
-            yp[j] += h;
-            ym[j] -= h;
-            system.rhs(t, &yp, &mut fp);
-            system.rhs(t, &ym, &mut fm);
+            // Central differences with Richardson extrapolation (error O(h^4)): h is big
+            // enough that round-off in f (up to ~1e5) stays far below the 1e-6 check.
+            let h = 1e-4 * y[j].abs().max(1.0);
+            let mut central = |h: f64| -> Vec<f64> {
+                let (mut yp, mut ym) = (y.clone(), y.clone());
+                yp[j] += h;
+                ym[j] -= h;
+                system.rhs(t, &yp, &mut fp);
+                system.rhs(t, &ym, &mut fm);
+                (0..n).map(|i| (fp[i] - fm[i]) / (2.0 * h)).collect()
+            };
+            let (d1, d2) = (central(h), central(h / 2.0));
+            let fd: Vec<f64> = (0..n).map(|i| (4.0 * d2[i] - d1[i]) / 3.0).collect();
             // Scale of column j: the largest entry, so tiny entries are judged against it.
-            let fd: Vec<f64> = (0..n).map(|i| (fp[i] - fm[i]) / (2.0 * h)).collect();
             let scale = fd
                 .iter()
                 .chain(&jac[j * n..(j + 1) * n])

@@ -55,9 +55,12 @@ pub struct Outcome {
     pub solver: SolverReport,
     #[serde(skip)]
     pub waveforms: Option<Waveforms>,
-    /// State at the start of the final cycle (a warm start for nearby parameter sets).
+    /// State at the end of the run (a warm start for nearby parameter sets).
     #[serde(skip)]
     pub final_state: Vec<f64>,
+    /// Start time of the final cycle, the one the metrics are read from.
+    #[serde(skip)]
+    pub final_cycle_start: f64,
 }
 
 /// A failed run: CVODE's own message with the time and cycle it failed in.
@@ -147,6 +150,21 @@ impl Simulator {
         let system = System::compile(netlist, &resolved).map_err(SetupError::Input)?;
         let sim = Simulator::new(system, &resolved).map_err(SetupError::Run)?;
         Ok((sim, resolved))
+    }
+
+    /// Which waveform columns hold each chamber's volume and pressure and each reported
+    /// node's pressure (for plots and reports), and the period.
+    pub fn model_info(&self, name: &str) -> serde_json::Value {
+        let sys = self.system();
+        let chambers: serde_json::Map<String, serde_json::Value> = self
+            .plan
+            .chambers
+            .iter()
+            .map(|(c, state, node)| (c.clone(), serde_json::json!({"volume": sys.state_names[*state], "pressure": format!("P[{}]", sys.node_names[*node])})))
+            .collect();
+        let pressures: serde_json::Map<String, serde_json::Value> =
+            self.plan.pressures.iter().map(|(p, node)| (p.clone(), serde_json::json!(format!("P[{}]", sys.node_names[*node])))).collect();
+        serde_json::json!({"name": name, "period": self.settings.period, "chambers": chambers, "pressures": pressures})
     }
 
     pub fn system(&self) -> &System {
@@ -258,6 +276,7 @@ impl Simulator {
             solver: stats.into(),
             waveforms: waves,
             final_state: cv.state().to_vec(),
+            final_cycle_start: final_start,
         })
     }
 }

@@ -25,10 +25,11 @@ pub fn run(
 ) -> Result<(), Failure> {
     let netlist = load_circuit(path, sets)?;
     let (mut sim, _resolved) = setup(&netlist)?;
+    // With --out, the whole run is sampled: the final cycle and the approach to it.
     let opts = RunOptions {
         cycles,
         waveforms: out.is_some(),
-        whole_run,
+        whole_run: whole_run || out.is_some(),
     };
     let started = std::time::Instant::now();
     let outcome = sim
@@ -36,7 +37,8 @@ pub fn run(
         .map_err(|e| Failure::Run(e.to_string()))?;
     let elapsed = started.elapsed();
     if let Some(dir) = out {
-        write_outputs(dir, &outcome).map_err(|e| {
+        let model = sim.model_info(&netlist.name);
+        write_outputs(dir, path, &outcome, model).map_err(|e| {
             Failure::Run(format!("cannot write results to `{}`: {e}", dir.display()))
         })?;
     }
@@ -107,20 +109,30 @@ pub fn unit_of(metric: &str) -> &'static str {
     }
 }
 
-fn write_outputs(dir: &Path, o: &Outcome) -> std::io::Result<()> {
+/// metrics.json (metrics, run facts, which columns are which), waveforms.csv (final
+/// cycle), waveforms_run.csv (the whole run) and a copy of the circuit file.
+fn write_outputs(dir: &Path, circuit: &Path, o: &Outcome, model: serde_json::Value) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    std::fs::write(
-        dir.join("metrics.json"),
-        serde_json::to_string_pretty(o).unwrap_or_default() + "\n",
-    )?;
+    let mut doc = serde_json::to_value(o).unwrap_or_default();
+    doc["model"] = model;
+    std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n")?;
     if let Some(w) = &o.waveforms {
-        let mut csv = csv::Writer::from_path(dir.join("waveforms.csv"))?;
-        csv.write_record(&w.columns)?;
-        for row in &w.rows {
-            csv.write_record(row.iter().map(|v| format!("{v}")))?;
-        }
-        csv.flush()?;
+        let final_cycle = w.rows.iter().filter(|r| r[0] >= o.final_cycle_start - 1e-12);
+        write_csv(&dir.join("waveforms.csv"), &w.columns, final_cycle)?;
+        write_csv(&dir.join("waveforms_run.csv"), &w.columns, w.rows.iter())?;
     }
+    let ext = circuit.extension().and_then(|e| e.to_str()).unwrap_or("yaml");
+    std::fs::copy(circuit, dir.join(format!("circuit.{ext}")))?;
+    Ok(())
+}
+
+pub fn write_csv<'a>(path: &Path, columns: &[String], rows: impl Iterator<Item = &'a Vec<f64>>) -> std::io::Result<()> {
+    let mut csv = csv::Writer::from_path(path)?;
+    csv.write_record(columns)?;
+    for row in rows {
+        csv.write_record(row.iter().map(|v| format!("{v}")))?;
+    }
+    csv.flush()?;
     Ok(())
 }
 

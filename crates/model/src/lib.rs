@@ -1,11 +1,13 @@
 //! The model layer of circuitc: what elements exist (the registry), what a circuit is (the
 //! netlist, with values as expressions with units), and transforms of netlists.
 
+pub mod builder;
 pub mod elements;
 pub mod netlist;
 pub mod primitive;
 pub mod registry;
 
+pub use builder::{element, CircuitBuilder};
 pub use netlist::{Element, Netlist, Resolved, Setting, SimulationSettings, Value};
 pub use primitive::{Elastance, FlowLaw, Primitive, PrimitiveKind, GROUND};
 pub use registry::{ElementKind, KINDS};

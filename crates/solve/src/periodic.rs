@@ -59,6 +59,9 @@ pub fn cycle_change(a: &[f64], b: &[f64], compare: &[usize]) -> f64 {
     }
 }
 
+/// Most internal steps `sample_range` takes before giving up, like CVODE's mxstep.
+pub const MAX_STEPS_PER_RANGE: u64 = 500_000;
+
 /// Sample the solution on the grid t_a, t_a + dt, ..., t_b while integrating from t_a
 /// (the current time) to t_b. `sample` gets the system, the time and the state.
 pub fn sample_range<S: OdeSystem>(
@@ -79,8 +82,20 @@ pub fn sample_range<S: OdeSystem>(
     let mut y = cv.state().to_vec();
     sample(cv.system_mut(), t_a, &y);
     let mut k = 1;
+    // One-step mode has no step limit of its own: a solution that creeps towards a
+    // singularity would otherwise take ever smaller steps forever.
+    let mut steps = 0u64;
     while k <= points {
         let t = cv.step(t_b)?;
+        steps += 1;
+        if steps > MAX_STEPS_PER_RANGE {
+            return Err(SolveError {
+                t,
+                code: -1,
+                flag_name: "CV_TOO_MUCH_WORK".to_string(),
+                message: format!("more than {MAX_STEPS_PER_RANGE} internal steps without reaching t = {t_b} (last step {:.3e} s)", cv.last_step()),
+            });
+        }
         while k <= points && grid(k) <= t {
             if k == points && t >= t_b {
                 y.copy_from_slice(cv.state());

@@ -1,8 +1,10 @@
 //! Simulations and the studies built on them: metrics of the final cycle, periodic steady
 //! state, and (in later modules) sweeps, searches and sensitivity analyses.
 
+pub mod attribution;
 pub mod metrics;
 pub mod simulate;
+pub mod study;
 
 pub use metrics::Metrics;
 pub use simulate::{Outcome, RunFailure, RunOptions, SetupError, Simulator, Waveforms};

@@ -41,13 +41,7 @@ pub struct Extremes {
 
 impl Default for Extremes {
     fn default() -> Self {
-        Extremes {
-            max: f64::NEG_INFINITY,
-            min: f64::INFINITY,
-            integral: 0.0,
-            last: None,
-            first_t: 0.0,
-        }
+        Extremes { max: f64::NEG_INFINITY, min: f64::INFINITY, integral: 0.0, last: None, first_t: 0.0 }
     }
 }
 
@@ -129,10 +123,7 @@ impl MetricPlan {
         }
         if let Some(c) = self.cardiac_output {
             let v = &acc.volumes[c];
-            out.push((
-                "CO".to_string(),
-                (v.max - v.min) * 60.0 / self.period / 1000.0,
-            ));
+            out.push(("CO".to_string(), (v.max - v.min) * 60.0 / self.period / 1000.0));
         }
         Metrics(out)
     }

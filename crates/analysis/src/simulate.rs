@@ -4,9 +4,7 @@
 use crate::metrics::{MetricPlan, Metrics};
 use circuitc_compile::System;
 use circuitc_model::{Netlist, PrimitiveKind, Resolved};
-use circuitc_solve::{
-    run_periodic, sample_range, Cvode, PeriodicOptions, SolveError, SolverOptions, SolverStats,
-};
+use circuitc_solve::{run_periodic, sample_range, Cvode, PeriodicOptions, SolveError, SolverOptions, SolverStats};
 use circuitc_syntax::Diagnostics;
 use serde::Serialize;
 
@@ -37,11 +35,7 @@ pub struct SolverReport {
 
 impl From<SolverStats> for SolverReport {
     fn from(s: SolverStats) -> Self {
-        SolverReport {
-            steps: s.steps,
-            rhs_evals: s.rhs_evals,
-            jac_evals: s.jac_evals,
-        }
+        SolverReport { steps: s.steps, rhs_evals: s.rhs_evals, jac_evals: s.jac_evals }
     }
 }
 
@@ -107,41 +101,19 @@ pub fn metric_plan(system: &System, resolved: &Resolved) -> MetricPlan {
         _ => 2,
     };
     chambers.sort_by_key(|c| rank(&c.0));
-    let pressures = resolved
-        .pressure_metrics
-        .iter()
-        .filter_map(|n| system.node_index(n).map(|i| (n.to_uppercase(), i)))
-        .collect();
-    let cardiac_output = resolved
-        .cardiac_output
-        .as_ref()
-        .and_then(|c| chambers.iter().position(|x| &x.0 == c));
-    MetricPlan {
-        chambers,
-        pressures,
-        cardiac_output,
-        period: resolved.simulation.period,
-    }
+    let pressures = resolved.pressure_metrics.iter().filter_map(|n| system.node_index(n).map(|i| (n.to_uppercase(), i))).collect();
+    let cardiac_output = resolved.cardiac_output.as_ref().and_then(|c| chambers.iter().position(|x| &x.0 == c));
+    MetricPlan { chambers, pressures, cardiac_output, period: resolved.simulation.period }
 }
 
 impl Simulator {
     pub fn new(system: System, resolved: &Resolved) -> Result<Simulator, RunFailure> {
         let plan = metric_plan(&system, resolved);
         let s = &resolved.simulation;
-        let options = SolverOptions {
-            rtol: s.rtol,
-            atol: s.atol,
-            max_steps: 500_000,
-            ..SolverOptions::default()
-        };
+        let options = SolverOptions { rtol: s.rtol, atol: s.atol, max_steps: 500_000, ..SolverOptions::default() };
         let y0 = system.y0.clone();
-        let cvode = Cvode::new(system, 0.0, &y0, &options)
-            .map_err(|error| RunFailure { cycle: 0, error })?;
-        Ok(Simulator {
-            cvode: Some(cvode),
-            plan,
-            settings: s.clone(),
-        })
+        let cvode = Cvode::new(system, 0.0, &y0, &options).map_err(|error| RunFailure { cycle: 0, error })?;
+        Ok(Simulator { cvode: Some(cvode), plan, settings: s.clone() })
     }
 
     /// Compile and prepare a netlist in one call.
@@ -160,7 +132,9 @@ impl Simulator {
             .plan
             .chambers
             .iter()
-            .map(|(c, state, node)| (c.clone(), serde_json::json!({"volume": sys.state_names[*state], "pressure": format!("P[{}]", sys.node_names[*node])})))
+            .map(|(c, state, node)| {
+                (c.clone(), serde_json::json!({"volume": sys.state_names[*state], "pressure": format!("P[{}]", sys.node_names[*node])}))
+            })
             .collect();
         let pressures: serde_json::Map<String, serde_json::Value> =
             self.plan.pressures.iter().map(|(p, node)| (p.clone(), serde_json::json!(format!("P[{}]", sys.node_names[*node])))).collect();
@@ -168,10 +142,7 @@ impl Simulator {
     }
 
     pub fn system(&self) -> &System {
-        self.cvode
-            .as_ref()
-            .expect("simulator holds a solver")
-            .system()
+        self.cvode.as_ref().expect("simulator holds a solver").system()
     }
 
     /// Swap in another compiled system of the same size (a new parameter set), keeping
@@ -183,8 +154,7 @@ impl Simulator {
         if same_size {
             let cv = self.cvode.as_mut().expect("simulator holds a solver");
             *cv.system_mut() = system;
-            cv.set_tolerances(self.settings.rtol, self.settings.atol)
-                .map_err(|error| RunFailure { cycle: 0, error })?;
+            cv.set_tolerances(self.settings.rtol, self.settings.atol).map_err(|error| RunFailure { cycle: 0, error })?;
             Ok(())
         } else {
             *self = Simulator::new(system, resolved)?;
@@ -197,8 +167,7 @@ impl Simulator {
         let cv = self.cvode.as_mut().expect("simulator holds a solver");
         let start = y0.map_or_else(|| cv.system().y0.clone(), <[f64]>::to_vec);
         let before = cv.stats();
-        cv.reinit(0.0, &start)
-            .map_err(|error| RunFailure { cycle: 1, error })?;
+        cv.reinit(0.0, &start).map_err(|error| RunFailure { cycle: 1, error })?;
         let plan = &self.plan;
         let s = &self.settings;
         let nodes = cv.system().node_names.len();
@@ -209,10 +178,7 @@ impl Simulator {
             let mut columns = vec!["t".to_string()];
             columns.extend(sys.node_names.iter().map(|n| format!("P[{n}]")));
             columns.extend(sys.state_names.iter().cloned());
-            Waveforms {
-                columns,
-                rows: Vec::new(),
-            }
+            Waveforms { columns, rows: Vec::new() }
         });
         let mut sample = |sys: &mut System, t: f64, y: &[f64]| {
             sys.node_pressures(t, y, &mut pressures);
@@ -227,8 +193,7 @@ impl Simulator {
         };
         let whole_run = opts.whole_run && opts.waveforms;
         let (cycles, converged, residual, final_start) = if let Some(duration) = s.duration {
-            sample_range(cv, duration, s.output_step, &mut sample)
-                .map_err(|error| RunFailure { cycle: 1, error })?;
+            sample_range(cv, duration, s.output_step, &mut sample).map_err(|error| RunFailure { cycle: 1, error })?;
             (1, true, 0.0, 0.0)
         } else {
             let popts = PeriodicOptions {
@@ -241,16 +206,8 @@ impl Simulator {
                 sample_all: whole_run,
                 compare: cv.system().storage_states(),
             };
-            let run = run_periodic(cv, &popts, &mut sample).map_err(|e| RunFailure {
-                cycle: e.cycle,
-                error: e.error,
-            })?;
-            (
-                run.cycles,
-                run.converged,
-                run.residual,
-                run.final_cycle_start,
-            )
+            let run = run_periodic(cv, &popts, &mut sample).map_err(|e| RunFailure { cycle: e.cycle, error: e.error })?;
+            (run.cycles, run.converged, run.residual, run.final_cycle_start)
         };
         if whole_run {
             // Every cycle was sampled: the metrics are those of the final one only.

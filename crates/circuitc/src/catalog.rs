@@ -3,25 +3,16 @@
 use circuitc_model::registry::{Constraint, KINDS};
 
 pub fn render() -> String {
-    let mut out = String::from(
-        "circuitc element catalog (internal units: pressure mmHg, volume ml, time s)\n",
-    );
+    let mut out = String::from("circuitc element catalog (internal units: pressure mmHg, volume ml, time s)\n");
     for k in KINDS {
-        out.push_str(&format!(
-            "\n{}  ({})\n  {}\n",
-            k.name,
-            k.ports.join(", "),
-            k.summary
-        ));
+        out.push_str(&format!("\n{}  ({})\n  {}\n", k.name, k.ports.join(", "), k.summary));
         for line in k.equations.lines() {
             out.push_str(&format!("    {}\n", line.trim()));
         }
         if !k.params.is_empty() {
             out.push_str("  parameters:\n");
             for p in k.params {
-                let default = p
-                    .default
-                    .map_or_else(|| "required".to_string(), |d| format!("default {d}"));
+                let default = p.default.map_or_else(|| "required".to_string(), |d| format!("default {d}"));
                 let constraint = match p.constraint {
                     Constraint::Any => "",
                     Constraint::Positive => ", > 0",
@@ -29,17 +20,8 @@ pub fn render() -> String {
                     Constraint::Fraction => ", in [0, 1]",
                     Constraint::PositiveFraction => ", in (0, 1]",
                 };
-                let tv = if p.time_varying {
-                    ", may depend on t"
-                } else {
-                    ""
-                };
-                out.push_str(&format!(
-                    "    {:<11} {:<12} {} ({default}{constraint}{tv})\n",
-                    p.name,
-                    p.dim.to_string(),
-                    p.doc
-                ));
+                let tv = if p.time_varying { ", may depend on t" } else { "" };
+                out.push_str(&format!("    {:<11} {:<12} {} ({default}{constraint}{tv})\n", p.name, p.dim.to_string(), p.doc));
             }
         }
         if !k.states.is_empty() {
@@ -55,20 +37,11 @@ pub fn render() -> String {
             }
         }
         for r in k.references {
-            out.push_str(&format!(
-                "  references:\n    {:<11} {:<12} {}\n",
-                r.name, "element", r.doc
-            ));
+            out.push_str(&format!("  references:\n    {:<11} {:<12} {}\n", r.name, "element", r.doc));
         }
     }
     out.push_str("\nunits accepted after a number: ");
-    out.push_str(
-        &circuitc_expr::known_units()
-            .iter()
-            .map(|u| u.name)
-            .collect::<Vec<_>>()
-            .join(" "),
-    );
+    out.push_str(&circuitc_expr::known_units().iter().map(|u| u.name).collect::<Vec<_>>().join(" "));
     out.push('\n');
     out
 }

@@ -4,6 +4,7 @@
 
 mod catalog;
 mod run;
+mod study;
 
 use circuitc_model::Netlist;
 use circuitc_syntax::{Diagnostic, Diagnostics};
@@ -12,11 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(
-    name = "circuitc",
-    version,
-    about = "Declarative 0D cardiovascular circuit models, compiled and integrated with CVODE"
-)]
+#[command(name = "circuitc", version, about = "Declarative 0D cardiovascular circuit models, compiled and integrated with CVODE")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -42,11 +39,24 @@ enum Command {
         /// Write waveforms of the whole run, not only the final cycle
         #[arg(long)]
         whole_run: bool,
+        /// Keep identical parallel branches (resected lung segments) as separate states
+        #[arg(long)]
+        no_merge: bool,
     },
-    /// Validate a circuit; print its nodes, elements and state vector
-    Check { file: PathBuf },
-    /// Print the circuit as Graphviz DOT (after expansion into primitives)
-    Graph { file: PathBuf },
+    /// Validate a circuit or study file; print nodes, elements (after transforms) and the state vector
+    Check {
+        file: PathBuf,
+        /// Keep identical parallel branches as separate states
+        #[arg(long)]
+        no_merge: bool,
+    },
+    /// Print the circuit as Graphviz DOT (after transforms and expansion into primitives)
+    Graph {
+        file: PathBuf,
+        /// Keep identical parallel branches as separate states
+        #[arg(long)]
+        no_merge: bool,
+    },
     /// Print the element catalog: equations, parameters, units
     Elements,
 }
@@ -71,6 +81,29 @@ impl From<Diagnostics> for Failure {
     }
 }
 
+/// What a file on the command line turned out to be.
+pub enum Input {
+    Circuit(Netlist),
+    Study(circuitc_analysis::study::StudyFile),
+}
+
+impl Input {
+    pub fn load(path: &Path, sets: &[String], no_merge: bool) -> Result<Input, Failure> {
+        let file = circuitc_syntax::read_source(path)?;
+        let tree = circuitc_syntax::parse_yaml(&file)?;
+        let mut input = if circuitc_analysis::study::is_study(&tree) {
+            Input::Study(study::load_study(&file, &tree, sets)?)
+        } else {
+            Input::Circuit(load_circuit(path, sets)?)
+        };
+        match &mut input {
+            Input::Circuit(n) => n.merge_parallel = !no_merge,
+            Input::Study(s) => s.netlist.merge_parallel = !no_merge,
+        }
+        Ok(input)
+    }
+}
+
 /// Read and check a circuit file, applying `--set` overrides.
 pub fn load_circuit(path: &Path, sets: &[String]) -> Result<Netlist, Failure> {
     let file = circuitc_syntax::read_source(path)?;
@@ -85,16 +118,34 @@ pub fn load_circuit(path: &Path, sets: &[String]) -> Result<Netlist, Failure> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run {
-            file,
-            set,
-            json,
-            out,
-            cycles,
-            whole_run,
-        } => run::run(&file, &set, json, out.as_deref(), cycles, whole_run),
-        Command::Check { file } => run::check(&file),
-        Command::Graph { file } => run::graph(&file),
+        Command::Run { file, set, json, out, cycles, whole_run, no_merge } => {
+            Input::load(&file, &set, no_merge).and_then(|input| match input {
+                Input::Circuit(n) => run::run(&n, &file, json, out.as_deref(), cycles, whole_run),
+                Input::Study(s) => study::run(&s, json, out.as_deref(), cycles),
+            })
+        }
+        Command::Check { file, no_merge } => Input::load(&file, &[], no_merge).and_then(|input| match input {
+            Input::Circuit(n) => run::check(&n, &file),
+            Input::Study(s) => {
+                run::check(&s.netlist, &file)?;
+                println!("studies ({}):", s.studies.len());
+                for st in &s.studies {
+                    let what = match &st.kind {
+                        circuitc_analysis::study::StudyKind::Points(p) => format!("{} points over {}", p.len(), st.parameters.join(", ")),
+                        circuitc_analysis::study::StudyKind::Attribution(a) => {
+                            format!("attribution of {} cohorts on `{}`", a.cohorts.len(), a.grid.value)
+                        }
+                        circuitc_analysis::study::StudyKind::Batch { kind, .. } => format!("{kind} study"),
+                    };
+                    println!("  {:<16} {what}", st.name.value);
+                }
+                Ok(())
+            }
+        }),
+        Command::Graph { file, no_merge } => Input::load(&file, &[], no_merge).and_then(|input| match input {
+            Input::Circuit(n) => run::graph(&n),
+            Input::Study(s) => run::graph(&s.netlist),
+        }),
         Command::Elements => {
             print!("{}", catalog::render());
             Ok(())

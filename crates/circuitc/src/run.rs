@@ -1,14 +1,12 @@
 //! `circuitc run | check | graph` on a circuit file.
 
-use crate::{load_circuit, Failure};
+use crate::Failure;
 use circuitc_analysis::{Outcome, RunOptions, SetupError, Simulator};
 use circuitc_compile::{to_dot, System};
 use std::io::Write;
 use std::path::Path;
 
-fn setup(
-    netlist: &circuitc_model::Netlist,
-) -> Result<(Simulator, circuitc_model::Resolved), Failure> {
+fn setup(netlist: &circuitc_model::Netlist) -> Result<(Simulator, circuitc_model::Resolved), Failure> {
     Simulator::from_netlist(netlist).map_err(|e| match e {
         SetupError::Input(d) => Failure::Input(d),
         SetupError::Run(r) => Failure::Run(r.to_string()),
@@ -16,37 +14,25 @@ fn setup(
 }
 
 pub fn run(
+    netlist: &circuitc_model::Netlist,
     path: &Path,
-    sets: &[String],
     json: bool,
     out: Option<&Path>,
     cycles: Option<u32>,
     whole_run: bool,
 ) -> Result<(), Failure> {
-    let netlist = load_circuit(path, sets)?;
-    let (mut sim, _resolved) = setup(&netlist)?;
+    let (mut sim, _resolved) = setup(netlist)?;
     // With --out, the whole run is sampled: the final cycle and the approach to it.
-    let opts = RunOptions {
-        cycles,
-        waveforms: out.is_some(),
-        whole_run: whole_run || out.is_some(),
-    };
+    let opts = RunOptions { cycles, waveforms: out.is_some(), whole_run: whole_run || out.is_some() };
     let started = std::time::Instant::now();
-    let outcome = sim
-        .run(&opts, None)
-        .map_err(|e| Failure::Run(e.to_string()))?;
+    let outcome = sim.run(&opts, None).map_err(|e| Failure::Run(e.to_string()))?;
     let elapsed = started.elapsed();
     if let Some(dir) = out {
         let model = sim.model_info(&netlist.name);
-        write_outputs(dir, path, &outcome, model).map_err(|e| {
-            Failure::Run(format!("cannot write results to `{}`: {e}", dir.display()))
-        })?;
+        write_outputs(dir, path, &outcome, model).map_err(|e| Failure::Run(format!("cannot write results to `{}`: {e}", dir.display())))?;
     }
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&outcome).unwrap_or_default()
-        );
+        println!("{}", serde_json::to_string_pretty(&outcome).unwrap_or_default());
     } else {
         print_metrics(&netlist.name, &outcome, elapsed);
     }
@@ -55,31 +41,19 @@ pub fn run(
             "no periodic steady state after {} cycles (last change between cycles {:.2e}, tolerance {:.0e}); raise `simulation: max_cycles` or run a fixed count with --cycles",
             outcome.cycles,
             outcome.residual,
-            sim_tol(&netlist)
+            sim_tol(netlist)
         )));
     }
     Ok(())
 }
 
 fn sim_tol(netlist: &circuitc_model::Netlist) -> f64 {
-    netlist
-        .resolve()
-        .map(|r| r.simulation.steady_tol)
-        .unwrap_or(f64::NAN)
+    netlist.resolve().map(|r| r.simulation.steady_tol).unwrap_or(f64::NAN)
 }
 
 fn print_metrics(name: &str, o: &Outcome, elapsed: std::time::Duration) {
     let mut out = std::io::stdout().lock();
-    let _ = writeln!(
-        out,
-        "{name}: {} cycles, {}",
-        o.cycles,
-        if o.converged {
-            "periodic steady state"
-        } else {
-            "NOT converged"
-        }
-    );
+    let _ = writeln!(out, "{name}: {} cycles, {}", o.cycles, if o.converged { "periodic steady state" } else { "NOT converged" });
     for (k, v) in &o.metrics.0 {
         let _ = writeln!(out, "  {k:<8} {v:>10.3} {}", unit_of(k));
     }
@@ -99,10 +73,7 @@ pub fn unit_of(metric: &str) -> &'static str {
         "l/min"
     } else if metric.ends_with("EF") {
         "%"
-    } else if metric.ends_with("DV")
-        || metric.ends_with("SV") && !metric.ends_with("ESV") && metric.len() > 2
-        || metric.ends_with("ESV")
-    {
+    } else if metric.ends_with("DV") || metric.ends_with("SV") && !metric.ends_with("ESV") && metric.len() > 2 || metric.ends_with("ESV") {
         "ml"
     } else {
         "mmHg"
@@ -136,25 +107,22 @@ pub fn write_csv<'a>(path: &Path, columns: &[String], rows: impl Iterator<Item =
     Ok(())
 }
 
-pub fn check(path: &Path) -> Result<(), Failure> {
-    let netlist = load_circuit(path, &[])?;
+pub fn check(netlist: &circuitc_model::Netlist, path: &Path) -> Result<(), Failure> {
     let resolved = netlist.resolve()?;
-    let system = System::compile(&netlist, &resolved)?;
+    let system = System::compile(netlist, &resolved)?;
     println!("{}: ok", path.display());
-    println!(
-        "nodes ({}): {}",
-        system.node_names.len(),
-        system.node_names.join(", ")
-    );
-    println!("elements ({}):", netlist.elements.len());
-    for e in &netlist.elements {
-        let ports: Vec<&str> = e.ports.iter().map(|p| p.value.as_str()).collect();
-        println!(
-            "  {:<12} {:<26} {}",
-            e.name.value,
-            e.kind.name,
-            ports.join(" -> ")
-        );
+    println!("nodes ({}): {}", system.node_names.len(), system.node_names.join(", "));
+    println!("elements ({}{}):", resolved.elements.len(), if netlist.transforms.is_empty() { "" } else { ", after transforms" });
+    for e in &resolved.elements {
+        let values: Vec<String> = e
+            .kind
+            .params
+            .iter()
+            .zip(&e.values)
+            .filter(|(p, _)| matches!(p.name, "R" | "Za" | "C" | "L" | "Emax"))
+            .map(|(p, v)| format!("{}={v:.5}", p.name))
+            .collect();
+        println!("  {:<14} {:<24} {:<16} {}", e.name, e.kind.name, e.ports.join(" -> "), values.join(" "));
     }
     println!("states ({}):", system.len());
     for (i, (name, v)) in system.state_names.iter().zip(&system.y0).enumerate() {
@@ -163,10 +131,9 @@ pub fn check(path: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn graph(path: &Path) -> Result<(), Failure> {
-    let netlist = load_circuit(path, &[])?;
+pub fn graph(netlist: &circuitc_model::Netlist) -> Result<(), Failure> {
     let resolved = netlist.resolve()?;
-    System::compile(&netlist, &resolved)?;
+    System::compile(netlist, &resolved)?;
     print!("{}", to_dot(&netlist.name, &resolved.primitives));
     Ok(())
 }

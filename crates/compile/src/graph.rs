@@ -28,19 +28,14 @@ pub struct CircuitGraph {
 pub const GROUND_INDEX: usize = 0;
 
 fn element_span(netlist: &Netlist, element: &str) -> Span {
-    netlist
-        .element(element)
-        .map_or_else(|| Span::new(&netlist.file, 0, 0), |e| e.name.span.clone())
+    netlist.element(element).map_or_else(|| Span::new(&netlist.file, 0, 0), |e| e.name.span.clone())
 }
 
 fn node_span(netlist: &Netlist, node: &str, prims: &[Primitive]) -> Span {
     if let Some(n) = netlist.nodes.iter().find(|n| n.value == node) {
         return n.span.clone();
     }
-    let owner = prims
-        .iter()
-        .find(|p| p.kind.nodes().contains(&node))
-        .map_or("", |p| p.element.as_str());
+    let owner = prims.iter().find(|p| p.kind.nodes().contains(&node)).map_or("", |p| p.element.as_str());
     element_span(netlist, owner)
 }
 
@@ -56,11 +51,7 @@ impl CircuitGraph {
                 }
             }
         }
-        let index: HashMap<String, usize> = names
-            .iter()
-            .enumerate()
-            .map(|(i, n)| (n.clone(), i))
-            .collect();
+        let index: HashMap<String, usize> = names.iter().enumerate().map(|(i, n)| (n.clone(), i)).collect();
         let mut graph = UnGraph::<usize, usize>::new_undirected();
         let ids: Vec<NodeIndex> = (0..names.len()).map(|i| graph.add_node(i)).collect();
         for (k, p) in prims.iter().enumerate() {
@@ -75,24 +66,25 @@ impl CircuitGraph {
         let mut storage_owner: HashMap<usize, usize> = HashMap::new();
         let mut storage_count = 0;
         for (k, p) in prims.iter().enumerate() {
-            if let PrimitiveKind::Compliance { node, .. } | PrimitiveKind::Chamber { node, .. } =
-                &p.kind
-            {
+            if let PrimitiveKind::Compliance { node, .. } | PrimitiveKind::Chamber { node, .. } = &p.kind {
                 let i = index[node.as_str()];
                 if i == GROUND_INDEX {
                     errors.push(
-                        Diagnostic::at(
-                            &element_span(netlist, &p.element),
-                            format!("`{}` stores volume at `ground`", p.element),
-                        )
-                        .label("expected a node other than ground"),
+                        Diagnostic::at(&element_span(netlist, &p.element), format!("`{}` stores volume at `ground`", p.element))
+                            .label("expected a node other than ground"),
                     );
                 } else if let Some(&first) = storage_owner.get(&i) {
                     errors.push(
-                        Diagnostic::at(&element_span(netlist, &p.element), format!("node `{node}` has two elements that each make its pressure a state (`{}` and `{}`)", prims[first].element, p.element))
-                            .label("two state pressures would be forced equal")
-                            .related(&element_span(netlist, &prims[first].element), "the other one")
-                            .help("merge them into one element, or put a resistor between them"),
+                        Diagnostic::at(
+                            &element_span(netlist, &p.element),
+                            format!(
+                                "node `{node}` has two elements that each make its pressure a state (`{}` and `{}`)",
+                                prims[first].element, p.element
+                            ),
+                        )
+                        .label("two state pressures would be forced equal")
+                        .related(&element_span(netlist, &prims[first].element), "the other one")
+                        .help("merge them into one element, or put a resistor between them"),
                     );
                 } else {
                     storage_owner.insert(i, k);
@@ -108,26 +100,16 @@ impl CircuitGraph {
             let span = node_span(netlist, name, prims);
             if degree == 0 {
                 errors.push(
-                    Diagnostic::at(
-                        &span,
-                        format!("node `{name}` is not connected to any element"),
-                    )
-                    .label("expected at least two elements to meet here")
-                    .help("remove the node or connect elements to it"),
+                    Diagnostic::at(&span, format!("node `{name}` is not connected to any element"))
+                        .label("expected at least two elements to meet here")
+                        .help("remove the node or connect elements to it"),
                 );
             } else if degree == 1 {
-                let only = graph
-                    .edges(ids[i])
-                    .next()
-                    .map(|e| prims[*e.weight()].element.clone())
-                    .unwrap_or_default();
+                let only = graph.edges(ids[i]).next().map(|e| prims[*e.weight()].element.clone()).unwrap_or_default();
                 errors.push(
-                    Diagnostic::at(
-                        &span,
-                        format!("node `{name}` is dangling: only `{only}` connects to it"),
-                    )
-                    .label("expected at least two elements to meet here")
-                    .related(&element_span(netlist, &only), "the only element on it"),
+                    Diagnostic::at(&span, format!("node `{name}` is dangling: only `{only}` connects to it"))
+                        .label("expected at least two elements to meet here")
+                        .related(&element_span(netlist, &only), "the only element on it"),
                 );
             }
         }
@@ -162,10 +144,7 @@ impl CircuitGraph {
                 errors.push(
                     Diagnostic::at(
                         &node_span(netlist, list[0], prims),
-                        format!(
-                            "nodes {} form a sub-circuit not connected to the rest",
-                            quoted(&list)
-                        ),
+                        format!("nodes {} form a sub-circuit not connected to the rest", quoted(&list)),
                     )
                     .label(format!("its elements: {}", quoted(&elements)))
                     .help("connect it to the main circuit or remove it"),
@@ -178,8 +157,7 @@ impl CircuitGraph {
         let mut fixed = UnionFind::<usize>::new(names.len());
         for p in prims {
             match &p.kind {
-                PrimitiveKind::Resistor { from, to, .. }
-                | PrimitiveKind::FlowControlledPressure { from, to, .. } => {
+                PrimitiveKind::Resistor { from, to, .. } | PrimitiveKind::FlowControlledPressure { from, to, .. } => {
                     fixed.union(index[from.as_str()], index[to.as_str()]);
                 }
                 PrimitiveKind::PressureSource { node, .. } => {
@@ -188,19 +166,10 @@ impl CircuitGraph {
                 _ => {}
             }
         }
-        let known_roots: Vec<usize> = (0..names.len())
-            .filter(|&i| roles[i] != NodeRole::Algebraic)
-            .map(|i| fixed.find(i))
-            .collect();
+        let known_roots: Vec<usize> = (0..names.len()).filter(|&i| roles[i] != NodeRole::Algebraic).map(|i| fixed.find(i)).collect();
         for i in 1..names.len() {
-            if roles[i] == NodeRole::Algebraic
-                && graph.edges(ids[i]).count() > 1
-                && !known_roots.contains(&fixed.find(i))
-            {
-                let around: Vec<&str> = graph
-                    .edges(ids[i])
-                    .map(|e| prims[*e.weight()].element.as_str())
-                    .collect();
+            if roles[i] == NodeRole::Algebraic && graph.edges(ids[i]).count() > 1 && !known_roots.contains(&fixed.find(i)) {
+                let around: Vec<&str> = graph.edges(ids[i]).map(|e| prims[*e.weight()].element.as_str()).collect();
                 errors.push(
                     Diagnostic::at(&node_span(netlist, &names[i], prims), format!("nothing defines the pressure of node `{}`", names[i]))
                         .label(format!("its elements ({}) all carry a flow fixed elsewhere", quoted(&around)))
@@ -212,28 +181,27 @@ impl CircuitGraph {
         // A pressure source across two known pressures over-determines them.
         for p in prims {
             let (a, b) = match &p.kind {
-                PrimitiveKind::FlowControlledPressure { from, to, .. } => {
-                    (index[from.as_str()], index[to.as_str()])
-                }
+                PrimitiveKind::FlowControlledPressure { from, to, .. } => (index[from.as_str()], index[to.as_str()]),
                 PrimitiveKind::PressureSource { node, .. } => (index[node.as_str()], GROUND_INDEX),
                 _ => continue,
             };
             if roles[a] != NodeRole::Algebraic && roles[b] != NodeRole::Algebraic {
                 errors.push(
-                    Diagnostic::at(&element_span(netlist, &p.element), format!("`{}` prescribes the pressure difference between `{}` and `{}`, whose pressures are both already states", p.element, names[a], names[b]))
-                        .label("two state pressures would be forced apart by a fixed amount")
-                        .help("put a resistor in series with the source"),
+                    Diagnostic::at(
+                        &element_span(netlist, &p.element),
+                        format!(
+                            "`{}` prescribes the pressure difference between `{}` and `{}`, whose pressures are both already states",
+                            p.element, names[a], names[b]
+                        ),
+                    )
+                    .label("two state pressures would be forced apart by a fixed amount")
+                    .help("put a resistor in series with the source"),
                 );
             }
         }
 
         if errors.is_empty() {
-            Ok(CircuitGraph {
-                names,
-                roles,
-                index,
-                graph,
-            })
+            Ok(CircuitGraph { names, roles, index, graph })
         } else {
             Err(Diagnostics(errors))
         }
@@ -241,31 +209,32 @@ impl CircuitGraph {
 }
 
 fn quoted(items: &[&str]) -> String {
-    items
-        .iter()
-        .map(|s| format!("`{s}`"))
-        .collect::<Vec<_>>()
-        .join(", ")
+    items.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(", ")
 }
 
 /// The circuit as Graphviz DOT: chambers and compliances as filled nodes, branches as edges.
 pub fn to_dot(name: &str, prims: &[Primitive]) -> String {
-    let mut out = format!(
-        "digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=circle, fontname=\"Helvetica\"];\n",
-        name.replace('"', "'")
-    );
+    let mut out = format!("digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=circle, fontname=\"Helvetica\"];\n", name.replace('"', "'"));
     out.push_str("  ground [shape=point, label=\"\"];\n");
     for p in prims {
         let line = match &p.kind {
             PrimitiveKind::Resistor { from, to, r } => format!("  \"{from}\" -> \"{to}\" [label=\"{}\\nR={r:.4}\"];\n", p.label),
             PrimitiveKind::Flow { from, to, .. } => format!("  \"{from}\" -> \"{to}\" [label=\"{}\", penwidth=2];\n", p.label),
-            PrimitiveKind::FlowSource { from, to, .. } => format!("  \"{from}\" -> \"{to}\" [label=\"{} (flow source)\", style=dashed];\n", p.label),
+            PrimitiveKind::FlowSource { from, to, .. } => {
+                format!("  \"{from}\" -> \"{to}\" [label=\"{} (flow source)\", style=dashed];\n", p.label)
+            }
             PrimitiveKind::FlowControlledPressure { from, to, gain, control } => {
                 format!("  \"{from}\" -> \"{to}\" [label=\"{}\\n{gain:.4} x q({control})\", style=dotted];\n", p.label)
             }
-            PrimitiveKind::PressureSource { node, .. } => format!("  ground -> \"{node}\" [label=\"{} (pressure source)\", style=dashed];\n", p.label),
-            PrimitiveKind::Compliance { node, c, .. } => format!("  \"{node}\" [style=filled, fillcolor=lightblue, xlabel=\"{} C={c:.4}\"];\n", p.label),
-            PrimitiveKind::Chamber { node, .. } => format!("  \"{node}\" [style=filled, fillcolor=salmon, shape=doublecircle, xlabel=\"{}\"];\n", p.label),
+            PrimitiveKind::PressureSource { node, .. } => {
+                format!("  ground -> \"{node}\" [label=\"{} (pressure source)\", style=dashed];\n", p.label)
+            }
+            PrimitiveKind::Compliance { node, c, .. } => {
+                format!("  \"{node}\" [style=filled, fillcolor=lightblue, xlabel=\"{} C={c:.4}\"];\n", p.label)
+            }
+            PrimitiveKind::Chamber { node, .. } => {
+                format!("  \"{node}\" [style=filled, fillcolor=salmon, shape=doublecircle, xlabel=\"{}\"];\n", p.label)
+            }
         };
         out.push_str(&line);
     }

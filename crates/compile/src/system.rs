@@ -18,10 +18,7 @@ enum StorageLaw {
     /// State is the pressure; dP/dt = inflow / C.
     Compliance { c: f64 },
     /// State is the volume; P = E(t) (V - V0).
-    Chamber {
-        elastance: Arc<dyn Elastance>,
-        v0: f64,
-    },
+    Chamber { elastance: Arc<dyn Elastance>, v0: f64 },
 }
 
 #[derive(Clone, Debug)]
@@ -110,50 +107,21 @@ impl System {
         let mut pressure_sources = Vec::new();
         for p in prims {
             match &p.kind {
-                PrimitiveKind::Compliance {
-                    node: n,
-                    c,
-                    state,
-                    p0,
-                } => {
+                PrimitiveKind::Compliance { node: n, c, state, p0 } => {
                     storage_of_node[node(n)] = storages.len();
-                    storages.push(Storage {
-                        state: state_names.len(),
-                        law: StorageLaw::Compliance { c: *c },
-                    });
+                    storages.push(Storage { state: state_names.len(), law: StorageLaw::Compliance { c: *c } });
                     state_names.push(state.clone());
                     y0.push(*p0);
                 }
-                PrimitiveKind::Chamber {
-                    node: n,
-                    elastance,
-                    v0,
-                    state,
-                    volume0,
-                } => {
+                PrimitiveKind::Chamber { node: n, elastance, v0, state, volume0 } => {
                     storage_of_node[node(n)] = storages.len();
-                    storages.push(Storage {
-                        state: state_names.len(),
-                        law: StorageLaw::Chamber {
-                            elastance: elastance.clone(),
-                            v0: *v0,
-                        },
-                    });
+                    storages.push(Storage { state: state_names.len(), law: StorageLaw::Chamber { elastance: elastance.clone(), v0: *v0 } });
                     state_names.push(state.clone());
                     y0.push(*volume0);
                 }
-                PrimitiveKind::Flow {
-                    from,
-                    to,
-                    law,
-                    states,
-                    init,
-                } => {
+                PrimitiveKind::Flow { from, to, law, states, init } => {
                     branch_nodes.push((node(from), node(to)));
-                    branches.push(Branch {
-                        state: state_names.len(),
-                        law: law.clone(),
-                    });
+                    branches.push(Branch { state: state_names.len(), law: law.clone() });
                     state_names.extend(states.iter().cloned());
                     y0.extend(init.iter().copied());
                 }
@@ -162,12 +130,7 @@ impl System {
                 _ => {}
             }
         }
-        let (ns, nb, nfs, nps) = (
-            storages.len(),
-            branches.len(),
-            flow_sources.len(),
-            pressure_sources.len(),
-        );
+        let (ns, nb, nfs, nps) = (storages.len(), branches.len(), flow_sources.len(), pressure_sources.len());
         let nu = ns + nb + nfs + nps;
         let mut u_state = vec![None; nu];
         for (i, s) in storages.iter().enumerate() {
@@ -204,16 +167,7 @@ impl System {
             let entry = match &p.kind {
                 PrimitiveKind::Resistor { from, to, r } => {
                     let (a, b) = (node(from), node(to));
-                    Some((
-                        a,
-                        b,
-                        p_lin(a)
-                            .add(&p_lin(b), -1.0)
-                            .0
-                            .into_iter()
-                            .map(|(v, c)| (v, c / r))
-                            .collect::<Vec<_>>(),
-                    ))
+                    Some((a, b, p_lin(a).add(&p_lin(b), -1.0).0.into_iter().map(|(v, c)| (v, c / r)).collect::<Vec<_>>()))
                 }
                 PrimitiveKind::Flow { from, to, .. } => {
                     bi += 1;
@@ -264,14 +218,14 @@ impl System {
                 }
                 PrimitiveKind::FlowControlledPressure { gain, control, .. } => {
                     let Some(ck) = prims.iter().position(|q| {
-                        &q.element == control
-                            && flow_of_prim
-                                [prims.iter().position(|r| std::ptr::eq(r, q)).unwrap_or(0)]
-                                != usize::MAX
+                        &q.element == control && flow_of_prim[prims.iter().position(|r| std::ptr::eq(r, q)).unwrap_or(0)] != usize::MAX
                     }) else {
-                        return Err(Diagnostic::at(&span_of(netlist, &prims[k].element), format!("`{control}` carries no flow that could control `{}`", prims[k].element))
-                            .label("expected an element with a flow: a valve, inertance, resistor or source")
-                            .into());
+                        return Err(Diagnostic::at(
+                            &span_of(netlist, &prims[k].element),
+                            format!("`{control}` carries no flow that could control `{}`", prims[k].element),
+                        )
+                        .label("expected an element with a flow: a valve, inertance, resistor or source")
+                        .into());
                     };
                     lin = lin.add(&flows[flow_of_prim[ck]].2, -gain);
                 }
@@ -339,10 +293,7 @@ impl System {
                 }
             }
         }
-        let branch_dp: Vec<f64> = branch_nodes
-            .iter()
-            .flat_map(|&(a, b)| to_u(&p_lin(a).add(&p_lin(b), -1.0)))
-            .collect();
+        let branch_dp: Vec<f64> = branch_nodes.iter().flat_map(|&(a, b)| to_u(&p_lin(a).add(&p_lin(b), -1.0))).collect();
         let n = state_names.len();
         Ok(System {
             state_names,
@@ -409,8 +360,7 @@ impl System {
         for (i, b) in self.branches.iter().enumerate() {
             let dp = dot(&self.branch_dp[i * nu..(i + 1) * nu], &self.u);
             let k = b.law.len();
-            b.law
-                .rhs(dp, &y[b.state..b.state + k], &mut dy[b.state..b.state + k]);
+            b.law.rhs(dp, &y[b.state..b.state + k], &mut dy[b.state..b.state + k]);
         }
     }
 
@@ -504,9 +454,7 @@ impl System {
 }
 
 fn span_of(netlist: &Netlist, element: &str) -> Span {
-    netlist
-        .element(element)
-        .map_or_else(|| Span::new(&netlist.file, 0, 0), |e| e.name.span.clone())
+    netlist.element(element).map_or_else(|| Span::new(&netlist.file, 0, 0), |e| e.name.span.clone())
 }
 
 impl circuitc_solve::OdeSystem for System {

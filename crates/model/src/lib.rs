@@ -6,8 +6,10 @@ pub mod elements;
 pub mod netlist;
 pub mod primitive;
 pub mod registry;
+pub mod transform;
 
 pub use builder::{element, CircuitBuilder};
-pub use netlist::{Element, Netlist, Resolved, Setting, SimulationSettings, Value};
+pub use netlist::{Element, Netlist, Resolved, ResolvedElement, Setting, SimulationSettings, Value};
 pub use primitive::{Elastance, FlowLaw, Primitive, PrimitiveKind, GROUND};
 pub use registry::{ElementKind, KINDS};
+pub use transform::Transform;

@@ -5,10 +5,9 @@
 
 use crate::primitive::{Primitive, GROUND};
 use crate::registry::{self, Constraint, ElementKind, Expansion};
+use crate::transform::Transform;
 use circuitc_expr::{Dim, Expr, ExprError, Quantity, TimeFn};
-use circuitc_syntax::{
-    CircuitAst, Diagnostic, Diagnostics, ElementAst, SourceFile, Span, Spanned, Tree,
-};
+use circuitc_syntax::{CircuitAst, Diagnostic, Diagnostics, ElementAst, SourceFile, Span, Spanned, Tree};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -32,12 +31,8 @@ pub struct Setting {
 
 impl Setting {
     fn from_text(text: &Spanned<String>) -> Result<Setting, Diagnostic> {
-        let expr =
-            circuitc_expr::parse(&text.value).map_err(|e| expr_diagnostic(&text.span, &e))?;
-        Ok(Setting {
-            value: Value::Expr(expr),
-            span: text.span.clone(),
-        })
+        let expr = circuitc_expr::parse(&text.value).map_err(|e| expr_diagnostic(&text.span, &e))?;
+        Ok(Setting { value: Value::Expr(expr), span: text.span.clone() })
     }
 }
 
@@ -80,6 +75,24 @@ pub struct Netlist {
     pub pressure_metrics: Vec<Spanned<String>>,
     /// Chamber whose stroke volume gives the cardiac output.
     pub cardiac_output: Option<Spanned<String>>,
+    /// Transforms applied in order after the values are resolved (`resect`).
+    pub transforms: Vec<Transform>,
+    /// Merge identical parallel branches into one (on by default).
+    pub merge_parallel: bool,
+}
+
+/// An element with its values computed: what transforms work on.
+#[derive(Clone, Debug)]
+pub struct ResolvedElement {
+    pub name: String,
+    pub kind: &'static ElementKind,
+    pub ports: Vec<String>,
+    pub values: Vec<f64>,
+    pub waveforms: Vec<Option<TimeFn>>,
+    pub init: Vec<f64>,
+    pub refs: Vec<String>,
+    /// The element a transform made this one from (a lung segment's Windkessel).
+    pub origin: Option<String>,
 }
 
 /// Settings in `simulation:` and what they mean, for validation and docs.
@@ -87,7 +100,11 @@ pub const SIMULATION_KEYS: &[(&str, Dim, &str)] = &[
     ("period", Dim::TIME, "cycle length for steady-state detection and metrics (default: global T)"),
     ("cycles", Dim::DIMENSIONLESS, "run exactly this many cycles and read the last (default: run to periodic steady state)"),
     ("max_cycles", Dim::DIMENSIONLESS, "give up on steady state after this many cycles (default 200)"),
-    ("steady_tol", Dim::DIMENSIONLESS, "steady state when volumes and pressures at a cycle boundary change by less than this, relative (default 1e-5)"),
+    (
+        "steady_tol",
+        Dim::DIMENSIONLESS,
+        "steady state when volumes and pressures at a cycle boundary change by less than this, relative (default 1e-5)",
+    ),
     ("rtol", Dim::DIMENSIONLESS, "CVODE relative tolerance (default 1e-6)"),
     ("atol", Dim::DIMENSIONLESS, "CVODE absolute tolerance (default 1e-8)"),
     ("output_step", Dim::TIME, "time step of the grid metrics and waveforms are read on (default period/1000)"),
@@ -110,6 +127,8 @@ pub struct SimulationSettings {
 /// A netlist turned into numbers: what the compiler consumes.
 #[derive(Clone, Debug)]
 pub struct Resolved {
+    /// Elements after transforms and merging, with their values.
+    pub elements: Vec<ResolvedElement>,
     pub primitives: Vec<Primitive>,
     pub globals: Vec<(String, f64)>,
     pub simulation: SimulationSettings,
@@ -146,28 +165,17 @@ impl Netlist {
                 continue;
             }
             match Setting::from_text(text) {
-                Ok(setting) => globals.push(Global {
-                    name: name.clone(),
-                    setting,
-                }),
+                Ok(setting) => globals.push(Global { name: name.clone(), setting }),
                 Err(d) => errors.push(d),
             }
         }
         if ast.elements.len() > MAX_ELEMENTS {
-            return Err(Diagnostic::at(
-                &ast.elements[MAX_ELEMENTS].name.span,
-                format!("more than {MAX_ELEMENTS} elements"),
-            )
-            .into());
+            return Err(Diagnostic::at(&ast.elements[MAX_ELEMENTS].name.span, format!("more than {MAX_ELEMENTS} elements")).into());
         }
         for n in &ast.nodes {
             if n.value == GROUND {
                 errors.push(
-                    Diagnostic::at(
-                        &n.span,
-                        "`ground` is the built-in reference node and cannot be declared",
-                    )
-                    .label("remove this node"),
+                    Diagnostic::at(&n.span, "`ground` is the built-in reference node and cannot be declared").label("remove this node"),
                 );
             } else if let Err(d) = check_identifier(n, "node") {
                 errors.push(d);
@@ -189,15 +197,9 @@ impl Netlist {
             for r in &el.refs {
                 if !elements.iter().any(|e| e.name.value == r.value) {
                     errors.push(
-                        Diagnostic::at(
-                            &r.span,
-                            format!(
-                                "element `{}` refers to an unknown element `{}`",
-                                el.name.value, r.value
-                            ),
-                        )
-                        .label("expected the name of an element in this circuit")
-                        .suggest(&r.value, elements.iter().map(|e| e.name.value.as_str())),
+                        Diagnostic::at(&r.span, format!("element `{}` refers to an unknown element `{}`", el.name.value, r.value))
+                            .label("expected the name of an element in this circuit")
+                            .suggest(&r.value, elements.iter().map(|e| e.name.value.as_str())),
                     );
                 }
             }
@@ -206,24 +208,21 @@ impl Netlist {
         for (key, text) in &ast.simulation {
             if !SIMULATION_KEYS.iter().any(|(k, _, _)| *k == key.value) {
                 errors.push(
-                    Diagnostic::at(
-                        &key.span,
-                        format!("unknown simulation setting `{}`", key.value),
-                    )
-                    .label(format!(
-                        "expected one of: {}",
-                        SIMULATION_KEYS
-                            .iter()
-                            .map(|k| k.0)
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ))
-                    .suggest(&key.value, SIMULATION_KEYS.iter().map(|k| k.0)),
+                    Diagnostic::at(&key.span, format!("unknown simulation setting `{}`", key.value))
+                        .label(format!("expected one of: {}", SIMULATION_KEYS.iter().map(|k| k.0).collect::<Vec<_>>().join(", ")))
+                        .suggest(&key.value, SIMULATION_KEYS.iter().map(|k| k.0)),
                 );
                 continue;
             }
             match Setting::from_text(text) {
                 Ok(s) => simulation.push((key.clone(), s)),
+                Err(d) => errors.push(d),
+            }
+        }
+        let mut transforms = Vec::new();
+        for t in &ast.transforms {
+            match Transform::from_tree(t) {
+                Ok(t) => transforms.push(t),
                 Err(d) => errors.push(d),
             }
         }
@@ -239,16 +238,15 @@ impl Netlist {
         }
         Ok(Netlist {
             file: ast.file.clone(),
-            name: ast
-                .name
-                .as_ref()
-                .map_or_else(|| "circuit".to_string(), |n| n.value.clone()),
+            name: ast.name.as_ref().map_or_else(|| "circuit".to_string(), |n| n.value.clone()),
             globals,
             nodes: ast.nodes.clone(),
             elements,
             simulation,
             pressure_metrics,
             cardiac_output,
+            transforms,
+            merge_parallel: true,
         })
     }
 
@@ -292,10 +290,7 @@ impl Netlist {
         let candidates = self.parameter_paths();
         match self.setting_mut(path) {
             Some(s) => {
-                *s = Setting {
-                    value,
-                    span: span.clone(),
-                };
+                *s = Setting { value, span: span.clone() };
                 Ok(())
             }
             None => Err(Diagnostic::at(span, format!("unknown parameter `{path}`"))
@@ -308,11 +303,8 @@ impl Netlist {
     pub fn set_from_arg(&mut self, arg: &str) -> Result<(), Diagnostic> {
         let file = SourceFile::new("<--set>", arg.to_string());
         let Some((path, value)) = arg.split_once('=') else {
-            return Err(Diagnostic::at(
-                &Span::new(&file, 0, arg.len()),
-                "`--set` needs PATH=VALUE",
-            )
-            .label("expected e.g. `--set RV.Emax=0.4` or `--set \"T=0.9 s\"`"));
+            return Err(Diagnostic::at(&Span::new(&file, 0, arg.len()), "`--set` needs PATH=VALUE")
+                .label("expected e.g. `--set RV.Emax=0.4` or `--set \"T=0.9 s\"`"));
         };
         let path_span = Span::new(&file, 0, path.len());
         let value_span = Span::new(&file, path.len() + 1, arg.len());
@@ -329,7 +321,7 @@ impl Netlist {
     pub fn resolve(&self) -> Result<Resolved, Diagnostic> {
         let globals = self.eval_globals()?;
         let lookup_globals = |name: &str| globals.get(name).copied();
-        let mut primitives = Vec::new();
+        let mut elements = Vec::with_capacity(self.elements.len());
         for el in &self.elements {
             let mut values = Vec::with_capacity(el.params.len());
             let mut waveforms = Vec::with_capacity(el.params.len());
@@ -351,39 +343,44 @@ impl Netlist {
                 let what = format!("initial `{}` of `{}`", spec.name, el.name.value);
                 init.push(eval_setting(setting, &lookup_globals, spec.dim, &what)?);
             }
-            let nodes: Vec<String> = el.ports.iter().map(|p| p.value.clone()).collect();
-            let refs: Vec<String> = el.refs.iter().map(|r| r.value.clone()).collect();
-            let expansion = Expansion {
-                name: &el.name.value,
+            elements.push(ResolvedElement {
+                name: el.name.value.clone(),
                 kind: el.kind,
-                nodes: &nodes,
-                values: &values,
-                waveforms: &waveforms,
-                init: &init,
-                refs: &refs,
+                ports: el.ports.iter().map(|p| p.value.clone()).collect(),
+                values,
+                waveforms,
+                init,
+                refs: el.refs.iter().map(|r| r.value.clone()).collect(),
+                origin: None,
+            });
+        }
+        for t in &self.transforms {
+            t.apply(&mut elements)?;
+        }
+        if self.merge_parallel {
+            elements = crate::transform::merge_parallel(elements);
+        }
+        let mut primitives = Vec::new();
+        for el in &elements {
+            let expansion = Expansion {
+                name: &el.name,
+                kind: el.kind,
+                nodes: &el.ports,
+                values: &el.values,
+                waveforms: &el.waveforms,
+                init: &el.init,
+                refs: &el.refs,
             };
             primitives.extend((el.kind.expand)(&expansion));
         }
         let simulation = self.eval_simulation(&lookup_globals)?;
-        let chambers = self
-            .elements
-            .iter()
-            .filter(|e| e.kind.name == "chamber")
-            .map(|e| e.name.value.clone())
-            .collect();
+        let chambers = self.elements.iter().filter(|e| e.kind.name == "chamber").map(|e| e.name.value.clone()).collect();
         Ok(Resolved {
+            elements,
             primitives,
-            globals: self
-                .globals
-                .iter()
-                .map(|g| (g.name.value.clone(), globals[&g.name.value].value))
-                .collect(),
+            globals: self.globals.iter().map(|g| (g.name.value.clone(), globals[&g.name.value].value)).collect(),
             simulation,
-            pressure_metrics: self
-                .pressure_metrics
-                .iter()
-                .map(|n| n.value.clone())
-                .collect(),
+            pressure_metrics: self.pressure_metrics.iter().map(|n| n.value.clone()).collect(),
             chambers,
             cardiac_output: self.cardiac_output.as_ref().map(|c| c.value.clone()),
         })
@@ -391,12 +388,7 @@ impl Netlist {
 
     /// Global parameters in dependency order; a cycle is an error naming the whole loop.
     fn eval_globals(&self) -> Result<HashMap<String, Quantity>, Diagnostic> {
-        let index: HashMap<&str, usize> = self
-            .globals
-            .iter()
-            .enumerate()
-            .map(|(i, g)| (g.name.value.as_str(), i))
-            .collect();
+        let index: HashMap<&str, usize> = self.globals.iter().enumerate().map(|(i, g)| (g.name.value.as_str(), i)).collect();
         let mut done: HashMap<String, Quantity> = HashMap::new();
         // Iterative depth-first evaluation so a long chain cannot overflow the stack.
         for start in 0..self.globals.len() {
@@ -408,20 +400,14 @@ impl Netlist {
                     continue;
                 }
                 let pending = match &g.setting.value {
-                    Value::Expr(e) => e
-                        .names()
-                        .into_iter()
-                        .find(|(n, _)| index.contains_key(n.as_str()) && !done.contains_key(n)),
+                    Value::Expr(e) => e.names().into_iter().find(|(n, _)| index.contains_key(n.as_str()) && !done.contains_key(n)),
                     Value::Number(_) => None,
                 };
                 if let Some((dep, dep_span)) = pending {
                     let j = index[dep.as_str()];
                     if let Some(pos) = stack.iter().position(|&k| k == j) {
-                        let chain: Vec<&str> = stack[pos..]
-                            .iter()
-                            .map(|&k| self.globals[k].name.value.as_str())
-                            .chain([dep.as_str()])
-                            .collect();
+                        let chain: Vec<&str> =
+                            stack[pos..].iter().map(|&k| self.globals[k].name.value.as_str()).chain([dep.as_str()]).collect();
                         return Err(Diagnostic::at(
                             &g.setting.span.sub(dep_span.start, dep_span.end),
                             format!("parameter `{dep}` depends on itself"),
@@ -432,11 +418,7 @@ impl Netlist {
                     stack.push(j);
                     continue;
                 }
-                let q = eval_quantity(
-                    &g.setting,
-                    &|n| done.get(n).copied(),
-                    &format!("parameter `{}`", g.name.value),
-                )?;
+                let q = eval_quantity(&g.setting, &|n| done.get(n).copied(), &format!("parameter `{}`", g.name.value))?;
                 done.insert(g.name.value.clone(), q);
                 stack.pop();
             }
@@ -444,35 +426,24 @@ impl Netlist {
         Ok(done)
     }
 
-    fn eval_simulation(
-        &self,
-        globals: &dyn Fn(&str) -> Option<Quantity>,
-    ) -> Result<SimulationSettings, Diagnostic> {
-        let get = |key: &str| {
-            self.simulation
-                .iter()
-                .find(|(k, _)| k.value == key)
-                .map(|(_, s)| s)
-        };
-        let num =
-            |key: &str, dim: Dim, constraint: Constraint| -> Result<Option<f64>, Diagnostic> {
-                match get(key) {
-                    Some(s) => {
-                        let what = format!("simulation setting `{key}`");
-                        let v = eval_setting(s, globals, dim, &what)?;
-                        check_constraint(s, constraint, v, &what)?;
-                        Ok(Some(v))
-                    }
-                    None => Ok(None),
+    fn eval_simulation(&self, globals: &dyn Fn(&str) -> Option<Quantity>) -> Result<SimulationSettings, Diagnostic> {
+        let get = |key: &str| self.simulation.iter().find(|(k, _)| k.value == key).map(|(_, s)| s);
+        let num = |key: &str, dim: Dim, constraint: Constraint| -> Result<Option<f64>, Diagnostic> {
+            match get(key) {
+                Some(s) => {
+                    let what = format!("simulation setting `{key}`");
+                    let v = eval_setting(s, globals, dim, &what)?;
+                    check_constraint(s, constraint, v, &what)?;
+                    Ok(Some(v))
                 }
-            };
+                None => Ok(None),
+            }
+        };
         let count = |key: &str| -> Result<Option<u32>, Diagnostic> {
             match num(key, Dim::DIMENSIONLESS, Constraint::Positive)? {
                 Some(v) if v.fract() == 0.0 && v <= 1e6 => Ok(Some(v as u32)),
                 Some(_) => Err(Diagnostic::at(
-                    &get(key)
-                        .map(|s| s.span.clone())
-                        .unwrap_or_else(|| Span::new(&self.file, 0, 0)),
+                    &get(key).map(|s| s.span.clone()).unwrap_or_else(|| Span::new(&self.file, 0, 0)),
                     format!("`{key}` must be a whole number of cycles"),
                 )
                 .label("expected a whole number such as 11")),
@@ -497,35 +468,23 @@ impl Netlist {
             period,
             cycles: count("cycles")?,
             max_cycles: count("max_cycles")?.unwrap_or(200),
-            steady_tol: num("steady_tol", Dim::DIMENSIONLESS, Constraint::Positive)?
-                .unwrap_or(1e-6),
+            steady_tol: num("steady_tol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-6),
             rtol: num("rtol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-6),
             atol: num("atol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-8),
-            output_step: num("output_step", Dim::TIME, Constraint::Positive)?
-                .unwrap_or(period / 1000.0),
+            output_step: num("output_step", Dim::TIME, Constraint::Positive)?.unwrap_or(period / 1000.0),
             duration,
         })
     }
 }
 
 fn check_identifier(name: &Spanned<String>, what: &str) -> Result<(), Diagnostic> {
-    let ok = name
-        .value
-        .chars()
-        .next()
-        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-        && name
-            .value
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_');
+    let ok = name.value.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && name.value.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
     if ok {
         Ok(())
     } else {
-        Err(Diagnostic::at(
-            &name.span,
-            format!("`{}` is not a valid {what} name", name.value),
-        )
-        .label("expected letters, digits and `_`, starting with a letter"))
+        Err(Diagnostic::at(&name.span, format!("`{}` is not a valid {what} name", name.value))
+            .label("expected letters, digits and `_`, starting with a letter"))
     }
 }
 
@@ -536,20 +495,10 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
     }
     let Some(kind) = registry::lookup(&el.kind.value) else {
         let names = registry::KINDS.iter().map(|k| k.name);
-        return Err(Diagnostic::at(
-            &el.kind.span,
-            format!("unknown element kind `{}`", el.kind.value),
-        )
-        .label(format!(
-            "expected one of: {}",
-            registry::KINDS
-                .iter()
-                .map(|k| k.name)
-                .collect::<Vec<_>>()
-                .join(", ")
-        ))
-        .suggest(&el.kind.value, names)
-        .into());
+        return Err(Diagnostic::at(&el.kind.span, format!("unknown element kind `{}`", el.kind.value))
+            .label(format!("expected one of: {}", registry::KINDS.iter().map(|k| k.name).collect::<Vec<_>>().join(", ")))
+            .suggest(&el.kind.value, names)
+            .into());
     };
     let mut ports: Vec<Option<Spanned<String>>> = vec![None; kind.ports.len()];
     let mut params: Vec<Option<Setting>> = vec![None; kind.params.len()];
@@ -569,15 +518,9 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
                 Ok(node) => {
                     if node.value != GROUND && !node_names.contains(&node.value.as_str()) {
                         errors.push(
-                            Diagnostic::at(
-                                &node.span,
-                                format!(
-                                    "element `{}` connects to undeclared node `{}`",
-                                    el.name.value, node.value
-                                ),
-                            )
-                            .label("expected a node listed under `nodes:` (or `ground`)")
-                            .suggest(&node.value, node_names.iter().copied().chain([GROUND])),
+                            Diagnostic::at(&node.span, format!("element `{}` connects to undeclared node `{}`", el.name.value, node.value))
+                                .label("expected a node listed under `nodes:` (or `ground`)")
+                                .suggest(&node.value, node_names.iter().copied().chain([GROUND])),
                         );
                     }
                     ports[i] = Some(node);
@@ -585,11 +528,7 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
                 Err(d) => errors.push(d),
             }
         } else if let Some(i) = kind.param_index(&key.value) {
-            match circuitc_syntax::circuit::expect_scalar(
-                value,
-                &format!("parameter `{}`", key.value),
-            )
-            .and_then(|t| Setting::from_text(&t))
+            match circuitc_syntax::circuit::expect_scalar(value, &format!("parameter `{}`", key.value)).and_then(|t| Setting::from_text(&t))
             {
                 Ok(s) => params[i] = Some(s),
                 Err(d) => errors.push(d),
@@ -604,14 +543,8 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
                 Tree::Map(m) => m.as_slice(),
                 _ => {
                     errors.push(
-                        Diagnostic::at(
-                            &value.span,
-                            "`init` must be a mapping of state names to values",
-                        )
-                        .label(format!(
-                            "expected e.g. `init: {{{}: ...}}`",
-                            kind.states.first().map_or("V", |s| s.name)
-                        )),
+                        Diagnostic::at(&value.span, "`init` must be a mapping of state names to values")
+                            .label(format!("expected e.g. `init: {{{}: ...}}`", kind.states.first().map_or("V", |s| s.name))),
                     );
                     continue;
                 }
@@ -621,51 +554,34 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
             }
             for (sk, sv) in entries {
                 match kind.state_index(&sk.value) {
-                    Some(i) => {
-                        match circuitc_syntax::circuit::expect_scalar(sv, "an initial value")
-                            .and_then(|t| Setting::from_text(&t))
-                        {
-                            Ok(s) => init[i] = Some(s),
-                            Err(d) => errors.push(d),
-                        }
-                    }
+                    Some(i) => match circuitc_syntax::circuit::expect_scalar(sv, "an initial value").and_then(|t| Setting::from_text(&t)) {
+                        Ok(s) => init[i] = Some(s),
+                        Err(d) => errors.push(d),
+                    },
                     None => {
                         let states: Vec<&str> = kind.states.iter().map(|s| s.name).collect();
                         errors.push(
-                            Diagnostic::at(
-                                &sk.span,
-                                format!("a {} has no state `{}`", kind.name, sk.value),
-                            )
-                            .label(if states.is_empty() {
-                                "this element has no states".to_string()
-                            } else {
-                                format!("expected one of: {}", states.join(", "))
-                            })
-                            .suggest(&sk.value, states.iter().copied()),
+                            Diagnostic::at(&sk.span, format!("a {} has no state `{}`", kind.name, sk.value))
+                                .label(if states.is_empty() {
+                                    "this element has no states".to_string()
+                                } else {
+                                    format!("expected one of: {}", states.join(", "))
+                                })
+                                .suggest(&sk.value, states.iter().copied()),
                         )
                     }
                 }
             }
         } else {
             errors.push(
-                Diagnostic::at(
-                    &key.span,
-                    format!("a {} has no field `{}`", kind.name, key.value),
-                )
-                .label(format!("expected one of: {}", field_names.join(", ")))
-                .suggest(&key.value, field_names.iter().copied()),
+                Diagnostic::at(&key.span, format!("a {} has no field `{}`", kind.name, key.value))
+                    .label(format!("expected one of: {}", field_names.join(", ")))
+                    .suggest(&key.value, field_names.iter().copied()),
             );
         }
     }
     let missing = |what: &str, name: &str, extra: String| {
-        Diagnostic::at(
-            &el.name.span,
-            format!(
-                "element `{}` ({}) is missing its {what} `{name}`",
-                el.name.value, kind.name
-            ),
-        )
-        .label(extra)
+        Diagnostic::at(&el.name.span, format!("element `{}` ({}) is missing its {what} `{name}`", el.name.value, kind.name)).label(extra)
     };
     for (i, p) in kind.ports.iter().enumerate() {
         if ports[i].is_none() {
@@ -674,21 +590,13 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
     }
     for (i, r) in kind.references.iter().enumerate() {
         if refs[i].is_none() {
-            errors.push(missing(
-                "reference",
-                r.name,
-                format!("expected `{}: <element name>` ({})", r.name, r.doc),
-            ));
+            errors.push(missing("reference", r.name, format!("expected `{}: <element name>` ({})", r.name, r.doc)));
         }
     }
     let default_setting = |text: &str| -> Setting {
         // Defaults are written in the element files and parsed by a test; they cannot fail.
-        let expr =
-            circuitc_expr::parse(text).unwrap_or_else(|e| panic!("bad default `{text}`: {e}"));
-        Setting {
-            value: Value::Expr(expr),
-            span: el.name.span.clone(),
-        }
+        let expr = circuitc_expr::parse(text).unwrap_or_else(|e| panic!("bad default `{text}`: {e}"));
+        Setting { value: Value::Expr(expr), span: el.name.span.clone() }
     };
     let mut params_out = Vec::new();
     for (i, spec) in kind.params.iter().enumerate() {
@@ -698,13 +606,7 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
             (None, None) => errors.push(missing(
                 "parameter",
                 spec.name,
-                format!(
-                    "expected `{}: <{} in {}>` ({})",
-                    spec.name,
-                    spec.dim.name().unwrap_or("value"),
-                    spec.dim,
-                    spec.doc
-                ),
+                format!("expected `{}: <{} in {}>` ({})", spec.name, spec.dim.name().unwrap_or("value"), spec.dim, spec.doc),
             )),
         }
     }
@@ -712,12 +614,7 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
         .states
         .iter()
         .enumerate()
-        .map(|(i, spec)| {
-            init[i].take().unwrap_or_else(|| Setting {
-                value: Value::Number(spec.default_init),
-                span: el.name.span.clone(),
-            })
-        })
+        .map(|(i, spec)| init[i].take().unwrap_or_else(|| Setting { value: Value::Number(spec.default_init), span: el.name.span.clone() }))
         .collect();
     if !errors.is_empty() {
         return Err(Diagnostics(errors));
@@ -734,25 +631,11 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
     })
 }
 
-fn metrics_from_ast(
-    ast: &CircuitAst,
-    elements: &[Element],
-) -> Result<(Vec<Spanned<String>>, Option<Spanned<String>>), Diagnostic> {
-    let chamber_nodes: Vec<&str> = elements
-        .iter()
-        .filter(|e| e.kind.name == "chamber")
-        .flat_map(|e| e.ports.iter().map(|p| p.value.as_str()))
-        .collect();
-    let mut pressures: Vec<Spanned<String>> = ast
-        .nodes
-        .iter()
-        .filter(|n| !chamber_nodes.contains(&n.value.as_str()))
-        .cloned()
-        .collect();
-    let mut co = elements
-        .iter()
-        .find(|e| e.kind.name == "chamber" && e.name.value == "LV")
-        .map(|e| e.name.clone());
+fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<(Vec<Spanned<String>>, Option<Spanned<String>>), Diagnostic> {
+    let chamber_nodes: Vec<&str> =
+        elements.iter().filter(|e| e.kind.name == "chamber").flat_map(|e| e.ports.iter().map(|p| p.value.as_str())).collect();
+    let mut pressures: Vec<Spanned<String>> = ast.nodes.iter().filter(|n| !chamber_nodes.contains(&n.value.as_str())).cloned().collect();
+    let mut co = elements.iter().find(|e| e.kind.name == "chamber" && e.name.value == "LV").map(|e| e.name.clone());
     for (key, value) in &ast.metrics {
         match key.value.as_str() {
             "pressures" => {
@@ -762,47 +645,33 @@ fn metrics_from_ast(
                     .collect::<Result<_, _>>()?;
                 for p in &pressures {
                     if !ast.nodes.iter().any(|n| n.value == p.value) {
-                        return Err(
-                            Diagnostic::at(&p.span, format!("unknown node `{}`", p.value))
-                                .label("expected a node listed under `nodes:`")
-                                .suggest(&p.value, ast.nodes.iter().map(|n| n.value.as_str())),
-                        );
+                        return Err(Diagnostic::at(&p.span, format!("unknown node `{}`", p.value))
+                            .label("expected a node listed under `nodes:`")
+                            .suggest(&p.value, ast.nodes.iter().map(|n| n.value.as_str())));
                     }
                 }
             }
             "cardiac_output" => {
                 let c = circuitc_syntax::circuit::expect_scalar(value, "`cardiac_output`")?;
-                if !elements
-                    .iter()
-                    .any(|e| e.kind.name == "chamber" && e.name.value == c.value)
-                {
-                    return Err(Diagnostic::at(&c.span, format!("`{}` is not a chamber of this circuit", c.value)).label("expected the name of the chamber whose stroke volume is the cardiac output"));
+                if !elements.iter().any(|e| e.kind.name == "chamber" && e.name.value == c.value) {
+                    return Err(Diagnostic::at(&c.span, format!("`{}` is not a chamber of this circuit", c.value))
+                        .label("expected the name of the chamber whose stroke volume is the cardiac output"));
                 }
                 co = Some(c);
             }
             other => {
-                return Err(Diagnostic::at(
-                    &key.span,
-                    format!("unknown metrics setting `{other}`"),
-                )
-                .label("expected `pressures` or `cardiac_output`")
-                .suggest(other, ["pressures", "cardiac_output"]));
+                return Err(Diagnostic::at(&key.span, format!("unknown metrics setting `{other}`"))
+                    .label("expected `pressures` or `cardiac_output`")
+                    .suggest(other, ["pressures", "cardiac_output"]));
             }
         }
     }
     Ok((pressures, co))
 }
 
-fn eval_quantity(
-    setting: &Setting,
-    globals: &dyn Fn(&str) -> Option<Quantity>,
-    what: &str,
-) -> Result<Quantity, Diagnostic> {
+fn eval_quantity(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, what: &str) -> Result<Quantity, Diagnostic> {
     match &setting.value {
-        Value::Number(v) => Ok(Quantity {
-            value: *v,
-            dim: None,
-        }),
+        Value::Number(v) => Ok(Quantity { value: *v, dim: None }),
         Value::Expr(e) => {
             let mut lookup = |n: &str| globals(n);
             e.eval(&mut lookup).map_err(|err| {
@@ -817,27 +686,12 @@ fn eval_quantity(
     }
 }
 
-fn check_dim(
-    setting: &Setting,
-    found: Option<Dim>,
-    expected: Dim,
-    what: &str,
-) -> Result<(), Diagnostic> {
+fn check_dim(setting: &Setting, found: Option<Dim>, expected: Dim, what: &str) -> Result<(), Diagnostic> {
     match found {
-        Some(d) if d != expected => Err(Diagnostic::at(
-            &setting.span,
-            format!(
-                "wrong unit for {what}: this is {}, not {}",
-                describe(d),
-                describe(expected)
-            ),
-        )
-        .label(format!(
-            "expected {} in {} (or a plain number in {})",
-            expected.name().unwrap_or("a value"),
-            expected,
-            expected
-        ))),
+        Some(d) if d != expected => {
+            Err(Diagnostic::at(&setting.span, format!("wrong unit for {what}: this is {}, not {}", describe(d), describe(expected)))
+                .label(format!("expected {} in {} (or a plain number in {})", expected.name().unwrap_or("a value"), expected, expected)))
+        }
         _ => Ok(()),
     }
 }
@@ -849,55 +703,30 @@ fn describe(d: Dim) -> String {
     }
 }
 
-fn eval_setting(
-    setting: &Setting,
-    globals: &dyn Fn(&str) -> Option<Quantity>,
-    dim: Dim,
-    what: &str,
-) -> Result<f64, Diagnostic> {
+fn eval_setting(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, dim: Dim, what: &str) -> Result<f64, Diagnostic> {
     let q = eval_quantity(setting, globals, what)?;
     check_dim(setting, q.dim, dim, what)?;
     Ok(q.value)
 }
 
-fn eval_waveform(
-    setting: &Setting,
-    globals: &dyn Fn(&str) -> Option<Quantity>,
-    dim: Dim,
-    what: &str,
-) -> Result<(TimeFn, f64), Diagnostic> {
+fn eval_waveform(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, dim: Dim, what: &str) -> Result<(TimeFn, f64), Diagnostic> {
     match &setting.value {
         Value::Number(v) => Ok((TimeFn::constant(*v), *v)),
         Value::Expr(e) => {
             let mut lookup = |n: &str| globals(n);
-            let (f, d) = e
-                .compile_time_fn(&mut lookup)
-                .map_err(|err| expr_diagnostic(&setting.span, &err))?;
+            let (f, d) = e.compile_time_fn(&mut lookup).map_err(|err| expr_diagnostic(&setting.span, &err))?;
             check_dim(setting, d, dim, what)?;
             let v0 = f.eval(0.0);
             if !v0.is_finite() {
-                return Err(Diagnostic::at(
-                    &setting.span,
-                    format!("{what} is not finite at t = 0"),
-                )
-                .label("expected a finite waveform"));
+                return Err(Diagnostic::at(&setting.span, format!("{what} is not finite at t = 0")).label("expected a finite waveform"));
             }
             Ok((f, v0))
         }
     }
 }
 
-fn check_constraint(
-    setting: &Setting,
-    constraint: Constraint,
-    v: f64,
-    what: &str,
-) -> Result<(), Diagnostic> {
+fn check_constraint(setting: &Setting, constraint: Constraint, v: f64, what: &str) -> Result<(), Diagnostic> {
     constraint.check(v).map_err(|expected| {
-        Diagnostic::at(
-            &setting.span,
-            format!("{what} is {v}, which the physics does not allow"),
-        )
-        .label(format!("expected {expected}"))
+        Diagnostic::at(&setting.span, format!("{what} is {v}, which the physics does not allow")).label(format!("expected {expected}"))
     })
 }

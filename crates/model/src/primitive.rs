@@ -24,39 +24,17 @@ pub enum PrimitiveKind {
     /// q = (P_from - P_to) / r.
     Resistor { from: String, to: String, r: f64 },
     /// Storage to ground with pressure as state: C dP/dt = sum of inflows.
-    Compliance {
-        node: String,
-        c: f64,
-        state: String,
-        p0: f64,
-    },
+    Compliance { node: String, c: f64, state: String, p0: f64 },
     /// Storage to ground with volume as state: P = e(t) (V - v0), dV/dt = sum of inflows.
-    Chamber {
-        node: String,
-        elastance: Arc<dyn Elastance>,
-        v0: f64,
-        state: String,
-        volume0: f64,
-    },
+    Chamber { node: String, elastance: Arc<dyn Elastance>, v0: f64, state: String, volume0: f64 },
     /// A branch whose flow is a state with its own dynamics (inertance, valve).
-    Flow {
-        from: String,
-        to: String,
-        law: Arc<dyn FlowLaw>,
-        states: Vec<String>,
-        init: Vec<f64>,
-    },
+    Flow { from: String, to: String, law: Arc<dyn FlowLaw>, states: Vec<String>, init: Vec<f64> },
     /// q = f(t), whatever the pressures.
     FlowSource { from: String, to: String, q: TimeFn },
     /// P_node = p(t).
     PressureSource { node: String, p: TimeFn },
     /// P_from - P_to = gain * (flow of the primitive labelled `control`).
-    FlowControlledPressure {
-        from: String,
-        to: String,
-        gain: f64,
-        control: String,
-    },
+    FlowControlledPressure { from: String, to: String, gain: f64, control: String },
 }
 
 impl PrimitiveKind {
@@ -67,9 +45,7 @@ impl PrimitiveKind {
             | PrimitiveKind::Flow { from, to, .. }
             | PrimitiveKind::FlowSource { from, to, .. }
             | PrimitiveKind::FlowControlledPressure { from, to, .. } => vec![from, to],
-            PrimitiveKind::Compliance { node, .. }
-            | PrimitiveKind::Chamber { node, .. }
-            | PrimitiveKind::PressureSource { node, .. } => {
+            PrimitiveKind::Compliance { node, .. } | PrimitiveKind::Chamber { node, .. } | PrimitiveKind::PressureSource { node, .. } => {
                 vec![node, GROUND]
             }
         }

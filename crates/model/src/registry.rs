@@ -22,6 +22,9 @@ pub struct ElementKind {
     /// Fields naming another element (the controlling flow of a controlled source).
     pub references: &'static [RefSpec],
     pub expand: fn(&Expansion) -> Vec<Primitive>,
+    /// How k identical copies in parallel combine into one (values and initial states in
+    /// place); `None` for kinds that are never merged.
+    pub merge_parallel: Option<fn(&mut [f64], &mut [f64], f64, &ElementKind)>,
 }
 
 #[derive(Debug)]
@@ -99,6 +102,18 @@ pub fn lookup(name: &str) -> Option<&'static ElementKind> {
 }
 
 impl ElementKind {
+    /// Divide the named parameters by k and multiply the others listed by k: the parallel
+    /// rule for resistances (and inertances) and compliances.
+    pub fn scale_params(&self, values: &mut [f64], divide: &[&str], multiply: &[&str], k: f64) {
+        for (i, p) in self.params.iter().enumerate() {
+            if divide.contains(&p.name) {
+                values[i] /= k;
+            } else if multiply.contains(&p.name) {
+                values[i] *= k;
+            }
+        }
+    }
+
     pub fn param_index(&self, name: &str) -> Option<usize> {
         self.params.iter().position(|p| p.name == name)
     }
@@ -127,30 +142,15 @@ impl Expansion<'_> {
     /// A declared parameter's value. Kinds only ask for parameters they declare, which
     /// the registry test checks, so a miss is a bug in the element file.
     pub fn value(&self, name: &str) -> f64 {
-        let i = self.kind.param_index(name).unwrap_or_else(|| {
-            panic!(
-                "element kind `{}` has no parameter `{name}`",
-                self.kind.name
-            )
-        });
+        let i = self.kind.param_index(name).unwrap_or_else(|| panic!("element kind `{}` has no parameter `{name}`", self.kind.name));
         self.values[i]
     }
     pub fn waveform(&self, name: &str) -> circuitc_expr::TimeFn {
-        let i = self.kind.param_index(name).unwrap_or_else(|| {
-            panic!(
-                "element kind `{}` has no parameter `{name}`",
-                self.kind.name
-            )
-        });
-        self.waveforms[i]
-            .clone()
-            .unwrap_or_else(|| circuitc_expr::TimeFn::constant(self.values[i]))
+        let i = self.kind.param_index(name).unwrap_or_else(|| panic!("element kind `{}` has no parameter `{name}`", self.kind.name));
+        self.waveforms[i].clone().unwrap_or_else(|| circuitc_expr::TimeFn::constant(self.values[i]))
     }
     pub fn init(&self, name: &str) -> f64 {
-        let i = self
-            .kind
-            .state_index(name)
-            .unwrap_or_else(|| panic!("element kind `{}` has no state `{name}`", self.kind.name));
+        let i = self.kind.state_index(name).unwrap_or_else(|| panic!("element kind `{}` has no state `{name}`", self.kind.name));
         self.init[i]
     }
     pub fn port(&self, i: usize) -> String {

@@ -96,14 +96,7 @@ pub struct SolverOptions {
 
 impl Default for SolverOptions {
     fn default() -> Self {
-        SolverOptions {
-            rtol: 1e-6,
-            atol: 1e-8,
-            max_steps: 100_000,
-            max_step: 0.0,
-            initial_step: 0.0,
-            max_order: 5,
-        }
+        SolverOptions { rtol: 1e-6, atol: 1e-8, max_steps: 100_000, max_step: 0.0, initial_step: 0.0, max_order: 5 }
     }
 }
 
@@ -134,8 +127,7 @@ impl std::ops::Add for SolverStats {
             jac_evals: self.jac_evals + o.jac_evals,
             linear_setups: self.linear_setups + o.linear_setups,
             error_test_failures: self.error_test_failures + o.error_test_failures,
-            nonlinear_convergence_failures: self.nonlinear_convergence_failures
-                + o.nonlinear_convergence_failures,
+            nonlinear_convergence_failures: self.nonlinear_convergence_failures + o.nonlinear_convergence_failures,
         }
     }
 }
@@ -155,11 +147,7 @@ pub struct SolveError {
 
 impl fmt::Display for SolveError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "CVODE failed at t = {:.4} s: {}: {}",
-            self.t, self.flag_name, self.message
-        )
+        write!(f, "CVODE failed at t = {:.4} s: {}: {}", self.t, self.flag_name, self.message)
     }
 }
 
@@ -223,31 +211,13 @@ unsafe impl<S: OdeSystem + Send> Send for Cvode<S> {}
 
 impl<S: OdeSystem> Cvode<S> {
     /// BDF, Newton iteration, dense direct linear solver with the system's Jacobian.
-    pub fn new(
-        system: S,
-        t0: f64,
-        y0: &[f64],
-        options: &SolverOptions,
-    ) -> Result<Self, SolveError> {
+    pub fn new(system: S, t0: f64, y0: &[f64], options: &SolverOptions) -> Result<Self, SolveError> {
         let n = system.len();
         if n == 0 || y0.len() != n {
-            return Err(ill_input(
-                t0,
-                format!(
-                    "initial state has {} values, system has {} states (must be equal and > 0)",
-                    y0.len(),
-                    n
-                ),
-            ));
+            return Err(ill_input(t0, format!("initial state has {} values, system has {} states (must be equal and > 0)", y0.len(), n)));
         }
         let errors = into_raw(Box::<ErrorSink>::default());
-        let callbacks = into_raw(Box::new(Callbacks {
-            system,
-            n,
-            sink: errors,
-            rhs_calls: 0,
-            jac_calls: 0,
-        }));
+        let callbacks = into_raw(Box::new(Callbacks { system, n, sink: errors, rhs_calls: 0, jac_calls: 0 }));
         let mut cv = Cvode {
             ctx: ptr::null_mut(),
             mem: ptr::null_mut(),
@@ -274,11 +244,7 @@ impl<S: OdeSystem> Cvode<S> {
             // Replace the default handler (print to stderr) with one that records the message,
             // so it ends up in SolveError instead of on the terminal.
             sys::SUNContext_ClearErrHandlers(cv.ctx);
-            sys::SUNContext_PushErrHandler(
-                cv.ctx,
-                Some(error_handler),
-                cv.errors.as_ptr().cast::<c_void>(),
-            );
+            sys::SUNContext_PushErrHandler(cv.ctx, Some(error_handler), cv.errors.as_ptr().cast::<c_void>());
 
             cv.y = sys::N_VNew_Serial(len, cv.ctx);
             cv.dky = sys::N_VNew_Serial(len, cv.ctx);
@@ -291,14 +257,8 @@ impl<S: OdeSystem> Cvode<S> {
             if cv.mem.is_null() {
                 return Err(cv.error_from(sys::CV_MEM_FAIL, Flags::Cvode, t0));
             }
-            cv.check(
-                sys::CVodeInit(cv.mem, Some(rhs_trampoline::<S>), t0, cv.y),
-                Flags::Cvode,
-            )?;
-            cv.check(
-                sys::CVodeSetUserData(cv.mem, cv.callbacks.as_ptr().cast::<c_void>()),
-                Flags::Cvode,
-            )?;
+            cv.check(sys::CVodeInit(cv.mem, Some(rhs_trampoline::<S>), t0, cv.y), Flags::Cvode)?;
+            cv.check(sys::CVodeSetUserData(cv.mem, cv.callbacks.as_ptr().cast::<c_void>()), Flags::Cvode)?;
 
             cv.mat = sys::SUNDenseMatrix(len, len, cv.ctx);
             if cv.mat.is_null() {
@@ -308,25 +268,13 @@ impl<S: OdeSystem> Cvode<S> {
             if cv.ls.is_null() {
                 return Err(mem_fail(t0, "SUNLinSol_Dense failed"));
             }
-            cv.check(
-                sys::CVodeSetLinearSolver(cv.mem, cv.ls, cv.mat),
-                Flags::Linear,
-            )?;
-            cv.check(
-                sys::CVodeSetJacFn(cv.mem, Some(jac_trampoline::<S>)),
-                Flags::Linear,
-            )?;
+            cv.check(sys::CVodeSetLinearSolver(cv.mem, cv.ls, cv.mat), Flags::Linear)?;
+            cv.check(sys::CVodeSetJacFn(cv.mem, Some(jac_trampoline::<S>)), Flags::Linear)?;
 
             cv.check(sys::CVodeSetMaxOrd(cv.mem, options.max_order), Flags::Cvode)?;
-            cv.check(
-                sys::CVodeSetMaxNumSteps(cv.mem, options.max_steps as c_long),
-                Flags::Cvode,
-            )?;
+            cv.check(sys::CVodeSetMaxNumSteps(cv.mem, options.max_steps as c_long), Flags::Cvode)?;
             cv.check(sys::CVodeSetMaxStep(cv.mem, options.max_step), Flags::Cvode)?;
-            cv.check(
-                sys::CVodeSetInitStep(cv.mem, options.initial_step),
-                Flags::Cvode,
-            )?;
+            cv.check(sys::CVodeSetInitStep(cv.mem, options.initial_step), Flags::Cvode)?;
             // CVODE's only warning without root finding ("t + h = t on the next step") goes to
             // *stdout* through the SUNDIALS logger, where it would corrupt circuitc's CSV output;
             // a negative limit disables it. A step that really is too small still fails with an
@@ -340,14 +288,7 @@ impl<S: OdeSystem> Cvode<S> {
     /// Restart from a new initial state (CVodeReInit), keeping all allocations. Used to reuse one instance across thousands of samples.
     pub fn reinit(&mut self, t0: f64, y0: &[f64]) -> Result<(), SolveError> {
         if y0.len() != self.n {
-            return Err(ill_input(
-                t0,
-                format!(
-                    "initial state has {} values, system has {} states",
-                    y0.len(),
-                    self.n
-                ),
-            ));
+            return Err(ill_input(t0, format!("initial state has {} values, system has {} states", y0.len(), self.n)));
         }
         // CVodeReInit zeroes CVODE's integrator counters: bank them first.
         self.base = self.base + self.integrator_counters();
@@ -407,14 +348,7 @@ impl<S: OdeSystem> Cvode<S> {
     /// `t` must lie in `[t() - h_last, t()]`; `out.len()` must equal the system length.
     pub fn interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), SolveError> {
         if out.len() != self.n {
-            return Err(ill_input(
-                t,
-                format!(
-                    "output has {} values, system has {} states",
-                    out.len(),
-                    self.n
-                ),
-            ));
+            return Err(ill_input(t, format!("output has {} values, system has {} states", out.len(), self.n)));
         }
         self.clear_messages();
         // SAFETY: `dky` is a scratch vector of length `n` owned by `self` that no Rust reference
@@ -422,9 +356,7 @@ impl<S: OdeSystem> Cvode<S> {
         let ret = unsafe { sys::CVodeGetDky(self.mem, t, 0, self.dky) };
         self.check(ret, Flags::Cvode)?;
         // SAFETY: `dky` holds `n` values and `out` has length `n`.
-        unsafe {
-            ptr::copy_nonoverlapping(sys::N_VGetArrayPointer(self.dky), out.as_mut_ptr(), self.n)
-        };
+        unsafe { ptr::copy_nonoverlapping(sys::N_VGetArrayPointer(self.dky), out.as_mut_ptr(), self.n) };
         Ok(())
     }
 
@@ -446,11 +378,7 @@ impl<S: OdeSystem> Cvode<S> {
             let cb = self.callbacks.as_ptr();
             ((*cb).rhs_calls, (*cb).jac_calls)
         };
-        let own = SolverStats {
-            rhs_evals: rhs_calls,
-            jac_evals: jac_calls,
-            ..SolverStats::default()
-        };
+        let own = SolverStats { rhs_evals: rhs_calls, jac_evals: jac_calls, ..SolverStats::default() };
         self.base + self.integrator_counters() + own
     }
 
@@ -545,12 +473,7 @@ impl<S: OdeSystem> Cvode<S> {
         if message.is_empty() {
             message = format!("SUNDIALS returned {flag_name} ({code})");
         }
-        SolveError {
-            t,
-            code,
-            flag_name,
-            message,
-        }
+        SolveError { t, code, flag_name, message }
     }
 }
 
@@ -604,10 +527,7 @@ unsafe extern "C" fn rhs_trampoline<S: OdeSystem>(
     cb.rhs_calls += 1;
     let n = cb.n;
     let (y, ydot) = unsafe {
-        (
-            std::slice::from_raw_parts(sys::N_VGetArrayPointer(y), n),
-            std::slice::from_raw_parts_mut(sys::N_VGetArrayPointer(ydot), n),
-        )
+        (std::slice::from_raw_parts(sys::N_VGetArrayPointer(y), n), std::slice::from_raw_parts_mut(sys::N_VGetArrayPointer(ydot), n))
     };
     // Unwinding into C is undefined behaviour (or an abort): catch and report as fatal.
     match catch_unwind(AssertUnwindSafe(|| cb.system.rhs(t, y, ydot))) {
@@ -639,10 +559,7 @@ unsafe extern "C" fn jac_trampoline<S: OdeSystem>(
     cb.jac_calls += 1;
     let n = cb.n;
     let (y, jac) = unsafe {
-        (
-            std::slice::from_raw_parts(sys::N_VGetArrayPointer(y), n),
-            std::slice::from_raw_parts_mut(sys::SUNDenseMatrix_Data(jac), n * n),
-        )
+        (std::slice::from_raw_parts(sys::N_VGetArrayPointer(y), n), std::slice::from_raw_parts_mut(sys::SUNDenseMatrix_Data(jac), n * n))
     };
     jac.fill(0.0);
     match catch_unwind(AssertUnwindSafe(|| cb.system.jacobian(t, y, jac))) {
@@ -717,19 +634,9 @@ fn into_raw<T>(b: Box<T>) -> NonNull<T> {
 }
 
 fn ill_input(t: f64, message: String) -> SolveError {
-    SolveError {
-        t,
-        code: sys::CV_ILL_INPUT,
-        flag_name: flag_name(sys::CV_ILL_INPUT, Flags::Cvode),
-        message,
-    }
+    SolveError { t, code: sys::CV_ILL_INPUT, flag_name: flag_name(sys::CV_ILL_INPUT, Flags::Cvode), message }
 }
 
 fn mem_fail(t: f64, message: &str) -> SolveError {
-    SolveError {
-        t,
-        code: sys::CV_MEM_FAIL,
-        flag_name: flag_name(sys::CV_MEM_FAIL, Flags::Cvode),
-        message: message.to_owned(),
-    }
+    SolveError { t, code: sys::CV_MEM_FAIL, flag_name: flag_name(sys::CV_MEM_FAIL, Flags::Cvode), message: message.to_owned() }
 }

@@ -93,7 +93,10 @@ pub fn sample_range<S: OdeSystem>(
                 t,
                 code: -1,
                 flag_name: "CV_TOO_MUCH_WORK".to_string(),
-                message: format!("more than {MAX_STEPS_PER_RANGE} internal steps without reaching t = {t_b} (last step {:.3e} s)", cv.last_step()),
+                message: format!(
+                    "more than {MAX_STEPS_PER_RANGE} internal steps without reaching t = {t_b} (last step {:.3e} s)",
+                    cv.last_step()
+                ),
             });
         }
         while k <= points && grid(k) <= t {
@@ -125,15 +128,9 @@ pub fn run_periodic<S: OdeSystem>(
     while cycle + 1 < target {
         let t_end = opts.t0 + opts.period * f64::from(cycle + 1);
         if opts.sample_all {
-            sample_range(cv, t_end, opts.output_step, sample).map_err(|error| PeriodicError {
-                cycle: cycle + 1,
-                error,
-            })?;
+            sample_range(cv, t_end, opts.output_step, sample).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
         } else {
-            cv.advance_to(t_end).map_err(|error| PeriodicError {
-                cycle: cycle + 1,
-                error,
-            })?;
+            cv.advance_to(t_end).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
         }
         cycle += 1;
         residual = cycle_change(cv.state(), &previous, &opts.compare);
@@ -145,10 +142,7 @@ pub fn run_periodic<S: OdeSystem>(
     }
     let start = cv.t();
     let t_end = opts.t0 + opts.period * f64::from(cycle + 1);
-    sample_range(cv, t_end, opts.output_step, sample).map_err(|error| PeriodicError {
-        cycle: cycle + 1,
-        error,
-    })?;
+    sample_range(cv, t_end, opts.output_step, sample).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
     cycle += 1;
     let last = cycle_change(cv.state(), &previous, &opts.compare);
     if opts.fixed_cycles.is_some() {
@@ -158,10 +152,5 @@ pub fn run_periodic<S: OdeSystem>(
         residual = last;
         converged = last < opts.tol;
     }
-    Ok(PeriodicRun {
-        cycles: cycle,
-        converged,
-        final_cycle_start: start,
-        residual,
-    })
+    Ok(PeriodicRun { cycles: cycle, converged, final_cycle_start: start, residual })
 }

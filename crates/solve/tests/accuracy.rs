@@ -3,11 +3,7 @@
 use circuitc_solve::{Cvode, OdeSystem, SolverOptions};
 
 fn tight() -> SolverOptions {
-    SolverOptions {
-        rtol: 1e-9,
-        atol: 1e-12,
-        ..SolverOptions::default()
-    }
+    SolverOptions { rtol: 1e-9, atol: 1e-12, ..SolverOptions::default() }
 }
 
 fn rel_err(got: f64, want: f64) -> f64 {
@@ -22,10 +18,7 @@ struct Decay {
 
 impl Decay {
     fn new(k: f64) -> Self {
-        Decay {
-            k,
-            max_t: f64::NEG_INFINITY,
-        }
+        Decay { k, max_t: f64::NEG_INFINITY }
     }
 }
 
@@ -107,17 +100,10 @@ fn exponential_decay_matches_closed_form() {
         assert_eq!(cv.t(), t, "advance_to must land exactly on tout");
         let want = 3.0 * (-k * t).exp();
         let e = rel_err(cv.state()[0], want);
-        assert!(
-            e < 1e-6,
-            "t = {t}: got {}, want {want}, rel err {e:e}",
-            cv.state()[0]
-        );
+        assert!(e < 1e-6, "t = {t}: got {}, want {want}, rel err {e:e}", cv.state()[0]);
     }
     let s = cv.stats();
-    assert!(
-        s.steps > 0 && s.rhs_evals > 0 && s.jac_evals > 0 && s.linear_setups > 0,
-        "{s:?}"
-    );
+    assert!(s.steps > 0 && s.rhs_evals > 0 && s.jac_evals > 0 && s.linear_setups > 0, "{s:?}");
 }
 
 #[test]
@@ -126,11 +112,7 @@ fn advance_to_never_evaluates_past_tout() {
     for &t in &[0.3, 1.0, 1.7, 4.0] {
         cv.advance_to(t).unwrap();
         assert_eq!(cv.t(), t);
-        assert!(
-            cv.system().max_t <= t,
-            "f evaluated at {} > tout {t}",
-            cv.system().max_t
-        );
+        assert!(cv.system().max_t <= t, "f evaluated at {} > tout {t}", cv.system().max_t);
     }
     // tout == t() is a no-op.
     let before = cv.stats();
@@ -165,10 +147,7 @@ fn stiff_linear_system_matches_matrix_exponential() {
         for (i, (&got, &want)) in cv.state().iter().zip(&want).enumerate() {
             // Relative error, with an absolute floor for the small late-time values.
             let e = (got - want).abs() / want.abs().max(1e-3);
-            assert!(
-                e < 1e-6,
-                "t = {t}, y[{i}]: got {got}, want {want}, err {e:e}"
-            );
+            assert!(e < 1e-6, "t = {t}, y[{i}]: got {got}, want {want}, err {e:e}");
         }
     }
     // BDF should not be limited by the fast eigenvalue after the transient (an explicit method
@@ -197,10 +176,7 @@ fn reinit_reuse_is_deterministic_and_stats_accumulate() {
     assert_eq!(cv.state(), &[2.0, 0.0]);
     assert_eq!(cv.stats(), s1, "reinit alone must not change the totals");
     let second = run(&mut cv);
-    assert_eq!(
-        first, second,
-        "identical problems must give bit-identical results"
-    );
+    assert_eq!(first, second, "identical problems must give bit-identical results");
     let s2 = cv.stats();
     let doubled = s1 + s1;
     assert_eq!(s2, doubled, "stats must accumulate across reinit");
@@ -222,11 +198,7 @@ fn reinit_after_parameter_change() {
 
 #[test]
 fn set_tolerances_changes_accuracy() {
-    let loose = SolverOptions {
-        rtol: 1e-3,
-        atol: 1e-6,
-        ..SolverOptions::default()
-    };
+    let loose = SolverOptions { rtol: 1e-3, atol: 1e-6, ..SolverOptions::default() };
     let mut cv = Cvode::new(Decay::new(1.0), 0.0, &[1.0], &loose).unwrap();
     cv.advance_to(5.0).unwrap();
     let loose_err = rel_err(cv.state()[0], (-5.0f64).exp());
@@ -235,10 +207,7 @@ fn set_tolerances_changes_accuracy() {
     cv.reinit(0.0, &[1.0]).unwrap();
     cv.advance_to(5.0).unwrap();
     let tight_err = rel_err(cv.state()[0], (-5.0f64).exp());
-    assert!(
-        tight_err < 1e-7 && tight_err < loose_err,
-        "{tight_err:e} vs {loose_err:e}"
-    );
+    assert!(tight_err < 1e-7 && tight_err < loose_err, "{tight_err:e} vs {loose_err:e}");
     assert!(cv.stats().steps - loose_steps > loose_steps);
 }
 
@@ -273,10 +242,7 @@ fn step_and_interpolate_give_dense_output() {
     }
     assert_eq!(cv.t(), tend, "step must stop exactly at tstop");
     assert_eq!(next, 2001, "every grid point visited");
-    assert!(
-        steps > 10 && steps < 2000,
-        "{steps} steps: grid should be finer than the steps"
-    );
+    assert!(steps > 10 && steps < 2000, "{steps} steps: grid should be finer than the steps");
     assert!(max_err < 1e-6, "dense output error {max_err:e}");
     // Further calls at tstop do not move.
     assert_eq!(cv.step(tend).unwrap(), tend);

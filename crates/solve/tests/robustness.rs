@@ -44,13 +44,7 @@ impl OdeSystem for Faulty {
 }
 
 fn solver(mode: Mode, fail_after: f64) -> Cvode<Faulty> {
-    Cvode::new(
-        Faulty { mode, fail_after },
-        0.0,
-        &[1.0],
-        &SolverOptions::default(),
-    )
-    .unwrap()
+    Cvode::new(Faulty { mode, fail_after }, 0.0, &[1.0], &SolverOptions::default()).unwrap()
 }
 
 fn assert_reported(e: &SolveError) {
@@ -58,10 +52,7 @@ fn assert_reported(e: &SolveError) {
     assert!(e.flag_name.starts_with("CV"), "{e:?}");
     assert!(!e.message.is_empty(), "{e:?}");
     let shown = e.to_string();
-    assert!(
-        shown.starts_with("CVODE failed at t = ") && shown.contains(&e.flag_name),
-        "{shown}"
-    );
+    assert!(shown.starts_with("CVODE failed at t = ") && shown.contains(&e.flag_name), "{shown}");
 }
 
 #[test]
@@ -112,20 +103,8 @@ fn jacobian_panic_becomes_an_error() {
 
 #[test]
 fn too_much_work_reports_cvode_message() {
-    let opts = SolverOptions {
-        max_steps: 5,
-        ..SolverOptions::default()
-    };
-    let mut cv = Cvode::new(
-        Faulty {
-            mode: Mode::Ok,
-            fail_after: 0.0,
-        },
-        0.0,
-        &[1.0],
-        &opts,
-    )
-    .unwrap();
+    let opts = SolverOptions { max_steps: 5, ..SolverOptions::default() };
+    let mut cv = Cvode::new(Faulty { mode: Mode::Ok, fail_after: 0.0 }, 0.0, &[1.0], &opts).unwrap();
     let e = cv.advance_to(100.0).unwrap_err();
     assert_reported(&e);
     assert_eq!(e.flag_name, "CV_TOO_MUCH_WORK");
@@ -138,24 +117,13 @@ fn too_much_work_reports_cvode_message() {
 
 #[test]
 fn bad_input_is_an_error() {
-    let f = Faulty {
-        mode: Mode::Ok,
-        fail_after: 0.0,
-    };
-    let e = Cvode::new(f.clone(), 0.0, &[1.0, 2.0], &SolverOptions::default())
-        .err()
-        .unwrap();
+    let f = Faulty { mode: Mode::Ok, fail_after: 0.0 };
+    let e = Cvode::new(f.clone(), 0.0, &[1.0, 2.0], &SolverOptions::default()).err().unwrap();
     assert_reported(&e);
-    let bad = SolverOptions {
-        rtol: -1.0,
-        ..SolverOptions::default()
-    };
+    let bad = SolverOptions { rtol: -1.0, ..SolverOptions::default() };
     let e = Cvode::new(f.clone(), 0.0, &[1.0], &bad).err().unwrap();
     assert_reported(&e);
-    let bad = SolverOptions {
-        max_order: 9,
-        ..SolverOptions::default()
-    };
+    let bad = SolverOptions { max_order: 9, ..SolverOptions::default() };
     let e = Cvode::new(f, 0.0, &[1.0], &bad).err().unwrap();
     assert_reported(&e);
     let mut cv = solver(Mode::Ok, 0.0);
@@ -177,17 +145,10 @@ fn instances_run_on_separate_threads() {
             .map(|k| {
                 // Built on this thread, moved to and used on another.
                 let mut cv = Cvode::new(
-                    Faulty {
-                        mode: Mode::Ok,
-                        fail_after: 0.0,
-                    },
+                    Faulty { mode: Mode::Ok, fail_after: 0.0 },
                     0.0,
                     &[k],
-                    &SolverOptions {
-                        rtol: 1e-9,
-                        atol: 1e-12,
-                        ..SolverOptions::default()
-                    },
+                    &SolverOptions { rtol: 1e-9, atol: 1e-12, ..SolverOptions::default() },
                 )
                 .unwrap();
                 s.spawn(move || {

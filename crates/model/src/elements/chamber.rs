@@ -14,20 +14,91 @@ pub static KIND: ElementKind = ElementKind {
                 H1(s) = (s/tau1)^m1 / (1 + (s/tau1)^m1);  H2(s) = 1 / (1 + (s/tau2)^m2)",
     ports: &["node"],
     params: &[
-        ParamSpec { name: "Emax", dim: Dim::ELASTANCE, default: None, constraint: Constraint::Positive, time_varying: false, doc: "end-systolic (maximal) elastance" },
-        ParamSpec { name: "Emin", dim: Dim::ELASTANCE, default: None, constraint: Constraint::Positive, time_varying: false, doc: "diastolic (minimal) elastance" },
-        ParamSpec { name: "V0", dim: Dim::VOLUME, default: Some("0"), constraint: Constraint::NonNegative, time_varying: false, doc: "unstressed volume" },
-        ParamSpec { name: "tau1", dim: Dim::TIME, default: None, constraint: Constraint::Positive, time_varying: false, doc: "contraction time constant" },
-        ParamSpec { name: "tau2", dim: Dim::TIME, default: None, constraint: Constraint::Positive, time_varying: false, doc: "relaxation time constant" },
-        ParamSpec { name: "m1", dim: Dim::DIMENSIONLESS, default: None, constraint: Constraint::Positive, time_varying: false, doc: "contraction steepness" },
-        ParamSpec { name: "m2", dim: Dim::DIMENSIONLESS, default: None, constraint: Constraint::Positive, time_varying: false, doc: "relaxation steepness" },
-        ParamSpec { name: "Td", dim: Dim::TIME, default: Some("0"), constraint: Constraint::NonNegative, time_varying: false, doc: "activation delay (onset of contraction)" },
-        ParamSpec { name: "T", dim: Dim::TIME, default: Some("T"), constraint: Constraint::Positive, time_varying: false, doc: "cardiac period (default: the global parameter T)" },
-        ParamSpec { name: "table_step", dim: Dim::TIME, default: Some("0"), constraint: Constraint::NonNegative, time_varying: false, doc: "if > 0, read E from a table at this step (nearest point), as the paper's published code does; 0 = exact" },
+        ParamSpec {
+            name: "Emax",
+            dim: Dim::ELASTANCE,
+            default: None,
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "end-systolic (maximal) elastance",
+        },
+        ParamSpec {
+            name: "Emin",
+            dim: Dim::ELASTANCE,
+            default: None,
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "diastolic (minimal) elastance",
+        },
+        ParamSpec {
+            name: "V0",
+            dim: Dim::VOLUME,
+            default: Some("0"),
+            constraint: Constraint::NonNegative,
+            time_varying: false,
+            doc: "unstressed volume",
+        },
+        ParamSpec {
+            name: "tau1",
+            dim: Dim::TIME,
+            default: None,
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "contraction time constant",
+        },
+        ParamSpec {
+            name: "tau2",
+            dim: Dim::TIME,
+            default: None,
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "relaxation time constant",
+        },
+        ParamSpec {
+            name: "m1",
+            dim: Dim::DIMENSIONLESS,
+            default: None,
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "contraction steepness",
+        },
+        ParamSpec {
+            name: "m2",
+            dim: Dim::DIMENSIONLESS,
+            default: None,
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "relaxation steepness",
+        },
+        ParamSpec {
+            name: "Td",
+            dim: Dim::TIME,
+            default: Some("0"),
+            constraint: Constraint::NonNegative,
+            time_varying: false,
+            doc: "activation delay (onset of contraction)",
+        },
+        ParamSpec {
+            name: "T",
+            dim: Dim::TIME,
+            default: Some("T"),
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "cardiac period (default: the global parameter T)",
+        },
+        ParamSpec {
+            name: "table_step",
+            dim: Dim::TIME,
+            default: Some("0"),
+            constraint: Constraint::NonNegative,
+            time_varying: false,
+            doc: "if > 0, read E from a table at this step (nearest point), as the paper's published code does; 0 = exact",
+        },
     ],
     states: &[StateSpec { name: "V", dim: Dim::VOLUME, default_init: 0.0, doc: "chamber volume" }],
     references: &[],
     expand,
+    merge_parallel: None,
 };
 
 /// The double-Hill elastance curve, normalised once per parameter set.
@@ -48,29 +119,8 @@ pub struct DoubleHill {
 
 impl DoubleHill {
     #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        emax: f64,
-        emin: f64,
-        tau1: f64,
-        tau2: f64,
-        m1: f64,
-        m2: f64,
-        td: f64,
-        period: f64,
-        table_step: f64,
-    ) -> Self {
-        let mut d = DoubleHill {
-            emax,
-            emin,
-            tau1,
-            tau2,
-            m1,
-            m2,
-            td,
-            period,
-            table_step,
-            scale: 1.0,
-        };
+    pub fn new(emax: f64, emin: f64, tau1: f64, tau2: f64, m1: f64, m2: f64, td: f64, period: f64, table_step: f64) -> Self {
+        let mut d = DoubleHill { emax, emin, tau1, tau2, m1, m2, td, period, table_step, scale: 1.0 };
         d.scale = (emax - emin) / d.peak();
         d
     }
@@ -87,16 +137,8 @@ impl DoubleHill {
     fn peak(&self) -> f64 {
         let n = 2000;
         let h = self.period / n as f64;
-        let best = (0..=n)
-            .max_by(|&i, &j| {
-                self.activation(i as f64 * h)
-                    .total_cmp(&self.activation(j as f64 * h))
-            })
-            .unwrap_or(0);
-        let (mut a, mut b) = (
-            ((best as f64) - 1.0).max(0.0) * h,
-            ((best as f64 + 1.0) * h).min(self.period),
-        );
+        let best = (0..=n).max_by(|&i, &j| self.activation(i as f64 * h).total_cmp(&self.activation(j as f64 * h))).unwrap_or(0);
+        let (mut a, mut b) = (((best as f64) - 1.0).max(0.0) * h, ((best as f64 + 1.0) * h).min(self.period));
         let g = (5f64.sqrt() - 1.0) / 2.0;
         for _ in 0..200 {
             let (c, d) = (b - g * (b - a), a + g * (b - a));
@@ -124,11 +166,7 @@ impl DoubleHill {
 
 impl Elastance for DoubleHill {
     fn elastance(&self, t: f64) -> f64 {
-        let t = if self.table_step > 0.0 {
-            (t / self.table_step).round() * self.table_step
-        } else {
-            t
-        };
+        let t = if self.table_step > 0.0 { (t / self.table_step).round() * self.table_step } else { t };
         self.scale * self.activation(self.beat_time(t)) + self.emin
     }
 }
@@ -166,9 +204,7 @@ mod tests {
     fn elastance_spans_emin_to_emax() {
         let t = 0.8;
         let d = DoubleHill::new(3.0, 0.08, 0.269 * t, 0.452 * t, 1.32, 27.4, 0.0, t, 0.0);
-        let samples: Vec<f64> = (0..=80_000)
-            .map(|i| d.elastance(i as f64 * t / 80_000.0))
-            .collect();
+        let samples: Vec<f64> = (0..=80_000).map(|i| d.elastance(i as f64 * t / 80_000.0)).collect();
         let max = samples.iter().cloned().fold(f64::MIN, f64::max);
         let min = samples.iter().cloned().fold(f64::MAX, f64::min);
         assert!((max - 3.0).abs() < 1e-9, "max {max}");

@@ -17,25 +17,16 @@ pub static KIND: ElementKind = ElementKind {
         time_varying: false,
         doc: "compliance",
     }],
-    states: &[StateSpec {
-        name: "P",
-        dim: Dim::PRESSURE,
-        default_init: 0.0,
-        doc: "node pressure",
-    }],
+    states: &[StateSpec { name: "P", dim: Dim::PRESSURE, default_init: 0.0, doc: "node pressure" }],
     references: &[],
     expand,
+    merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &[], &["C"], k)),
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
     vec![Primitive {
         label: e.name.to_string(),
         element: e.name.to_string(),
-        kind: PrimitiveKind::Compliance {
-            node: e.port(0),
-            c: e.value("C"),
-            state: e.label("P"),
-            p0: e.init("P"),
-        },
+        kind: PrimitiveKind::Compliance { node: e.port(0), c: e.value("C"), state: e.label("P"), p0: e.init("P") },
     }]
 }

@@ -9,8 +9,7 @@ use circuitc_expr::Dim;
 pub static KIND: ElementKind = ElementKind {
     name: "flow_controlled_pressure",
     summary: "pressure drop from -> to equal to gain x the flow of another element",
-    equations:
-        "P_from - P_to = gain * q_control   (the branch's own flow is whatever flow balance needs)",
+    equations: "P_from - P_to = gain * q_control   (the branch's own flow is whatever flow balance needs)",
     ports: &["from", "to"],
     params: &[ParamSpec {
         name: "gain",
@@ -21,22 +20,15 @@ pub static KIND: ElementKind = ElementKind {
         doc: "pressure drop per unit controlling flow",
     }],
     states: &[],
-    references: &[RefSpec {
-        name: "control",
-        doc: "element whose flow controls the drop (for a composite, its first branch)",
-    }],
+    references: &[RefSpec { name: "control", doc: "element whose flow controls the drop (for a composite, its first branch)" }],
     expand,
+    merge_parallel: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
     vec![Primitive {
         label: e.name.to_string(),
         element: e.name.to_string(),
-        kind: PrimitiveKind::FlowControlledPressure {
-            from: e.port(0),
-            to: e.port(1),
-            gain: e.value("gain"),
-            control: e.refs[0].clone(),
-        },
+        kind: PrimitiveKind::FlowControlledPressure { from: e.port(0), to: e.port(1), gain: e.value("gain"), control: e.refs[0].clone() },
     }]
 }

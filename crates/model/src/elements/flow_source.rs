@@ -20,16 +20,13 @@ pub static KIND: ElementKind = ElementKind {
     states: &[],
     references: &[],
     expand,
+    merge_parallel: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
     vec![Primitive {
         label: e.name.to_string(),
         element: e.name.to_string(),
-        kind: PrimitiveKind::FlowSource {
-            from: e.port(0),
-            to: e.port(1),
-            q: e.waveform("Q"),
-        },
+        kind: PrimitiveKind::FlowSource { from: e.port(0), to: e.port(1), q: e.waveform("Q") },
     }]
 }

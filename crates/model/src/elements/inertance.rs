@@ -18,14 +18,13 @@ pub static KIND: ElementKind = ElementKind {
         time_varying: false,
         doc: "inertance",
     }],
-    states: &[StateSpec {
-        name: "q",
-        dim: Dim::FLOW,
-        default_init: 0.0,
-        doc: "flow from -> to",
-    }],
+    states: &[StateSpec { name: "q", dim: Dim::FLOW, default_init: 0.0, doc: "flow from -> to" }],
     references: &[],
     expand,
+    merge_parallel: Some(|v, init, k, kind| {
+        kind.scale_params(v, &["L"], &[], k);
+        init[0] *= k;
+    }),
 };
 
 #[derive(Debug)]
@@ -52,9 +51,7 @@ fn expand(e: &Expansion) -> Vec<Primitive> {
         kind: PrimitiveKind::Flow {
             from: e.port(0),
             to: e.port(1),
-            law: Arc::new(Inertance {
-                inv_l: 1.0 / e.value("L"),
-            }),
+            law: Arc::new(Inertance { inv_l: 1.0 / e.value("L") }),
             states: vec![e.label("q")],
             init: vec![e.init("q")],
         },

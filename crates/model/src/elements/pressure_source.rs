@@ -20,15 +20,13 @@ pub static KIND: ElementKind = ElementKind {
     states: &[],
     references: &[],
     expand,
+    merge_parallel: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
     vec![Primitive {
         label: e.name.to_string(),
         element: e.name.to_string(),
-        kind: PrimitiveKind::PressureSource {
-            node: e.port(0),
-            p: e.waveform("P"),
-        },
+        kind: PrimitiveKind::PressureSource { node: e.port(0), p: e.waveform("P") },
     }]
 }

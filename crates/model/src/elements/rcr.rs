@@ -36,48 +36,18 @@ pub static KIND: ElementKind = ElementKind {
             doc: "compliance",
         },
     ],
-    states: &[StateSpec {
-        name: "Pc",
-        dim: Dim::PRESSURE,
-        default_init: 0.0,
-        doc: "pressure of the compliance",
-    }],
+    states: &[StateSpec { name: "Pc", dim: Dim::PRESSURE, default_init: 0.0, doc: "pressure of the compliance" }],
     references: &[],
     expand,
+    merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &["Za", "R"], &["C"], k)),
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
     let c = e.internal_node("c");
-    let make = |suffix: &str, kind| Primitive {
-        label: e.label(suffix),
-        element: e.name.to_string(),
-        kind,
-    };
+    let make = |suffix: &str, kind| Primitive { label: e.label(suffix), element: e.name.to_string(), kind };
     vec![
-        make(
-            "Za",
-            PrimitiveKind::Resistor {
-                from: e.port(0),
-                to: c.clone(),
-                r: e.value("Za"),
-            },
-        ),
-        make(
-            "C",
-            PrimitiveKind::Compliance {
-                node: c.clone(),
-                c: e.value("C"),
-                state: e.label("Pc"),
-                p0: e.init("Pc"),
-            },
-        ),
-        make(
-            "R",
-            PrimitiveKind::Resistor {
-                from: c,
-                to: e.port(1),
-                r: e.value("R"),
-            },
-        ),
+        make("Za", PrimitiveKind::Resistor { from: e.port(0), to: c.clone(), r: e.value("Za") }),
+        make("C", PrimitiveKind::Compliance { node: c.clone(), c: e.value("C"), state: e.label("Pc"), p0: e.init("Pc") }),
+        make("R", PrimitiveKind::Resistor { from: c, to: e.port(1), r: e.value("R") }),
     ]
 }

@@ -20,16 +20,13 @@ pub static KIND: ElementKind = ElementKind {
     states: &[],
     references: &[],
     expand,
+    merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &["R"], &[], k)),
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
     vec![Primitive {
         label: e.name.to_string(),
         element: e.name.to_string(),
-        kind: PrimitiveKind::Resistor {
-            from: e.port(0),
-            to: e.port(1),
-            r: e.value("R"),
-        },
+        kind: PrimitiveKind::Resistor { from: e.port(0), to: e.port(1), r: e.value("R") },
     }]
 }

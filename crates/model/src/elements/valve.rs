@@ -14,13 +14,62 @@ pub static KIND: ElementKind = ElementKind {
                 dxi/dt = (1 - xi) Kvo dP  if dP >= 0;   xi Kvc dP  if dP < 0",
     ports: &["from", "to"],
     params: &[
-        ParamSpec { name: "leff", dim: Dim::LENGTH, default: None, constraint: Constraint::Positive, time_varying: false, doc: "effective length" },
-        ParamSpec { name: "Aann", dim: Dim::AREA, default: None, constraint: Constraint::Positive, time_varying: false, doc: "annulus area" },
-        ParamSpec { name: "Kvo", dim: Dim::VALVE_RATE, default: None, constraint: Constraint::Positive, time_varying: false, doc: "opening rate coefficient" },
-        ParamSpec { name: "Kvc", dim: Dim::VALVE_RATE, default: None, constraint: Constraint::Positive, time_varying: false, doc: "closing rate coefficient" },
-        ParamSpec { name: "Mst", dim: Dim::DIMENSIONLESS, default: Some("1"), constraint: Constraint::PositiveFraction, time_varying: false, doc: "open-area fraction (< 1: stenosis)" },
-        ParamSpec { name: "Mrg", dim: Dim::DIMENSIONLESS, default: Some("1e-6"), constraint: Constraint::PositiveFraction, time_varying: false, doc: "closed-area fraction (> 0: regurgitation)" },
-        ParamSpec { name: "rho", dim: Dim::DENSITY, default: Some("1.06 g/cm^3"), constraint: Constraint::Positive, time_varying: false, doc: "blood density" },
+        ParamSpec {
+            name: "leff",
+            dim: Dim::LENGTH,
+            default: None,
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "effective length",
+        },
+        ParamSpec {
+            name: "Aann",
+            dim: Dim::AREA,
+            default: None,
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "annulus area",
+        },
+        ParamSpec {
+            name: "Kvo",
+            dim: Dim::VALVE_RATE,
+            default: None,
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "opening rate coefficient",
+        },
+        ParamSpec {
+            name: "Kvc",
+            dim: Dim::VALVE_RATE,
+            default: None,
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "closing rate coefficient",
+        },
+        ParamSpec {
+            name: "Mst",
+            dim: Dim::DIMENSIONLESS,
+            default: Some("1"),
+            constraint: Constraint::PositiveFraction,
+            time_varying: false,
+            doc: "open-area fraction (< 1: stenosis)",
+        },
+        ParamSpec {
+            name: "Mrg",
+            dim: Dim::DIMENSIONLESS,
+            default: Some("1e-6"),
+            constraint: Constraint::PositiveFraction,
+            time_varying: false,
+            doc: "closed-area fraction (> 0: regurgitation)",
+        },
+        ParamSpec {
+            name: "rho",
+            dim: Dim::DENSITY,
+            default: Some("1.06 g/cm^3"),
+            constraint: Constraint::Positive,
+            time_varying: false,
+            doc: "blood density",
+        },
     ],
     states: &[
         StateSpec { name: "q", dim: Dim::FLOW, default_init: 0.0, doc: "flow from -> to" },
@@ -28,6 +77,7 @@ pub static KIND: ElementKind = ElementKind {
     ],
     references: &[],
     expand,
+    merge_parallel: None,
 };
 
 /// The valve law with its constants folded: dq/dt = A dP / (rho leff) - q|q| / (2 leff A).
@@ -63,11 +113,7 @@ impl FlowLaw for MynardValve {
         let (q, xi) = (y[0], y[1]);
         let (a, _) = self.area(xi);
         dy[0] = a * dp / (self.rho * self.leff) - q * q.abs() / (2.0 * self.leff * a);
-        dy[1] = if dp >= 0.0 {
-            (1.0 - xi) * self.kvo * dp
-        } else {
-            xi * self.kvc * dp
-        };
+        dy[1] = if dp >= 0.0 { (1.0 - xi) * self.kvo * dp } else { xi * self.kvc * dp };
     }
 
     fn jacobian(&self, dp: f64, y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]) {

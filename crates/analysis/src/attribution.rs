@@ -1,0 +1,186 @@
+//! Attribution: which combination of the two resection mechanisms (resected fraction and
+//! RV contractility loss) best explains a cohort's observed percent changes?
+//!
+//! On a two-parameter grid study, each point's percent changes are compared with the
+//! cohort's: chi2 = sum over metrics of ((model - observed) / sd)^2. The best point
+//! minimises chi2; the 95 % confidence region is every grid point with
+//! chi2 - chi2_min <= 5.99 (chi-square with 2 degrees of freedom), the usual
+//! likelihood-ratio region when the sd are the observations' standard errors.
+
+use crate::study::StudyResult;
+use circuitc_syntax::circuit::{check_unique_keys, expect_list, expect_map, expect_scalar};
+use circuitc_syntax::{Diagnostic, Spanned, Tree};
+use serde_json::json;
+
+/// chi-square quantile, 2 degrees of freedom, 95 %: -2 ln(0.05).
+pub const DELTA_CHI2_95: f64 = 5.991464547107979;
+
+#[derive(Clone, Debug)]
+pub struct Observation {
+    pub metric: String,
+    pub change_pct: f64,
+    pub sd: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Cohort {
+    pub name: String,
+    pub description: Option<String>,
+    pub observations: Vec<Observation>,
+}
+
+#[derive(Clone, Debug)]
+pub struct AttributionSpec {
+    /// The grid study whose points are fitted.
+    pub grid: Spanned<String>,
+    pub cohorts: Vec<Cohort>,
+}
+
+fn num(s: &Spanned<String>) -> Result<f64, Diagnostic> {
+    s.value
+        .trim()
+        .trim_end_matches('%')
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| Diagnostic::at(&s.span, format!("`{}` is not a number", s.value)).label("expected a percent change such as -12.2"))
+}
+
+/// ```yaml
+/// attribution:
+///   grid: combined
+///   default_sd: 5            # percentage points, for observations given without one
+///   cohorts:
+///     kowalewski_pnx: {description: "...", RVEDV: 20.8, RVESV: {change: 42.7, sd: 8}}
+/// ```
+pub fn spec_from_tree(tree: &Spanned<Tree>) -> Result<AttributionSpec, Diagnostic> {
+    let fields = expect_map(tree, "`attribution`", "`grid`, `cohorts` and optionally `default_sd`")?;
+    check_unique_keys(fields, "attribution setting")?;
+    let get = |k: &str| fields.iter().find(|(key, _)| key.value == k).map(|(_, v)| v);
+    let grid = expect_scalar(
+        get("grid").ok_or_else(|| {
+            Diagnostic::at(&tree.span, "attribution needs `grid: STUDY`").label("expected the name of a two-parameter grid study")
+        })?,
+        "`grid`",
+    )?;
+    let default_sd = match get("default_sd") {
+        Some(v) => num(&expect_scalar(v, "`default_sd`")?)?,
+        None => 5.0,
+    };
+    let cohorts_tree = get("cohorts").ok_or_else(|| {
+        Diagnostic::at(&tree.span, "attribution needs `cohorts`").label("expected cohort names mapped to observed percent changes")
+    })?;
+    let mut cohorts = Vec::new();
+    for (name, obs) in expect_map(cohorts_tree, "`cohorts`", "cohort names mapped to `{METRIC: change, ...}`")? {
+        let mut c = Cohort { name: name.value.clone(), description: None, observations: Vec::new() };
+        for (metric, v) in expect_map(obs, "a cohort", "metric names mapped to percent changes")? {
+            if metric.value == "description" {
+                c.description = Some(expect_scalar(v, "`description`")?.value);
+                continue;
+            }
+            let (change, sd) = match &v.value {
+                Tree::Scalar(_) => (num(&expect_scalar(v, "a change")?)?, default_sd),
+                Tree::Map(m) => {
+                    let field = |k: &str| m.iter().find(|(key, _)| key.value == k).map(|(_, v)| v);
+                    let change = num(&expect_scalar(
+                        field("change")
+                            .ok_or_else(|| Diagnostic::at(&v.span, "missing `change`").label("expected `{change: .., sd: ..}`"))?,
+                        "`change`",
+                    )?)?;
+                    let sd = match field("sd") {
+                        Some(s) => num(&expect_scalar(s, "`sd`")?)?,
+                        None => default_sd,
+                    };
+                    (change, sd)
+                }
+                _ => return Err(Diagnostic::at(&v.span, "bad observation").label("expected a percent change or `{change: .., sd: ..}`")),
+            };
+            if sd <= 0.0 {
+                return Err(Diagnostic::at(&v.span, "an observation's sd must be positive").label("expected sd > 0 (percentage points)"));
+            }
+            c.observations.push(Observation { metric: metric.value.clone(), change_pct: change, sd });
+        }
+        if c.observations.is_empty() {
+            return Err(
+                Diagnostic::at(&name.span, format!("cohort `{}` has no observations", name.value)).label("expected e.g. `RVEF: -11.1`")
+            );
+        }
+        cohorts.push(c);
+    }
+    let _ = expect_list;
+    Ok(AttributionSpec { grid, cohorts })
+}
+
+/// Fit every cohort on the grid's points; returns the JSON the report and figures read.
+pub fn attribute(spec: &AttributionSpec, grid: &StudyResult) -> serde_json::Value {
+    let (px, py) = (&grid.parameters[0], &grid.parameters[1]);
+    let coord = |p: &crate::study::PointResult, k: &str| p.values.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+    let mut xs: Vec<f64> = grid.points.iter().map(|p| coord(p, px)).collect();
+    let mut ys: Vec<f64> = grid.points.iter().map(|p| coord(p, py)).collect();
+    for v in [&mut xs, &mut ys] {
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+    }
+    let mut cohorts = serde_json::Map::new();
+    for c in &spec.cohorts {
+        let chi2: Vec<Option<f64>> = grid
+            .points
+            .iter()
+            .map(|p| {
+                if p.status != "ok" {
+                    return None;
+                }
+                let mut sum = 0.0;
+                for o in &c.observations {
+                    let model = p.change_pct.get(&o.metric)?;
+                    sum += ((model - o.change_pct) / o.sd).powi(2);
+                }
+                Some(sum)
+            })
+            .collect();
+        let best = chi2.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).min_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((bi, bmin)) = best else {
+            cohorts.insert(c.name.clone(), json!({"error": "no grid point has all the cohort's metrics"}));
+            continue;
+        };
+        let objective: Vec<Vec<Option<f64>>> = ys
+            .iter()
+            .map(|&y| {
+                xs.iter().map(|&x| grid.points.iter().position(|p| coord(p, px) == x && coord(p, py) == y).and_then(|i| chi2[i])).collect()
+            })
+            .collect();
+        let region: Vec<[f64; 2]> = grid
+            .points
+            .iter()
+            .zip(&chi2)
+            .filter(|(_, c)| c.is_some_and(|c| c - bmin <= DELTA_CHI2_95))
+            .map(|(p, _)| [coord(p, px), coord(p, py)])
+            .collect();
+        let range = |i: usize| {
+            let vals: Vec<f64> = region.iter().map(|r| r[i]).collect();
+            [vals.iter().cloned().fold(f64::INFINITY, f64::min), vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max)]
+        };
+        let bp = &grid.points[bi];
+        let fit: serde_json::Map<String, serde_json::Value> = c
+            .observations
+            .iter()
+            .map(|o| (o.metric.clone(), json!({"observed": o.change_pct, "sd": o.sd, "model": bp.change_pct.get(&o.metric)})))
+            .collect();
+        cohorts.insert(
+            c.name.clone(),
+            json!({
+                "description": c.description,
+                "x": {"name": px, "values": xs},
+                "y": {"name": py, "values": ys},
+                "objective": objective,
+                "best": {"x": coord(bp, px), "y": coord(bp, py), "objective": bmin},
+                "region": region,
+                "region_range": {px.clone(): range(0), py.clone(): range(1)},
+                "fit": fit,
+                "on_edge": region.iter().any(|r| r[0] == xs[0] || r[0] == xs[xs.len() - 1] || r[1] == ys[0] || r[1] == ys[ys.len() - 1]),
+            }),
+        );
+    }
+    json!({"grid": spec.grid.value, "delta_chi2": DELTA_CHI2_95, "cohorts": cohorts})
+}

@@ -1,0 +1,546 @@
+//! Study files: a circuit (by path or embedded) plus named studies run on it: 1-D sweeps,
+//! grids, named scenarios and the attribution of observed changes to the two resection
+//! mechanisms. Every point is a full simulation; points run in parallel on all cores.
+//!
+//! ```yaml
+//! circuit: heart_lung.yaml
+//! studies:
+//!   afterload:
+//!     transforms: [{resect: pulmonary, segments: 20}]
+//!     sweep: {pulmonary.alpha: {from: 0, to: 0.5, step: 0.05}}
+//!   contractility:
+//!     sweep: {RV.Emax: {from: 100 %, to: 50 %, step: -1 %, relative: true}}
+//! ```
+
+use crate::attribution::{self, AttributionSpec};
+use crate::metrics::Metrics;
+use crate::simulate::{Outcome, RunOptions, Simulator, Waveforms};
+use circuitc_compile::System;
+use circuitc_model::transform::{Transform, RESECT_ARGS};
+use circuitc_model::{Netlist, Value};
+use circuitc_syntax::circuit::{check_unique_keys, expect_list, expect_map, expect_scalar};
+use circuitc_syntax::{circuit_from_tree, Diagnostic, Diagnostics, SourceFile, Span, Spanned, Tree};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+pub const STUDY_KEYS: &[&str] = &["circuit", "studies", "set"];
+const STUDY_FIELDS: &[&str] = &["description", "transforms", "sweep", "grid", "scenarios", "attribution", "search", "local", "sobol"];
+
+/// A value a study point gives a path: a number (internal units) or a name (a lobe).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum PointValue {
+    Number(f64),
+    Name(String),
+}
+
+#[derive(Clone, Debug)]
+pub struct Point {
+    pub label: Option<String>,
+    pub values: Vec<(String, PointValue, Span)>,
+}
+
+#[derive(Clone, Debug)]
+pub enum StudyKind {
+    /// Points to simulate (sweep, grid, scenarios).
+    Points(Vec<Point>),
+    Attribution(AttributionSpec),
+    /// A batch study (search, local, sobol) with its settings, run by the batch engine.
+    Batch {
+        kind: String,
+        settings: Spanned<Tree>,
+    },
+}
+
+#[derive(Clone, Debug)]
+pub struct Study {
+    pub name: Spanned<String>,
+    pub description: Option<String>,
+    pub parameters: Vec<String>,
+    pub transforms: Vec<Transform>,
+    pub kind: StudyKind,
+}
+
+pub struct StudyFile {
+    pub file: Arc<SourceFile>,
+    pub circuit_path: Option<PathBuf>,
+    pub netlist: Netlist,
+    pub studies: Vec<Study>,
+}
+
+/// Whether a parsed YAML document is a study file (has `studies:`).
+pub fn is_study(tree: &Spanned<Tree>) -> bool {
+    matches!(&tree.value, Tree::Map(m) if m.iter().any(|(k, _)| k.value == "studies"))
+}
+
+impl StudyFile {
+    /// Read a study file. `load_circuit` reads a circuit file named by `circuit:` (relative
+    /// paths are relative to the study file).
+    pub fn from_tree(
+        file: &Arc<SourceFile>,
+        tree: &Spanned<Tree>,
+        load_circuit: &dyn Fn(&Path, &Span) -> Result<Netlist, Diagnostics>,
+    ) -> Result<StudyFile, Diagnostics> {
+        let top = expect_map(tree, "the study file", "a mapping with `circuit` and `studies`")?;
+        let circuit_entry = top.iter().find(|(k, _)| k.value == "circuit");
+        let (mut netlist, circuit_path) = match circuit_entry {
+            Some((_, v)) => {
+                let rel = expect_scalar(v, "`circuit`")?;
+                let base = Path::new(&file.name).parent().unwrap_or(Path::new("."));
+                let path = base.join(&rel.value);
+                if !path.exists() {
+                    return Err(Diagnostic::at(&rel.span, format!("circuit file `{}` does not exist", path.display()))
+                        .label("expected a path to a circuit file, relative to this study file")
+                        .into());
+                }
+                (load_circuit(&path, &rel.span)?, Some(path))
+            }
+            None => {
+                let ast = circuit_from_tree(file, tree, STUDY_KEYS)?;
+                if ast.elements.is_empty() {
+                    return Err(Diagnostic::at(&tree.span, "the study names no circuit")
+                        .label("expected `circuit: FILE` or an embedded circuit (`nodes`, `elements`, ...)")
+                        .into());
+                }
+                (Netlist::from_ast(&ast)?, None)
+            }
+        };
+        if circuit_entry.is_some() {
+            // Transforms at the top of a study file apply to every study.
+            for (k, v) in top {
+                if k.value == "transforms" {
+                    for t in expect_list(v, "`transforms`")? {
+                        netlist.transforms.push(Transform::from_tree(t)?);
+                    }
+                }
+            }
+        }
+        if let Some((_, sets)) = top.iter().find(|(k, _)| k.value == "set") {
+            for (path, value) in expect_map(sets, "`set`", "parameter paths mapped to values")? {
+                let text = expect_scalar(value, "a value")?;
+                let expr = circuitc_expr::parse(&text.value).map_err(|e| circuitc_model::netlist::expr_diagnostic(&text.span, &e))?;
+                netlist.set(&path.value, Value::Expr(expr), &path.span)?;
+                if let Some(s) = netlist.setting_mut(&path.value) {
+                    s.span = text.span.clone();
+                }
+            }
+        }
+        let Some((_, studies_tree)) = top.iter().find(|(k, _)| k.value == "studies") else {
+            return Err(Diagnostic::at(&tree.span, "no `studies`").into());
+        };
+        let entries = expect_map(studies_tree, "`studies`", "study names mapped to their definitions")?;
+        check_unique_keys(entries, "study")?;
+        let mut studies = Vec::new();
+        for (name, body) in entries {
+            studies.push(study_from_tree(&netlist, name, body)?);
+        }
+        // Check every point now, so a typo fails before hours of computing.
+        for s in &studies {
+            if let StudyKind::Points(points) = &s.kind {
+                for p in points {
+                    apply_point(&netlist, &s.transforms, p)?;
+                }
+            }
+            if let StudyKind::Attribution(a) = &s.kind {
+                if !studies
+                    .iter()
+                    .any(|o| o.name.value == a.grid.value && matches!(o.kind, StudyKind::Points(_)) && o.parameters.len() == 2)
+                {
+                    return Err(Diagnostic::at(&a.grid.span, format!("`{}` is not a two-parameter grid study of this file", a.grid.value))
+                        .label("expected the name of a `grid:` study over two parameters")
+                        .into());
+                }
+            }
+        }
+        Ok(StudyFile { file: file.clone(), circuit_path, netlist, studies })
+    }
+}
+
+fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tree>) -> Result<Study, Diagnostic> {
+    let fields = expect_map(body, &format!("study `{}`", name.value), "a mapping with `sweep`, `grid`, `scenarios`, ...")?;
+    check_unique_keys(fields, "study field")?;
+    let mut transforms = netlist.transforms.clone();
+    let mut description = None;
+    let mut kind = None;
+    let mut parameters = Vec::new();
+    for (key, value) in fields {
+        match key.value.as_str() {
+            "description" => description = Some(expect_scalar(value, "`description`")?.value),
+            "transforms" => {
+                for t in expect_list(value, "`transforms`")? {
+                    transforms.push(Transform::from_tree(t)?);
+                }
+            }
+            "sweep" | "grid" => {
+                let axes =
+                    expect_map(value, &format!("`{}`", key.value), "parameter paths mapped to `{from, to, step}` or `{values: [...]}`")?;
+                if key.value == "sweep" && axes.len() != 1 {
+                    return Err(Diagnostic::at(&value.span, "a sweep varies exactly one parameter")
+                        .label("expected one `path: {from, to, step}`; use `grid:` for several"));
+                }
+                if axes.is_empty() {
+                    return Err(
+                        Diagnostic::at(&value.span, "a grid needs at least one parameter").label("expected `path: {from, to, step}`")
+                    );
+                }
+                let mut lists = Vec::new();
+                for (path, range) in axes {
+                    let base = base_value(netlist, &transforms, path)?;
+                    lists.push((path.value.clone(), range_values(range, base)?, range.span.clone()));
+                    parameters.push(path.value.clone());
+                }
+                // Cartesian product, first axis slowest.
+                let mut points = vec![Point { label: None, values: Vec::new() }];
+                for (path, values, span) in &lists {
+                    points = points
+                        .into_iter()
+                        .flat_map(|p| {
+                            values.iter().map(move |v| {
+                                let mut q = p.clone();
+                                q.values.push((path.clone(), v.clone(), span.clone()));
+                                q
+                            })
+                        })
+                        .collect();
+                }
+                kind = Some(StudyKind::Points(points));
+            }
+            "scenarios" => {
+                let cases = expect_map(value, "`scenarios`", "scenario names mapped to `{path: value, ...}`")?;
+                check_unique_keys(cases, "scenario")?;
+                let mut points = Vec::new();
+                for (label, settings) in cases {
+                    let mut values = Vec::new();
+                    for (path, v) in expect_map(settings, "a scenario", "parameter paths mapped to values")? {
+                        if !parameters.contains(&path.value) {
+                            parameters.push(path.value.clone());
+                        }
+                        values.push((path.value.clone(), scalar_value(v, base_value(netlist, &transforms, path)?, false)?, v.span.clone()));
+                    }
+                    points.push(Point { label: Some(label.value.clone()), values });
+                }
+                kind = Some(StudyKind::Points(points));
+            }
+            "attribution" => kind = Some(StudyKind::Attribution(attribution::spec_from_tree(value)?)),
+            "search" | "local" | "sobol" => kind = Some(StudyKind::Batch { kind: key.value.clone(), settings: value.clone() }),
+            other => {
+                return Err(Diagnostic::at(&key.span, format!("unknown study field `{other}`"))
+                    .label(format!("expected one of: {}", STUDY_FIELDS.join(", ")))
+                    .suggest(other, STUDY_FIELDS.iter().copied()));
+            }
+        }
+    }
+    let Some(kind) = kind else {
+        return Err(Diagnostic::at(&name.span, format!("study `{}` says nothing to run", name.value))
+            .label("expected `sweep`, `grid`, `scenarios`, `attribution`, `search`, `local` or `sobol`"));
+    };
+    Ok(Study { name: name.clone(), description, parameters, transforms, kind })
+}
+
+/// The current value of a path, for relative ranges (`RV.Emax: {from: 100 %, ...}`);
+/// `None` for transform arguments, which have no value before a study sets one.
+fn base_value(netlist: &Netlist, transforms: &[Transform], path: &Spanned<String>) -> Result<Option<f64>, Diagnostic> {
+    if let Some((element, arg)) = path.value.split_once('.') {
+        if RESECT_ARGS.contains(&arg) && transforms.iter().any(|t| t.element() == element) {
+            return Ok(None);
+        }
+    }
+    if netlist.setting(&path.value).is_none() {
+        let mut candidates = netlist.parameter_paths();
+        for t in transforms {
+            candidates.extend(RESECT_ARGS.iter().map(|a| format!("{}.{a}", t.element())));
+        }
+        return Err(Diagnostic::at(&path.span, format!("unknown parameter `{}`", path.value))
+            .label("expected a global parameter (`T`), an element parameter (`RV.Emax`) or a transform argument (`pulmonary.alpha`)")
+            .suggest(&path.value, candidates.iter().map(String::as_str)));
+    }
+    let resolved = netlist.resolve()?;
+    if let Some((_, v)) = resolved.globals.iter().find(|(n, _)| *n == path.value) {
+        return Ok(Some(*v));
+    }
+    let (element, param) = path.value.split_once('.').unwrap_or(("", ""));
+    let el = netlist.element(element).expect("setting exists");
+    let i = el.kind.param_index(param).expect("setting exists");
+    let r = resolved.elements.iter().find(|e| e.name == element || e.origin.as_deref() == Some(element));
+    Ok(r.map(|r| r.values[i]))
+}
+
+fn number(text: &Spanned<String>) -> Result<f64, Diagnostic> {
+    let q = circuitc_expr::parse(&text.value)
+        .and_then(|e| e.eval(&mut |_| None))
+        .map_err(|e| circuitc_model::netlist::expr_diagnostic(&text.span, &e))?;
+    Ok(q.value)
+}
+
+fn scalar_value(v: &Spanned<Tree>, base: Option<f64>, relative: bool) -> Result<PointValue, Diagnostic> {
+    let text = expect_scalar(v, "a value")?;
+    match number(&text) {
+        Ok(x) if relative => match base {
+            Some(b) => Ok(PointValue::Number(x * b)),
+            None => Err(Diagnostic::at(&v.span, "`relative: true` needs a parameter with a value")
+                .label("expected absolute values for a transform argument")),
+        },
+        Ok(x) => Ok(PointValue::Number(x)),
+        Err(e) if text.value.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') => {
+            let _ = e;
+            Ok(PointValue::Name(text.value.clone()))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// `{from, to, step}`, `{from, to, steps}` or `{values: [...]}`, with `relative: true`
+/// meaning the numbers are factors on the parameter's current value.
+fn range_values(range: &Spanned<Tree>, base: Option<f64>) -> Result<Vec<PointValue>, Diagnostic> {
+    let fields = expect_map(range, "a range", "`{from: .., to: .., step: ..}` or `{values: [...]}`")?;
+    check_unique_keys(fields, "range field")?;
+    let get = |k: &str| fields.iter().find(|(key, _)| key.value == k).map(|(_, v)| v);
+    for (k, _) in fields {
+        if !["from", "to", "step", "steps", "values", "relative"].contains(&k.value.as_str()) {
+            return Err(Diagnostic::at(&k.span, format!("unknown range field `{}`", k.value))
+                .label("expected from, to, step, steps, values or relative"));
+        }
+    }
+    let relative = match get("relative") {
+        Some(v) => expect_scalar(v, "`relative`")?.value == "true",
+        None => false,
+    };
+    if let Some(values) = get("values") {
+        let list = expect_list(values, "`values`")?;
+        if list.is_empty() {
+            return Err(Diagnostic::at(&values.span, "the range is empty").label("expected at least one value"));
+        }
+        return list.iter().map(|v| scalar_value(v, base, relative)).collect();
+    }
+    let (Some(from), Some(to)) = (get("from"), get("to")) else {
+        return Err(Diagnostic::at(&range.span, "a range needs `from` and `to`")
+            .label("expected `{from: .., to: .., step: ..}` or `{values: [...]}`"));
+    };
+    let (a, b) = (number(&expect_scalar(from, "`from`")?)?, number(&expect_scalar(to, "`to`")?)?);
+    let n = match (get("step"), get("steps")) {
+        (Some(s), None) => {
+            let st = expect_scalar(s, "`step`")?;
+            let h = number(&st)?;
+            let count = (b - a) / h;
+            if h == 0.0 || !count.is_finite() || count < -1e-9 {
+                return Err(Diagnostic::at(&st.span, format!("a step of {h} never gets from {a} to {b}"))
+                    .label("expected a non-zero step with the sign of `to - from`: the range is empty"));
+            }
+            (count + 1e-9).floor() as usize + 1
+        }
+        (None, Some(s)) => {
+            let st = expect_scalar(s, "`steps`")?;
+            let n = number(&st)?;
+            if n < 1.0 || n.fract() != 0.0 || n > 1e6 {
+                return Err(Diagnostic::at(&st.span, "`steps` must be a whole number of points").label("expected a count such as 11"));
+            }
+            n as usize
+        }
+        _ => {
+            return Err(
+                Diagnostic::at(&range.span, "a range needs `step` or `steps` (not both)").label("expected `step: 0.05` or `steps: 11`")
+            )
+        }
+    };
+    if n > 1_000_000 {
+        return Err(Diagnostic::at(&range.span, "more than a million points in one range").label("expected a coarser step"));
+    }
+    let scale = if relative {
+        base.ok_or_else(|| {
+            Diagnostic::at(&range.span, "`relative: true` needs a parameter with a value")
+                .label("expected absolute values for a transform argument")
+        })?
+    } else {
+        1.0
+    };
+    Ok((0..n).map(|i| PointValue::Number(scale * if n == 1 { a } else { a + (b - a) * i as f64 / (n - 1) as f64 })).collect())
+}
+
+/// The netlist of one study point: the base, the point's values, the study's transforms.
+pub fn apply_point(base: &Netlist, transforms: &[Transform], point: &Point) -> Result<Netlist, Diagnostic> {
+    let mut netlist = base.clone();
+    netlist.transforms = transforms.to_vec();
+    for (path, value, span) in &point.values {
+        let transform_arg = path.split_once('.').filter(|(_, arg)| RESECT_ARGS.contains(arg));
+        if let Some((element, arg)) = transform_arg {
+            if let Some(t) = netlist.transforms.iter_mut().find(|t| t.element() == element) {
+                let tree = match value {
+                    PointValue::Number(x) => Tree::Scalar(format!("{x:?}")),
+                    PointValue::Name(s) => Tree::Scalar(s.clone()),
+                };
+                t.set_arg(arg, &tree, span)?;
+                continue;
+            }
+        }
+        match value {
+            PointValue::Number(x) => netlist.set(path, Value::Number(*x), span)?,
+            PointValue::Name(s) => {
+                return Err(Diagnostic::at(span, format!("`{path}` needs a number, not `{s}`")).label("expected a number"))
+            }
+        }
+    }
+    // Surface value errors (negative resistance, bad resection) as input errors now.
+    netlist.resolve()?;
+    Ok(netlist)
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PointResult {
+    pub values: serde_json::Map<String, serde_json::Value>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    pub metrics: Metrics,
+    pub change_pct: Metrics,
+    pub status: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub message: Option<String>,
+    #[serde(skip)]
+    pub waveforms: Option<Waveforms>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyResult {
+    pub parameters: Vec<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    pub points: Vec<PointResult>,
+    pub failed: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub attribution: Option<serde_json::Value>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Baseline {
+    pub metrics: Metrics,
+    pub cycles: u32,
+    pub converged: bool,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyReport {
+    pub baseline: Baseline,
+    pub studies: serde_json::Map<String, serde_json::Value>,
+    #[serde(skip)]
+    pub results: Vec<(String, StudyResult)>,
+    #[serde(skip)]
+    pub baseline_outcome: Option<Outcome>,
+}
+
+fn change_pct(m: &Metrics, base: &Metrics) -> Metrics {
+    Metrics(m.0.iter().filter_map(|(k, v)| base.get(k).map(|b| (k.clone(), 100.0 * (v - b) / b))).collect())
+}
+
+/// Run one netlist, reusing the worker's simulator.
+fn simulate(slot: &mut Option<Simulator>, netlist: &Netlist, opts: &RunOptions, warm: Option<&[f64]>) -> Result<Outcome, String> {
+    let resolved = netlist.resolve().map_err(|d| d.to_string())?;
+    let system = System::compile(netlist, &resolved).map_err(|d| d.to_string())?;
+    let n = system.len();
+    match slot {
+        Some(sim) => sim.replace(system, &resolved).map_err(|e| e.to_string())?,
+        None => *slot = Some(Simulator::new(system, &resolved).map_err(|e| e.to_string())?),
+    }
+    let sim = slot.as_mut().expect("just set");
+    // Start from the baseline's steady state when the state vector has the same shape:
+    // it is the same periodic orbit's neighbourhood, so fewer cycles are needed.
+    let y0 = warm.filter(|w| w.len() == n);
+    let out = sim.run(opts, y0).map_err(|e| e.to_string())?;
+    if !out.converged {
+        return Err(format!("no periodic steady state after {} cycles (change {:.1e})", out.cycles, out.residual));
+    }
+    Ok(out)
+}
+
+/// Run every points study of a study file (batch studies are run by the caller).
+pub fn run_studies(sf: &StudyFile, opts: &RunOptions, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<StudyReport, String> {
+    let base_netlist = &sf.netlist;
+    let mut slot = None;
+    let baseline =
+        simulate(&mut slot, base_netlist, &RunOptions { waveforms: true, ..opts.clone() }, None).map_err(|e| format!("baseline: {e}"))?;
+    let warm = if opts.cycles.is_some() { None } else { Some(baseline.final_state.clone()) };
+    let jobs: Vec<(usize, usize, &Point)> = sf
+        .studies
+        .iter()
+        .enumerate()
+        .filter_map(|(si, s)| if let StudyKind::Points(p) = &s.kind { Some((si, p)) } else { None })
+        .flat_map(|(si, pts)| pts.iter().enumerate().map(move |(pi, p)| (si, pi, p)))
+        .collect();
+    let total = jobs.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<(usize, usize, PointResult)> = jobs
+        .par_iter()
+        .map_init(
+            || None,
+            |slot, &(si, pi, point)| {
+                let study = &sf.studies[si];
+                let one_d = study.parameters.len() == 1 && point.label.is_none();
+                let netlist = apply_point(base_netlist, &study.transforms, point).map_err(|d| d.to_string());
+                let outcome = netlist
+                    .and_then(|n| simulate(slot, &n, &RunOptions { waveforms: one_d, whole_run: false, ..opts.clone() }, warm.as_deref()));
+                let values = point.values.iter().map(|(k, v, _)| (k.clone(), serde_json::to_value(v).unwrap_or_default())).collect();
+                let r = match outcome {
+                    Ok(o) => PointResult {
+                        values,
+                        label: point.label.clone(),
+                        change_pct: change_pct(&o.metrics, &baseline.metrics),
+                        metrics: o.metrics,
+                        status: "ok".into(),
+                        message: None,
+                        waveforms: o.waveforms,
+                    },
+                    Err(e) => PointResult {
+                        values,
+                        label: point.label.clone(),
+                        metrics: Metrics::default(),
+                        change_pct: Metrics::default(),
+                        status: "failed".into(),
+                        message: Some(e),
+                        waveforms: None,
+                    },
+                };
+                progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
+                (si, pi, r)
+            },
+        )
+        .collect();
+    let mut by_study: Vec<Vec<PointResult>> = sf.studies.iter().map(|_| Vec::new()).collect();
+    for (si, _, r) in results {
+        by_study[si].push(r);
+    }
+    let mut out = Vec::new();
+    for (si, s) in sf.studies.iter().enumerate() {
+        let points = std::mem::take(&mut by_study[si]);
+        match &s.kind {
+            StudyKind::Points(_) => {
+                let failed = points.iter().filter(|p| p.status != "ok").count();
+                out.push((
+                    s.name.value.clone(),
+                    StudyResult { parameters: s.parameters.clone(), description: s.description.clone(), points, failed, attribution: None },
+                ));
+            }
+            StudyKind::Attribution(spec) => {
+                let grid = out.iter().find(|(n, _)| *n == spec.grid.value).map(|(_, r)| r);
+                let value = grid.map(|g| attribution::attribute(spec, g)).unwrap_or(serde_json::Value::Null);
+                out.push((
+                    s.name.value.clone(),
+                    StudyResult {
+                        parameters: grid.map(|g| g.parameters.clone()).unwrap_or_default(),
+                        description: s.description.clone(),
+                        points: Vec::new(),
+                        failed: 0,
+                        attribution: Some(value),
+                    },
+                ));
+            }
+            StudyKind::Batch { .. } => {}
+        }
+    }
+    let studies = out.iter().map(|(n, r)| (n.clone(), serde_json::to_value(r).unwrap_or_default())).collect();
+    Ok(StudyReport {
+        baseline: Baseline { metrics: baseline.metrics.clone(), cycles: baseline.cycles, converged: baseline.converged },
+        studies,
+        results: out,
+        baseline_outcome: Some(baseline),
+    })
+}

@@ -1,0 +1,187 @@
+//! `circuitc run STUDY.yaml`: run a study file's studies, print their tables, write results.
+
+use crate::run::write_csv;
+use crate::Failure;
+use circuitc_analysis::study::{run_studies, StudyFile, StudyReport};
+use circuitc_analysis::RunOptions;
+use circuitc_model::Netlist;
+use circuitc_syntax::{Diagnostic, Diagnostics, SourceFile, Span, Spanned, Tree};
+use std::io::{IsTerminal, Write};
+use std::path::Path;
+use std::sync::Arc;
+
+/// Metrics shown in the printed tables (all of them go to JSON and CSV).
+const TABLE_METRICS: &[&str] =
+    &["LVEDV", "LVESV", "LVSV", "LVEF", "LVSP", "RVEDV", "RVESV", "RVSV", "RVEF", "RVSP", "PASP", "PADP", "mPAP", "CO"];
+
+pub fn load_study(file: &Arc<SourceFile>, tree: &Spanned<Tree>, sets: &[String]) -> Result<StudyFile, Failure> {
+    let loader = |path: &Path, span: &Span| -> Result<Netlist, Diagnostics> {
+        crate::load_circuit(path, &[]).map_err(|f| match f {
+            Failure::Input(d) => d,
+            Failure::Run(m) => Diagnostic::at(span, m).into(),
+        })
+    };
+    let mut sf = StudyFile::from_tree(file, tree, &loader)?;
+    for s in sets {
+        sf.netlist.set_from_arg(s)?;
+    }
+    Ok(sf)
+}
+
+pub fn run(sf: &StudyFile, json: bool, out: Option<&Path>, cycles: Option<u32>) -> Result<(), Failure> {
+    let opts = RunOptions { cycles, waveforms: false, whole_run: false };
+    let started = std::time::Instant::now();
+    let show = std::io::stderr().is_terminal() && !json;
+    let progress = |done: usize, total: usize| {
+        if show && (done % 8 == 0 || done == total) {
+            eprint!("\r  {done}/{total} simulations ({:.1} s)", started.elapsed().as_secs_f64());
+            if done == total {
+                eprintln!();
+            }
+        }
+    };
+    let report = run_studies(sf, &opts, &progress).map_err(Failure::Run)?;
+    let elapsed = started.elapsed();
+    if let Some(dir) = out {
+        write_outputs(dir, sf, &report).map_err(|e| Failure::Run(format!("cannot write results to `{}`: {e}", dir.display())))?;
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+    } else {
+        print_report(sf, &report, elapsed);
+    }
+    let failed: usize = report.results.iter().map(|(_, r)| r.failed).sum();
+    if failed > 0 {
+        eprintln!("{failed} simulation(s) failed; their status and message are in the results");
+    }
+    Ok(())
+}
+
+fn fmt_change(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".to_string(), |v| format!("{v:+.2}%"))
+}
+
+fn print_report(sf: &StudyFile, r: &StudyReport, elapsed: std::time::Duration) {
+    let mut o = std::io::stdout().lock();
+    let _ = writeln!(o, "{}: baseline ({} cycles)", sf.netlist.name, r.baseline.cycles);
+    let shown: Vec<&str> = TABLE_METRICS.iter().copied().filter(|m| r.baseline.metrics.get(m).is_some()).collect();
+    let _ = writeln!(o, "  {}", shown.iter().map(|m| format!("{m:>8}")).collect::<String>());
+    let _ =
+        writeln!(o, "  {}", shown.iter().map(|m| format!("{:>8.2}", r.baseline.metrics.get(m).unwrap_or(f64::NAN))).collect::<String>());
+    for (name, s) in &r.results {
+        let _ = writeln!(o);
+        if let Some(a) = &s.attribution {
+            let _ = writeln!(
+                o,
+                "{name}: attribution on grid `{}` (95% region: chi2 - min <= {:.2})",
+                a["grid"].as_str().unwrap_or(""),
+                a["delta_chi2"].as_f64().unwrap_or(0.0)
+            );
+            if let Some(cohorts) = a["cohorts"].as_object() {
+                for (c, v) in cohorts {
+                    let best = &v["best"];
+                    let (xn, yn) = (v["x"]["name"].as_str().unwrap_or("x"), v["y"]["name"].as_str().unwrap_or("y"));
+                    let rr = &v["region_range"];
+                    let _ = writeln!(
+                        o,
+                        "  {c:<28} best {xn} = {:.3}, {yn} = {:.4} (chi2 {:.2}); region {xn} [{:.3}, {:.3}], {yn} [{:.4}, {:.4}]{}",
+                        best["x"].as_f64().unwrap_or(f64::NAN),
+                        best["y"].as_f64().unwrap_or(f64::NAN),
+                        best["objective"].as_f64().unwrap_or(f64::NAN),
+                        rr[xn][0].as_f64().unwrap_or(f64::NAN),
+                        rr[xn][1].as_f64().unwrap_or(f64::NAN),
+                        rr[yn][0].as_f64().unwrap_or(f64::NAN),
+                        rr[yn][1].as_f64().unwrap_or(f64::NAN),
+                        if v["on_edge"].as_bool().unwrap_or(false) { "  (region reaches the grid's edge)" } else { "" }
+                    );
+                }
+            }
+            continue;
+        }
+        let _ = writeln!(
+            o,
+            "{name}: {} points{}, % change against baseline",
+            s.points.len(),
+            if s.failed > 0 { format!(", {} failed", s.failed) } else { String::new() }
+        );
+        if s.points.len() > 60 {
+            let _ = writeln!(o, "  (grid of {} points over {}: see --json or --out)", s.points.len(), s.parameters.join(" x "));
+            continue;
+        }
+        let key_width = 24;
+        let _ = writeln!(o, "  {:<key_width$}{}", s.parameters.join(", "), shown.iter().map(|m| format!("{m:>8}")).collect::<String>());
+        for p in &s.points {
+            let key = p.label.clone().unwrap_or_else(|| {
+                p.values.values().map(|v| v.as_f64().map_or_else(|| v.to_string(), |x| format!("{x:.4}"))).collect::<Vec<_>>().join(", ")
+            });
+            if p.status != "ok" {
+                let _ = writeln!(o, "  {key:<key_width$}failed: {}", p.message.as_deref().unwrap_or(""));
+                continue;
+            }
+            let _ = writeln!(
+                o,
+                "  {key:<key_width$}{}",
+                shown.iter().map(|m| format!("{:>8}", fmt_change(p.change_pct.get(m)))).collect::<String>()
+            );
+        }
+    }
+    let n: usize = r.results.iter().map(|(_, s)| s.points.len()).sum::<usize>() + 1;
+    let _ = writeln!(o, "\n{n} simulations in {:.2} s", elapsed.as_secs_f64());
+}
+
+/// results.json, one CSV per study (a row per point), final-cycle waveforms of the baseline
+/// and of every 1-D sweep point, and a copy of the study and circuit files.
+fn write_outputs(dir: &Path, sf: &StudyFile, r: &StudyReport) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir.join("waveforms"))?;
+    let mut doc = serde_json::to_value(r).unwrap_or_default();
+    let model = match &r.baseline_outcome {
+        Some(_) => circuitc_analysis::Simulator::from_netlist(&sf.netlist).ok().map(|(s, _)| s.model_info(&sf.netlist.name)),
+        None => None,
+    };
+    doc["model"] = model.unwrap_or_default();
+    std::fs::write(dir.join("results.json"), serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n")?;
+    if let Some(w) = r.baseline_outcome.as_ref().and_then(|b| b.waveforms.as_ref()) {
+        let start = r.baseline_outcome.as_ref().map_or(0.0, |b| b.final_cycle_start);
+        write_csv(&dir.join("waveforms/baseline.csv"), &w.columns, w.rows.iter().filter(|row| row[0] >= start - 1e-12))?;
+    }
+    for (name, s) in &r.results {
+        if s.points.is_empty() {
+            continue;
+        }
+        let metrics: Vec<String> = r.baseline.metrics.names().map(str::to_string).collect();
+        let mut csv = csv::Writer::from_path(dir.join(format!("{name}.csv")))?;
+        let mut header: Vec<String> = vec!["label".into()];
+        header.extend(s.parameters.iter().cloned());
+        header.extend(metrics.iter().cloned());
+        header.extend(metrics.iter().map(|m| format!("d{m}_pct")));
+        header.extend(["status".to_string(), "message".to_string()]);
+        csv.write_record(&header)?;
+        for p in &s.points {
+            let mut row = vec![p.label.clone().unwrap_or_default()];
+            row.extend(s.parameters.iter().map(|k| {
+                p.values
+                    .get(k)
+                    .map_or_else(String::new, |v| v.as_f64().map_or_else(|| v.as_str().unwrap_or("").to_string(), |x| format!("{x}")))
+            }));
+            row.extend(metrics.iter().map(|m| p.metrics.get(m).map_or_else(String::new, |v| format!("{v}"))));
+            row.extend(metrics.iter().map(|m| p.change_pct.get(m).map_or_else(String::new, |v| format!("{v}"))));
+            row.push(p.status.clone());
+            row.push(p.message.clone().unwrap_or_default());
+            csv.write_record(&row)?;
+        }
+        csv.flush()?;
+        if s.points.iter().any(|p| p.waveforms.is_some()) {
+            std::fs::create_dir_all(dir.join("waveforms").join(name))?;
+            for (k, p) in s.points.iter().enumerate() {
+                if let Some(w) = &p.waveforms {
+                    write_csv(&dir.join(format!("waveforms/{name}/{k}.csv")), &w.columns, w.rows.iter())?;
+                }
+            }
+        }
+    }
+    std::fs::copy(&sf.file.name, dir.join("study.yaml"))?;
+    if let Some(c) = &sf.circuit_path {
+        std::fs::copy(c, dir.join("circuit.yaml"))?;
+    }
+    Ok(())
+}

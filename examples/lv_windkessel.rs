@@ -13,7 +13,15 @@ fn main() {
         .parameter("T", "0.8 s")
         .nodes(&["veins", "lv", "ao"])
         .element(element("reservoir", "pressure_source").set("node", "veins").set("P", "8 mmHg"))
-        .element(element("MV", "valve").set("from", "veins").set("to", "lv").set("leff", "1.25 cm").set("Aann", "5 cm^2").set("Kvo", 40).set("Kvc", 53.3))
+        .element(
+            element("MV", "valve")
+                .set("from", "veins")
+                .set("to", "lv")
+                .set("leff", "1.25 cm")
+                .set("Aann", "5 cm^2")
+                .set("Kvo", 40)
+                .set("Kvc", 53.3),
+        )
         .element(
             element("LV", "chamber")
                 .set("node", "lv")
@@ -26,8 +34,24 @@ fn main() {
                 .set("m2", 27.4)
                 .init("V", "120 ml"),
         )
-        .element(element("AV", "valve").set("from", "lv").set("to", "ao").set("leff", "2.2 cm").set("Aann", "5 cm^2").set("Kvo", 16).set("Kvc", 20))
-        .element(element("systemic", "rcr").set("from", "ao").set("to", "veins").set("Za", 0.0776).set("R", 1.1032).set("C", 0.8131).init("Pc", "80 mmHg"))
+        .element(
+            element("AV", "valve")
+                .set("from", "lv")
+                .set("to", "ao")
+                .set("leff", "2.2 cm")
+                .set("Aann", "5 cm^2")
+                .set("Kvo", 16)
+                .set("Kvc", 20),
+        )
+        .element(
+            element("systemic", "rcr")
+                .set("from", "ao")
+                .set("to", "veins")
+                .set("Za", 0.0776)
+                .set("R", 1.1032)
+                .set("C", 0.8131)
+                .init("Pc", "80 mmHg"),
+        )
         .simulation("output_step", "0.01 s");
 
     // Errors from a built circuit are located in its generated YAML, like a file's.

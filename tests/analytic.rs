@@ -7,24 +7,13 @@ use circuitc_model::Netlist;
 fn simulate(yaml: &str) -> (Vec<String>, Vec<Vec<f64>>) {
     let netlist = Netlist::from_yaml_str("test.yaml", yaml).unwrap_or_else(|d| panic!("{d}"));
     let (mut sim, _) = Simulator::from_netlist(&netlist).unwrap_or_else(|_| panic!("setup failed"));
-    let out = sim
-        .run(
-            &RunOptions {
-                waveforms: true,
-                ..Default::default()
-            },
-            None,
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+    let out = sim.run(&RunOptions { waveforms: true, ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
     let w = out.waveforms.expect("waveforms");
     (w.columns, w.rows)
 }
 
 fn column(columns: &[String], name: &str) -> usize {
-    columns
-        .iter()
-        .position(|c| c == name)
-        .unwrap_or_else(|| panic!("no column {name} in {columns:?}"))
+    columns.iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name} in {columns:?}"))
 }
 
 #[test]
@@ -40,12 +29,7 @@ fn rc_discharge_is_exponential() {
     assert_eq!(rows.len(), 301);
     for row in &rows {
         let exact = p0 * (-row[0] / (r * c)).exp();
-        assert!(
-            (row[p] - exact).abs() <= 1e-6 * exact,
-            "t = {}: {} vs {exact}",
-            row[0],
-            row[p]
-        );
+        assert!((row[p] - exact).abs() <= 1e-6 * exact, "t = {}: {} vs {exact}", row[0], row[p]);
     }
 }
 
@@ -69,12 +53,7 @@ fn rcr_matches_its_impedance_under_sinusoidal_flow() {
     let amplitude = q0 * mag;
     for row in &rows {
         let exact = amplitude * (w * row[0] + phase).sin();
-        assert!(
-            (row[p] - exact).abs() <= 1e-6 * amplitude,
-            "t = {}: {} vs {exact}",
-            row[0],
-            row[p]
-        );
+        assert!((row[p] - exact).abs() <= 1e-6 * amplitude, "t = {}: {} vs {exact}", row[0], row[p]);
     }
 }
 
@@ -93,12 +72,7 @@ fn rl_step_response() {
     let qinf = p0 / r;
     for row in rows.iter().skip(1) {
         let exact = qinf * (1.0 - (-r * row[0] / l).exp());
-        assert!(
-            (row[q] - exact).abs() <= 1e-6 * exact.max(1e-3 * qinf),
-            "t = {}: {} vs {exact}",
-            row[0],
-            row[q]
-        );
+        assert!((row[q] - exact).abs() <= 1e-6 * exact.max(1e-3 * qinf), "t = {}: {} vs {exact}", row[0], row[q]);
         // The node between R and L sits at P0 - R q.
         assert!((row[pb] - (p0 - r * row[q])).abs() <= 1e-9 * p0);
     }

@@ -64,7 +64,12 @@ fn empty_file() {
 
 #[test]
 fn unknown_element_kind_suggests_the_nearest() {
-    expect_error("kind", &GOOD.replace("kind: resistor", "kind: resistr"), "4:14", &["unknown element kind `resistr`", "did you mean `resistor`?"]);
+    expect_error(
+        "kind",
+        &GOOD.replace("kind: resistor", "kind: resistr"),
+        "4:14",
+        &["unknown element kind `resistr`", "did you mean `resistor`?"],
+    );
 }
 
 #[test]
@@ -167,7 +172,8 @@ fn missing_file() {
 #[test]
 fn solver_failure_exits_1_with_time_cycle_and_cvode_message() {
     // The inflow turns into NaN after t = 0.5 s, so CVODE cannot get past it.
-    let text = GOOD.replace("simulation", "  Q: {kind: flow_source, from: ground, to: a, Q: \"sqrt((0.5 s - t) / (1 s)) * 1 ml/s\"}\nsimulation");
+    let text =
+        GOOD.replace("simulation", "  Q: {kind: flow_source, from: ground, to: a, Q: \"sqrt((0.5 s - t) / (1 s)) * 1 ml/s\"}\nsimulation");
     let path = dir().join("solver_failure.yaml");
     std::fs::write(&path, text).unwrap();
     let run = circuitc(&["run", path.to_str().unwrap()]);

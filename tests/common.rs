@@ -6,9 +6,7 @@ use circuitc_model::Netlist;
 use std::path::PathBuf;
 
 pub fn repo_path(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(rel)
 }
 
 pub fn load(rel: &str) -> Netlist {
@@ -18,9 +16,7 @@ pub fn load(rel: &str) -> Netlist {
 }
 
 pub fn compile(netlist: &Netlist) -> System {
-    circuitc_compile::compile_netlist(netlist)
-        .unwrap_or_else(|d| panic!("{d}"))
-        .1
+    circuitc_compile::compile_netlist(netlist).unwrap_or_else(|d| panic!("{d}")).1
 }
 
 /// Small deterministic generator (xorshift64*), so the tests need no RNG crate.

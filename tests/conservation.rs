@@ -10,16 +10,7 @@ fn blood_volume_is_conserved_over_20_cycles() {
     let netlist = load("models/heart_lung.yaml");
     let system = compile(&netlist);
     let (mut sim, _) = Simulator::from_netlist(&netlist).unwrap_or_else(|_| panic!("setup"));
-    let out = sim
-        .run(
-            &RunOptions {
-                cycles: Some(20),
-                waveforms: true,
-                whole_run: true,
-            },
-            None,
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+    let out = sim.run(&RunOptions { cycles: Some(20), waveforms: true, whole_run: true }, None).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(out.cycles, 20);
     let w = out.waveforms.expect("waveforms");
     let nodes = system.node_names.len();
@@ -29,10 +20,6 @@ fn blood_volume_is_conserved_over_20_cycles() {
     assert!((last_t - 16.0).abs() < 1e-9, "ran to {last_t}");
     for row in &w.rows {
         let v = system.stored_volume(&row[1 + nodes..]);
-        assert!(
-            (v - v0).abs() <= 1e-8 * v0,
-            "t = {}: volume {v} vs {v0}",
-            row[0]
-        );
+        assert!((v - v0).abs() <= 1e-8 * v0, "t = {}: volume {v} vs {v0}", row[0]);
     }
 }

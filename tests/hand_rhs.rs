@@ -65,66 +65,19 @@ impl Valve {
         let b = rho / (2.0 * a * a) / MMHG;
         let l = rho * self.leff / a / MMHG;
         let dq = (dp - b * q * q.abs()) / l;
-        let dxi = if dp >= 0.0 {
-            (1.0 - xi) * self.kvo * dp
-        } else {
-            xi * self.kvc * dp
-        };
+        let dxi = if dp >= 0.0 { (1.0 - xi) * self.kvo * dp } else { xi * self.kvc * dp };
         (dq, dxi)
     }
 }
 
 fn hand_rhs(t: f64, s: &dyn Fn(&str) -> f64) -> Vec<(&'static str, f64)> {
-    let atrium = |emax, emin| Chamber {
-        emax,
-        emin,
-        v0: 3.0,
-        tau1: 0.110 * T,
-        tau2: 0.180 * T,
-        m1: 1.32,
-        m2: 13.1,
-        td: 0.85 * T,
-    };
-    let ventricle = |emax, emin| Chamber {
-        emax,
-        emin,
-        v0: 10.0,
-        tau1: 0.269 * T,
-        tau2: 0.452 * T,
-        m1: 1.32,
-        m2: 27.4,
-        td: 0.0,
-    };
-    let (la, ra, lv, rv) = (
-        atrium(0.17, 0.08),
-        atrium(0.15, 0.04),
-        ventricle(3.0, 0.08),
-        ventricle(0.8, 0.04),
-    );
-    let tv = Valve {
-        leff: 2.0,
-        aann: 6.0,
-        kvo: 399.9,
-        kvc: 533.3,
-    };
-    let mv = Valve {
-        leff: 1.25,
-        aann: 5.0,
-        kvo: 399.9,
-        kvc: 533.3,
-    };
-    let av = Valve {
-        leff: 2.2,
-        aann: 5.0,
-        kvo: 159.9,
-        kvc: 199.9,
-    };
-    let pv = Valve {
-        leff: 1.9,
-        aann: 2.8,
-        kvo: 266.6,
-        kvc: 266.6,
-    };
+    let atrium = |emax, emin| Chamber { emax, emin, v0: 3.0, tau1: 0.110 * T, tau2: 0.180 * T, m1: 1.32, m2: 13.1, td: 0.85 * T };
+    let ventricle = |emax, emin| Chamber { emax, emin, v0: 10.0, tau1: 0.269 * T, tau2: 0.452 * T, m1: 1.32, m2: 27.4, td: 0.0 };
+    let (la, ra, lv, rv) = (atrium(0.17, 0.08), atrium(0.15, 0.04), ventricle(3.0, 0.08), ventricle(0.8, 0.04));
+    let tv = Valve { leff: 2.0, aann: 6.0, kvo: 399.9, kvc: 533.3 };
+    let mv = Valve { leff: 1.25, aann: 5.0, kvo: 399.9, kvc: 533.3 };
+    let av = Valve { leff: 2.2, aann: 5.0, kvo: 159.9, kvc: 199.9 };
+    let pv = Valve { leff: 1.9, aann: 2.8, kvo: 266.6, kvc: 266.6 };
     let (za_s, r_s, c_s) = (0.0776, 1.1032, 0.8131);
     let (za_p, r_p, c_p) = (0.01995, 0.1237, 3.6258);
 
@@ -165,12 +118,7 @@ fn hand_rhs(t: f64, s: &dyn Fn(&str) -> f64) -> Vec<(&'static str, f64)> {
 fn compiled_rhs_equals_the_hand_written_one() {
     let netlist = load("models/heart_lung.yaml");
     let mut system = compile(&netlist);
-    assert_eq!(
-        system.len(),
-        14,
-        "the seed model has 14 states: {:?}",
-        system.state_names
-    );
+    assert_eq!(system.len(), 14, "the seed model has 14 states: {:?}", system.state_names);
     let mut rng = Rng(0x5eed);
     let mut dy = vec![0.0; system.len()];
     let mut worst: f64 = 0.0;
@@ -179,22 +127,14 @@ fn compiled_rhs_equals_the_hand_written_one() {
         let t = rng.range(0.0, 10.0 * T);
         system.rhs(t, &y, &mut dy);
         let names = system.state_names.clone();
-        let state = |n: &str| {
-            y[names
-                .iter()
-                .position(|m| m == n)
-                .unwrap_or_else(|| panic!("no state {n}"))]
-        };
+        let state = |n: &str| y[names.iter().position(|m| m == n).unwrap_or_else(|| panic!("no state {n}"))];
         let expected = hand_rhs(t, &state);
         assert_eq!(expected.len(), system.len());
         for (name, want) in expected {
             let got = dy[system.state_index(name).unwrap()];
             let rel = (got - want).abs() / want.abs().max(1.0);
             worst = worst.max(rel);
-            assert!(
-                rel <= 1e-12,
-                "{name} at t = {t}: compiled {got}, by hand {want} (rel {rel:e})"
-            );
+            assert!(rel <= 1e-12, "{name} at t = {t}: compiled {got}, by hand {want} (rel {rel:e})");
         }
     }
     eprintln!("worst relative difference: {worst:e}");

@@ -29,10 +29,7 @@ fn check(rel: &str) {
             let (d1, d2) = (central(h), central(h / 2.0));
             let fd: Vec<f64> = (0..n).map(|i| (4.0 * d2[i] - d1[i]) / 3.0).collect();
             // Scale of column j: the largest entry, so tiny entries are judged against it.
-            let scale = fd
-                .iter()
-                .chain(&jac[j * n..(j + 1) * n])
-                .fold(1e-8f64, |m, v| m.max(v.abs()));
+            let scale = fd.iter().chain(&jac[j * n..(j + 1) * n]).fold(1e-8f64, |m, v| m.max(v.abs()));
             for i in 0..n {
                 let exact = jac[i + j * n];
                 assert!(

@@ -43,7 +43,12 @@ impl From<SolverStats> for SolverReport {
 pub struct Outcome {
     pub metrics: Metrics,
     pub cycles: u32,
+    /// Whether the cycle-boundary change fell below `steady_tol` (for a fixed cycle count,
+    /// whether the count happened to reach steady state).
     pub converged: bool,
+    /// A fixed cycle count was run (`--cycles`, `simulation: cycles`): not reaching steady
+    /// state is then a fact to report, not a failure.
+    pub fixed_cycles: bool,
     #[serde(skip)]
     pub residual: f64,
     pub solver: SolverReport,
@@ -229,6 +234,7 @@ impl Simulator {
             metrics: plan.finish(&acc),
             cycles,
             converged,
+            fixed_cycles: s.duration.is_none() && opts.cycles.or(s.cycles).is_some(),
             residual,
             solver: stats.into(),
             waveforms: waves,

@@ -188,16 +188,16 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
                 let mut lists = Vec::new();
                 for (path, range) in axes {
                     let base = base_value(netlist, &transforms, path)?;
-                    lists.push((path.value.clone(), range_values(range, base)?, range.span.clone()));
+                    lists.push((path.value.clone(), range_values(range, base)?));
                     parameters.push(path.value.clone());
                 }
                 // Cartesian product, first axis slowest.
                 let mut points = vec![Point { label: None, values: Vec::new() }];
-                for (path, values, span) in &lists {
+                for (path, values) in &lists {
                     points = points
                         .into_iter()
                         .flat_map(|p| {
-                            values.iter().map(move |v| {
+                            values.iter().map(move |(v, span)| {
                                 let mut q = p.clone();
                                 q.values.push((path.clone(), v.clone(), span.clone()));
                                 q
@@ -293,7 +293,7 @@ fn scalar_value(v: &Spanned<Tree>, base: Option<f64>, relative: bool) -> Result<
 
 /// `{from, to, step}`, `{from, to, steps}` or `{values: [...]}`, with `relative: true`
 /// meaning the numbers are factors on the parameter's current value.
-fn range_values(range: &Spanned<Tree>, base: Option<f64>) -> Result<Vec<PointValue>, Diagnostic> {
+fn range_values(range: &Spanned<Tree>, base: Option<f64>) -> Result<Vec<(PointValue, Span)>, Diagnostic> {
     let fields = expect_map(range, "a range", "`{from: .., to: .., step: ..}` or `{values: [...]}`")?;
     check_unique_keys(fields, "range field")?;
     let get = |k: &str| fields.iter().find(|(key, _)| key.value == k).map(|(_, v)| v);
@@ -312,7 +312,7 @@ fn range_values(range: &Spanned<Tree>, base: Option<f64>) -> Result<Vec<PointVal
         if list.is_empty() {
             return Err(Diagnostic::at(&values.span, "the range is empty").label("expected at least one value"));
         }
-        return list.iter().map(|v| scalar_value(v, base, relative)).collect();
+        return list.iter().map(|v| Ok((scalar_value(v, base, relative)?, v.span.clone()))).collect();
     }
     let (Some(from), Some(to)) = (get("from"), get("to")) else {
         return Err(Diagnostic::at(&range.span, "a range needs `from` and `to`")
@@ -355,7 +355,7 @@ fn range_values(range: &Spanned<Tree>, base: Option<f64>) -> Result<Vec<PointVal
     } else {
         1.0
     };
-    Ok((0..n).map(|i| PointValue::Number(scale * if n == 1 { a } else { a + (b - a) * i as f64 / (n - 1) as f64 })).collect())
+    Ok((0..n).map(|i| (PointValue::Number(scale * if n == 1 { a } else { a + (b - a) * i as f64 / (n - 1) as f64 }), range.span.clone())).collect())
 }
 
 /// The netlist of one study point: the base, the point's values, the study's transforms.
@@ -446,7 +446,7 @@ fn simulate(slot: &mut Option<Simulator>, netlist: &Netlist, opts: &RunOptions, 
     // it is the same periodic orbit's neighbourhood, so fewer cycles are needed.
     let y0 = warm.filter(|w| w.len() == n);
     let out = sim.run(opts, y0).map_err(|e| e.to_string())?;
-    if !out.converged {
+    if !out.converged && !out.fixed_cycles {
         return Err(format!("no periodic steady state after {} cycles (change {:.1e})", out.cycles, out.residual));
     }
     Ok(out)

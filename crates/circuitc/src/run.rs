@@ -36,7 +36,7 @@ pub fn run(
     } else {
         print_metrics(&netlist.name, &outcome, elapsed);
     }
-    if !outcome.converged {
+    if !outcome.converged && !outcome.fixed_cycles {
         return Err(Failure::Run(format!(
             "no periodic steady state after {} cycles (last change between cycles {:.2e}, tolerance {:.0e}); raise `simulation: max_cycles` or run a fixed count with --cycles",
             outcome.cycles,
@@ -53,7 +53,12 @@ fn sim_tol(netlist: &circuitc_model::Netlist) -> f64 {
 
 fn print_metrics(name: &str, o: &Outcome, elapsed: std::time::Duration) {
     let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "{name}: {} cycles, {}", o.cycles, if o.converged { "periodic steady state" } else { "NOT converged" });
+    let state = match (o.fixed_cycles, o.converged) {
+        (true, _) => format!("fixed count, change over the last cycle {:.1e}", o.residual),
+        (false, true) => "periodic steady state".to_string(),
+        (false, false) => "NOT converged".to_string(),
+    };
+    let _ = writeln!(out, "{name}: {} cycles ({state})", o.cycles);
     for (k, v) in &o.metrics.0 {
         let _ = writeln!(out, "  {k:<8} {v:>10.3} {}", unit_of(k));
     }
@@ -97,11 +102,21 @@ fn write_outputs(dir: &Path, circuit: &Path, o: &Outcome, model: serde_json::Val
     Ok(())
 }
 
+/// Shortest round-trip text, in exponent form for very small or large magnitudes (a closed
+/// valve's opening is ~1e-160, which plain decimal would spell out in full).
+pub fn number(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e15).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 pub fn write_csv<'a>(path: &Path, columns: &[String], rows: impl Iterator<Item = &'a Vec<f64>>) -> std::io::Result<()> {
     let mut csv = csv::Writer::from_path(path)?;
     csv.write_record(columns)?;
     for row in rows {
-        csv.write_record(row.iter().map(|v| format!("{v}")))?;
+        csv.write_record(row.iter().map(|&v| number(v)))?;
     }
     csv.flush()?;
     Ok(())

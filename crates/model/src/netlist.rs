@@ -468,7 +468,7 @@ impl Netlist {
             period,
             cycles: count("cycles")?,
             max_cycles: count("max_cycles")?.unwrap_or(200),
-            steady_tol: num("steady_tol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-6),
+            steady_tol: num("steady_tol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-5),
             rtol: num("rtol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-6),
             atol: num("atol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-8),
             output_step: num("output_step", Dim::TIME, Constraint::Positive)?.unwrap_or(period / 1000.0),

@@ -1,0 +1,458 @@
+//! Running a plan: chunks evaluated in parallel, each written to disk as soon as it is done.
+//!
+//! Chunks are processed one after another; the rows of a chunk are spread over the worker
+//! threads by rayon (work stealing keeps both cores busy to the last row), and a finished
+//! chunk goes to a writer thread that encodes and writes it while the next chunk is
+//! computed. At most three chunks are in memory (being computed, queued, being written),
+//! whatever the row count.
+
+use std::cell::{Cell, RefCell};
+use std::io::IsTerminal;
+use std::panic::{self, AssertUnwindSafe};
+use std::path::PathBuf;
+use std::sync::mpsc::sync_channel;
+use std::sync::{Mutex, Once};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressState, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{invalid, BatchError};
+use crate::plan::{check_names, check_shard, BatchPlan, Evaluator, EvaluatorFactory, RunConfig};
+use crate::store::{self, chunk_path, read_manifest, shard_chunks, ChunkData, ChunkFile, Manifest, Shard, CHUNK_DIR, FORMAT};
+
+/// What a call to [`run_batch`] (or [`crate::merge`]) did and what the directory now holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BatchSummary {
+    pub study: String,
+    pub fingerprint: String,
+    pub out_dir: PathBuf,
+    pub input_names: Vec<String>,
+    pub output_names: Vec<String>,
+    /// Rows of the whole plan.
+    pub rows: u64,
+    pub shard: Option<Shard>,
+    /// Chunks this directory is responsible for.
+    pub chunks: u64,
+    /// Chunks found finished at the start (resume) and not recomputed.
+    pub chunks_skipped: u64,
+    /// Chunks computed and written by this call.
+    pub chunks_run: u64,
+    pub rows_run: u64,
+    /// Failed rows among all finished chunks of the directory.
+    pub failed: u64,
+    /// Every chunk of the directory is finished.
+    pub complete: bool,
+    pub elapsed_s: f64,
+    /// Things worth telling the user (a damaged chunk that was redone, ...).
+    pub warnings: Vec<String>,
+}
+
+/// Runs `plan` into `cfg.out_dir`: every missing chunk of the directory's range (all chunks,
+/// or shard `k/n`'s) is computed and written. See the crate docs for the directory layout.
+///
+/// Errors before any work for bad input (`rows == 0`, a shard out of range, a zero chunk
+/// size, clashing column names), and refuses a directory that holds a batch with another
+/// study, fingerprint, row count, chunk size, shard or column set, or any batch at all
+/// without `cfg.resume`. A failed row does not stop the batch.
+pub fn run_batch(plan: &BatchPlan, make_evaluator: EvaluatorFactory<'_>, cfg: &RunConfig) -> Result<BatchSummary, BatchError> {
+    run_batch_with(plan, make_evaluator, cfg, None)
+}
+
+/// As [`run_batch`], reusing `first` (an evaluator the caller already made, for example to
+/// learn the output names) as one of the workers' evaluators.
+pub fn run_batch_with(
+    plan: &BatchPlan,
+    make_evaluator: EvaluatorFactory<'_>,
+    cfg: &RunConfig,
+    first: Option<Box<dyn Evaluator>>,
+) -> Result<BatchSummary, BatchError> {
+    let t0 = Instant::now();
+    plan.validate()?;
+    if cfg.chunk_rows == 0 {
+        return Err(invalid("chunk_rows must be at least 1"));
+    }
+    if let Some(s) = cfg.shard {
+        check_shard(s)?;
+    }
+    if cfg.threads == Some(0) {
+        return Err(invalid("threads must be at least 1"));
+    }
+    let first = match first {
+        Some(e) => e,
+        None => new_evaluator(make_evaluator)?,
+    };
+    let output_names = first.output_names().to_vec();
+    check_names("output", &output_names)?;
+    for o in &output_names {
+        if plan.input_names.contains(o) {
+            return Err(invalid(format!("`{o}` is both an input and an output name; columns must be unique")));
+        }
+    }
+
+    let chunks = plan.rows.div_ceil(cfg.chunk_rows);
+    let (first_chunk, end_chunk) = shard_chunks(chunks, cfg.shard);
+    let manifest = Manifest {
+        format: FORMAT.into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        study: plan.study.clone(),
+        fingerprint: plan.fingerprint.clone(),
+        input_names: plan.input_names.clone(),
+        output_names,
+        rows: plan.rows,
+        chunk_rows: cfg.chunk_rows,
+        chunks,
+        shard: cfg.shard.map(|(k, n)| Shard { k, n }),
+        first_chunk,
+        end_chunk,
+    };
+    let dir = &cfg.out_dir;
+    let mut warnings = Vec::new();
+    prepare_dir(dir, &manifest, cfg.resume)?;
+
+    // Which chunks are finished? A chunk file exists only if it was completely written
+    // (atomic rename); its footer is still checked, and a damaged one is redone.
+    let mut pending = Vec::new();
+    let mut failed = 0u64;
+    for c in first_chunk..end_chunk {
+        let path = chunk_path(dir, c);
+        if !path.exists() {
+            pending.push(c);
+            continue;
+        }
+        match ChunkFile::open(dir, &manifest, c) {
+            Ok(f) => failed += f.failed,
+            Err(e) => {
+                warnings.push(format!("redoing chunk {c}: {e}"));
+                std::fs::remove_file(&path).map_err(|e| BatchError::io(&path, e))?;
+                pending.push(c);
+            }
+        }
+    }
+    let chunks_here = end_chunk - first_chunk;
+    let chunks_skipped = chunks_here - pending.len() as u64;
+    if let Some(max) = cfg.max_chunks {
+        pending.truncate(max.min(pending.len() as u64) as usize);
+    }
+
+    let threads = cfg.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("circuitc-batch-{i}"))
+        .build()
+        .map_err(|e| BatchError::Run(format!("cannot start worker threads: {e}")))?;
+
+    let (row_start, row_end) = manifest.row_range();
+    let rows_todo: u64 = pending
+        .iter()
+        .map(|&c| {
+            let (a, b) = manifest.chunk_rows_range(c);
+            b - a
+        })
+        .sum();
+    let bar = progress_bar(cfg.progress, row_end - row_start, rows_todo);
+
+    install_panic_hook();
+    let evaluators = Mutex::new(vec![first]);
+    let mut chunks_run = 0u64;
+    let mut rows_run = 0u64;
+    let result: Result<(), BatchError> = std::thread::scope(|s| {
+        let (tx, rx) = sync_channel::<(u64, ChunkData)>(1);
+        let m = &manifest;
+        let writer = s.spawn(move || -> Result<u64, BatchError> {
+            let mut failed = 0;
+            for (c, data) in rx {
+                store::write_chunk(dir, m, c, &data)?;
+                failed += data.failed();
+            }
+            Ok(failed)
+        });
+        let mut compute_err = None;
+        for &c in &pending {
+            let data =
+                panic::catch_unwind(AssertUnwindSafe(|| pool.install(|| compute_chunk(plan, m, c, &evaluators, make_evaluator, &bar))));
+            let data = match data {
+                Ok(d) => d,
+                Err(p) => {
+                    compute_err = Some(BatchError::Run(format!("the batch stopped: making an evaluator panicked: {}", panic_text(&*p))));
+                    break;
+                }
+            };
+            if let Some(b) = &bar {
+                let f = data.failed();
+                if f > 0 {
+                    b.set_message(format!("{} failed", failed + f));
+                }
+            }
+            rows_run += data.n as u64;
+            if tx.send((c, data)).is_err() {
+                break; // the writer stopped on an error; it is reported below
+            }
+            chunks_run += 1;
+        }
+        drop(tx);
+        match writer.join() {
+            Ok(Ok(f)) => failed += f,
+            Ok(Err(e)) => return Err(e),
+            Err(p) => return Err(BatchError::Run(format!("the chunk writer panicked: {}", panic_text(&*p)))),
+        }
+        compute_err.map_or(Ok(()), Err)
+    });
+    if let Some(b) = &bar {
+        b.finish();
+    }
+    result?;
+
+    let complete = chunks_skipped + chunks_run == chunks_here;
+    Ok(BatchSummary {
+        study: manifest.study.clone(),
+        fingerprint: manifest.fingerprint.clone(),
+        out_dir: dir.clone(),
+        input_names: manifest.input_names.clone(),
+        output_names: manifest.output_names.clone(),
+        rows: manifest.rows,
+        shard: manifest.shard,
+        chunks: chunks_here,
+        chunks_skipped,
+        chunks_run,
+        rows_run,
+        failed,
+        complete,
+        elapsed_s: t0.elapsed().as_secs_f64(),
+        warnings,
+    })
+}
+
+/// Creates the directory and its manifest, or checks an existing manifest against ours.
+fn prepare_dir(dir: &std::path::Path, m: &Manifest, resume: bool) -> Result<(), BatchError> {
+    std::fs::create_dir_all(dir.join(CHUNK_DIR)).map_err(|e| BatchError::io(&dir.join(CHUNK_DIR), e))?;
+    if store::manifest_exists(dir) {
+        let old = read_manifest(dir)?;
+        if !resume {
+            return Err(BatchError::Mismatch(format!(
+                "{} already holds a batch (study `{}`, {} rows); pass --resume to continue it, \
+                 or choose another output directory",
+                dir.display(),
+                old.study,
+                old.rows
+            )));
+        }
+        let diffs = manifest_diffs(&old, m, true);
+        if !diffs.is_empty() {
+            return Err(BatchError::Mismatch(format!(
+                "cannot resume {}: it was written by a different batch ({}); \
+                 use a new output directory, or delete this one to start over",
+                dir.display(),
+                diffs.join("; ")
+            )));
+        }
+        store::remove_stale_tmp(dir)?;
+        Ok(())
+    } else {
+        let has_chunks = std::fs::read_dir(dir.join(CHUNK_DIR))
+            .map_err(|e| BatchError::io(dir, e))?
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().ends_with(".parquet"));
+        if has_chunks {
+            return Err(BatchError::Mismatch(format!(
+                "{} has chunk files but no {}; refusing to mix them with a new batch",
+                dir.display(),
+                store::MANIFEST
+            )));
+        }
+        store::remove_stale_tmp(dir)?;
+        store::write_manifest(dir, m)
+    }
+}
+
+/// Human-readable differences that make `old` and `new` different batches.
+pub(crate) fn manifest_diffs(old: &Manifest, new: &Manifest, compare_shard: bool) -> Vec<String> {
+    let mut d = Vec::new();
+    if old.study != new.study {
+        d.push(format!("study `{}`, not `{}`", old.study, new.study));
+    }
+    if old.fingerprint != new.fingerprint {
+        d.push(format!(
+            "fingerprint {}, not {} (the model, the study settings, the sample count or the seed changed)",
+            short(&old.fingerprint),
+            short(&new.fingerprint)
+        ));
+    }
+    if old.rows != new.rows {
+        d.push(format!("{} rows, not {}", old.rows, new.rows));
+    }
+    if old.chunk_rows != new.chunk_rows {
+        d.push(format!("chunks of {} rows, not {} (pass the same chunk size)", old.chunk_rows, new.chunk_rows));
+    }
+    if compare_shard && old.shard != new.shard {
+        let s = |s: &Option<Shard>| match s {
+            Some(s) => format!("shard {}/{}", s.k, s.n),
+            None => "the whole batch".to_string(),
+        };
+        d.push(format!("{}, not {}", s(&old.shard), s(&new.shard)));
+    }
+    if old.input_names != new.input_names {
+        d.push(format!("inputs [{}], not [{}]", old.input_names.join(", "), new.input_names.join(", ")));
+    }
+    if old.output_names != new.output_names {
+        d.push(format!("outputs [{}], not [{}]", old.output_names.join(", "), new.output_names.join(", ")));
+    }
+    d
+}
+
+fn short(f: &str) -> &str {
+    &f[..f.len().min(12)]
+}
+
+fn progress_bar(enabled: bool, total: u64, todo: u64) -> Option<ProgressBar> {
+    if !enabled || !std::io::stderr().is_terminal() || todo == 0 {
+        return None;
+    }
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {human_pos}/{human_len} rows, {rate} rows/s, ETA {eta} {msg}")
+            .expect("valid template")
+            .with_key("rate", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.0}", s.per_sec());
+            })
+            .progress_chars("=> "),
+    );
+    bar.set_position(total - todo);
+    bar.reset_eta();
+    Some(bar)
+}
+
+pub(crate) fn new_evaluator(make: EvaluatorFactory<'_>) -> Result<Box<dyn Evaluator>, BatchError> {
+    panic::catch_unwind(AssertUnwindSafe(make)).map_err(|p| BatchError::Run(format!("making an evaluator panicked: {}", panic_text(&*p))))
+}
+
+fn compute_chunk(
+    plan: &BatchPlan,
+    m: &Manifest,
+    c: u64,
+    evaluators: &Mutex<Vec<Box<dyn Evaluator>>>,
+    make: EvaluatorFactory<'_>,
+    bar: &Option<ProgressBar>,
+) -> ChunkData {
+    let (start, end) = m.chunk_rows_range(c);
+    let n = (end - start) as usize;
+    let (d, k) = (m.input_names.len(), m.output_names.len());
+    let mut inputs = vec![0.0; n * d];
+    inputs.par_chunks_mut(d).enumerate().for_each(|(i, x)| (plan.inputs)(start + i as u64, x));
+    let results: Vec<Result<Vec<f64>, String>> = inputs
+        .par_chunks(d)
+        .map_init(
+            || Lease { ev: evaluators.lock().unwrap_or_else(|e| e.into_inner()).pop(), pool: evaluators, make },
+            |lease, x| {
+                let r = lease.evaluate(x, k);
+                if let Some(b) = bar {
+                    b.inc(1);
+                }
+                r
+            },
+        )
+        .collect();
+    let mut outputs = Vec::with_capacity(n * k);
+    let mut errors = Vec::with_capacity(n);
+    for r in results {
+        match r {
+            Ok(v) => {
+                outputs.extend_from_slice(&v);
+                errors.push(None);
+            }
+            Err(msg) => {
+                outputs.extend(std::iter::repeat_n(f64::NAN, k));
+                errors.push(Some(msg));
+            }
+        }
+    }
+    ChunkData { first_row: start, n, inputs, outputs, errors }
+}
+
+/// An evaluator borrowed from the pool for one rayon job; returned when the job ends. The
+/// pool therefore never holds more evaluators than there are threads.
+struct Lease<'a, 'f> {
+    ev: Option<Box<dyn Evaluator>>,
+    pool: &'a Mutex<Vec<Box<dyn Evaluator>>>,
+    make: EvaluatorFactory<'f>,
+}
+
+impl Lease<'_, '_> {
+    fn evaluate(&mut self, x: &[f64], k: usize) -> Result<Vec<f64>, String> {
+        // A panicking factory propagates: without an evaluator nothing can run.
+        let ev = self.ev.get_or_insert_with(|| (self.make)());
+        let (r, panicked) = evaluate_guarded(ev.as_mut(), x, k);
+        if panicked {
+            // Its state may be broken mid-update: replace it with a fresh one.
+            if let Some(ev) = self.ev.take() {
+                let _ = panic::catch_unwind(AssertUnwindSafe(move || drop(ev)));
+            }
+        }
+        r
+    }
+}
+
+/// Calls `evaluate`, turning a panic into an error message (with the panic's location) and
+/// a wrong output count into an error. The flag says whether it panicked.
+pub(crate) fn evaluate_guarded(ev: &mut dyn Evaluator, x: &[f64], k: usize) -> (Result<Vec<f64>, String>, bool) {
+    install_panic_hook();
+    IN_EVALUATE.with(|f| f.set(true));
+    let r = panic::catch_unwind(AssertUnwindSafe(|| ev.evaluate(x)));
+    IN_EVALUATE.with(|f| f.set(false));
+    match r {
+        Ok(Ok(v)) if v.len() == k => (Ok(v), false),
+        Ok(Ok(v)) => (Err(format!("the evaluator returned {} outputs, expected {k}", v.len())), false),
+        Ok(Err(msg)) if msg.is_empty() => (Err("evaluation failed (no message)".into()), false),
+        Ok(Err(msg)) => (Err(msg), false),
+        Err(payload) => {
+            let msg = LAST_PANIC.with(|p| p.borrow_mut().take()).unwrap_or_else(|| panic_text(&*payload));
+            (Err(format!("evaluator panicked: {msg}")), true)
+        }
+    }
+}
+
+impl Drop for Lease<'_, '_> {
+    fn drop(&mut self) {
+        if let Some(ev) = self.ev.take() {
+            self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(ev);
+        }
+    }
+}
+
+thread_local! {
+    static IN_EVALUATE: Cell<bool> = const { Cell::new(false) };
+    static LAST_PANIC: RefCell<Option<String>> = const { RefCell::new(None) };
+}
+
+/// A panic inside `evaluate` is an expected, recorded outcome (a failed sample), so it should
+/// not print a backtrace banner per sample. This hook records its message and location for
+/// the status column instead, and hands every other panic to the previous hook unchanged.
+fn install_panic_hook() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let prev = panic::take_hook();
+        panic::set_hook(Box::new(move |info| {
+            if IN_EVALUATE.with(|f| f.get()) {
+                let msg = panic_text(info.payload());
+                let text = match info.location() {
+                    Some(l) => format!("{msg} (at {}:{})", l.file(), l.line()),
+                    None => msg,
+                };
+                LAST_PANIC.with(|p| *p.borrow_mut() = Some(text));
+            } else {
+                prev(info);
+            }
+        }));
+    });
+}
+
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "(a panic without a message)".into()
+    }
+}

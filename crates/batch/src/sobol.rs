@@ -1,0 +1,344 @@
+//! The Sobol study: a Saltelli design run as a batch, then S1 / ST (/ S2) per metric with
+//! bootstrap intervals and a convergence table.
+//!
+//! # Failed samples
+//!
+//! The estimators combine the rows of one base sample (`A`, `AB_i`, `BA_i` with second order, `B`), so a
+//! missing row spoils its whole group. Policy: **for each metric, a base-sample group is
+//! excluded when any of its rows failed or gave a non-finite value of that metric**; the
+//! indices are computed from the remaining groups (and the bootstrap resamples those). The
+//! result reports `groups_excluded` per metric. The estimators stay consistent if failures
+//! are unrelated to the outputs; if failures cluster in a region of the parameter space the
+//! indices describe the model restricted to where it runs, which is worth saying in a paper
+//! when `groups_excluded` is not small.
+
+use std::path::Path;
+
+use circuitc_gsa::{sobol_indices, Bounds, SaltelliDesign, SobolIndices, CONVERGENCE_FRACTIONS};
+use serde::{Deserialize, Serialize};
+
+use crate::designs::{check_params, power_of_two_warning};
+use crate::engine::{new_evaluator, run_batch_with};
+use crate::error::{invalid, BatchError};
+use crate::plan::{fingerprint, BatchPlan, EvaluatorFactory, RunConfig};
+use crate::report::{strings, write_csv, write_json, Cell, Named};
+use crate::store::{read_column, read_manifest};
+use crate::study::{check_whole, is_complete_whole, select_metrics, StudyRun};
+
+/// Settings of a Sobol study. Only the design fields (`base_samples`, `second_order`,
+/// `scramble`, `skip`) enter the batch fingerprint: the analysis settings can be changed and
+/// the study re-run with `--resume` without recomputing a single sample.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SobolOptions {
+    /// N: the design has `N (D + 2)` rows, or `N (2D + 2)` with second order. A power of two.
+    pub base_samples: u64,
+    pub second_order: bool,
+    /// Scramble the Sobol base sequence with this seed (`None`: the plain sequence, as
+    /// SALib's `scramble=False`).
+    pub scramble: Option<u64>,
+    /// Base-sequence points skipped first (SALib's `skip_values`).
+    pub skip: u64,
+    /// Metrics to analyse; `None` analyses every output.
+    pub metrics: Option<Vec<String>>,
+    pub num_resamples: usize,
+    pub conf_level: f64,
+    pub bootstrap_seed: u64,
+    /// Also compute the convergence table (indices at N/8, N/4, N/2, N).
+    pub convergence: bool,
+}
+
+impl Default for SobolOptions {
+    fn default() -> Self {
+        SobolOptions {
+            base_samples: 1024,
+            second_order: false,
+            scramble: Some(0),
+            skip: 0,
+            metrics: None,
+            num_resamples: circuitc_gsa::DEFAULT_NUM_RESAMPLES,
+            conf_level: circuitc_gsa::DEFAULT_CONF_LEVEL,
+            bootstrap_seed: 0,
+            convergence: true,
+        }
+    }
+}
+
+/// One parameter's indices for one metric. `S2[q]` is the second-order index of this
+/// parameter with each later parameter `q` (the upper triangle), present with second order.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ParamIndices {
+    #[serde(rename = "S1")]
+    pub s1: f64,
+    #[serde(rename = "S1_conf")]
+    pub s1_conf: f64,
+    #[serde(rename = "ST")]
+    pub st: f64,
+    #[serde(rename = "ST_conf")]
+    pub st_conf: f64,
+    #[serde(rename = "S2", default, skip_serializing_if = "Option::is_none")]
+    pub s2: Option<Named<f64>>,
+    #[serde(rename = "S2_conf", default, skip_serializing_if = "Option::is_none")]
+    pub s2_conf: Option<Named<f64>>,
+}
+
+/// The indices from the first `base_samples` base samples.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConvergenceStep {
+    pub base_samples: u64,
+    /// Groups left after excluding failed ones (equal to `base_samples` without failures).
+    pub groups_used: u64,
+    pub indices: Named<ParamIndices>,
+}
+
+/// The result; its JSON (`sobol.json`) is
+/// `{"indices": {"<metric>": {"<parameter>": {"S1": .., "S1_conf": .., "ST": .., "ST_conf": ..}}},
+///   "convergence": {"<metric>": [{"base_samples": .., "groups_used": .., "indices": {..}}]},
+///   "failed": n, ...}`. Undefined values (no usable group) are `null`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SobolResult {
+    pub indices: Named<Named<ParamIndices>>,
+    pub convergence: Named<Vec<ConvergenceStep>>,
+    /// Failed rows of the batch.
+    pub failed: u64,
+    /// Base-sample groups excluded per metric (see the module docs).
+    pub groups_excluded: Named<u64>,
+    pub base_samples: u64,
+    pub second_order: bool,
+    pub rows: u64,
+    pub num_resamples: usize,
+    pub conf_level: f64,
+}
+
+/// The Saltelli design over `params` as a batch plan, and design warnings (a base count
+/// that is not a power of two, as SALib warns).
+pub fn sobol_plan(
+    study: &str,
+    model_fingerprint: &str,
+    params: &[(String, Bounds)],
+    opts: &SobolOptions,
+) -> Result<(BatchPlan, Vec<String>), BatchError> {
+    check_params(params)?;
+    if opts.base_samples == 0 {
+        return Err(invalid("the base sample count is zero; a Sobol study needs at least one (a power of two)"));
+    }
+    let d = params.len();
+    let design = SaltelliDesign::try_new(opts.base_samples, d, opts.second_order, opts.skip, opts.scramble).map_err(invalid)?;
+    let warnings: Vec<String> = power_of_two_warning(opts.base_samples, "the base sample count").into_iter().collect();
+    let bounds: Vec<Bounds> = params.iter().map(|(_, b)| *b).collect();
+    let settings = serde_json::json!({
+        "params": params.iter().map(|(n, b)| serde_json::json!({"name": n, "bounds": b})).collect::<Vec<_>>(),
+        "base_samples": opts.base_samples,
+        "second_order": opts.second_order,
+        "scramble": opts.scramble,
+        "skip": opts.skip,
+    });
+    let rows = design.rows();
+    Ok((
+        BatchPlan {
+            study: study.to_string(),
+            fingerprint: fingerprint(&["circuitc-batch sobol 1", model_fingerprint, &settings.to_string()]),
+            input_names: params.iter().map(|(n, _)| n.clone()).collect(),
+            rows,
+            inputs: std::sync::Arc::new(move |r, x| design.row_mapped(r, &bounds, x)),
+        },
+        warnings,
+    ))
+}
+
+fn check_analysis_opts(opts: &SobolOptions) -> Result<(), BatchError> {
+    if opts.num_resamples < 2 {
+        return Err(invalid(format!("bootstrap intervals need at least 2 resamples (got {})", opts.num_resamples)));
+    }
+    if !(opts.conf_level > 0.0 && opts.conf_level < 1.0) {
+        return Err(invalid(format!("the confidence level must be between 0 and 1 (got {})", opts.conf_level)));
+    }
+    Ok(())
+}
+
+/// Runs (or resumes) the Sobol study into `cfg.out_dir` and, once the whole batch is there,
+/// analyses it ([`sobol_analyze`]), writing `sobol.json`, `sobol_indices.csv`,
+/// `sobol_convergence.csv` (and `sobol_s2.csv` with second order) next to the chunks.
+/// `model_fingerprint` identifies the model (a hash of its text and settings); it goes into
+/// the batch fingerprint with the design.
+pub fn sobol_study(
+    study: &str,
+    model_fingerprint: &str,
+    params: &[(String, Bounds)],
+    opts: &SobolOptions,
+    make_evaluator: EvaluatorFactory<'_>,
+    cfg: &RunConfig,
+) -> Result<StudyRun<SobolResult>, BatchError> {
+    let (plan, mut warnings) = sobol_plan(study, model_fingerprint, params, opts)?;
+    check_analysis_opts(opts)?;
+    let first = new_evaluator(make_evaluator)?;
+    select_metrics(opts.metrics.as_deref(), first.output_names())?;
+    let summary = run_batch_with(&plan, make_evaluator, cfg, Some(first))?;
+    warnings.extend(summary.warnings.iter().cloned());
+    let result = if is_complete_whole(&summary) { Some(sobol_analyze(&cfg.out_dir, params, opts)?) } else { None };
+    Ok(StudyRun { summary, result, warnings })
+}
+
+/// Analyses a complete (or merged) Sobol batch directory: one metric column in memory at a
+/// time. Writes the summary files into `dir` and returns the result.
+pub fn sobol_analyze(dir: &Path, params: &[(String, Bounds)], opts: &SobolOptions) -> Result<SobolResult, BatchError> {
+    check_params(params)?;
+    check_analysis_opts(opts)?;
+    let m = read_manifest(dir)?;
+    let d = params.len();
+    let step = if opts.second_order { 2 * d + 2 } else { d + 2 } as u64;
+    let names: Vec<String> = params.iter().map(|(n, _)| n.clone()).collect();
+    check_whole(&m, &names, opts.base_samples * step)?;
+    let metrics = select_metrics(opts.metrics.as_deref(), &m.output_names)?;
+    let failed = crate::store::failed_count(dir)?;
+
+    let mut indices = Vec::new();
+    let mut convergence = Vec::new();
+    let mut excluded = Vec::new();
+    for metric in &metrics {
+        let y = read_column(dir, metric)?;
+        let n = opts.base_samples;
+        let (full, used) = indices_from_groups(&y, n, step as usize, &names, opts)?;
+        excluded.push((metric.clone(), n - used));
+        indices.push((metric.clone(), full));
+        if opts.convergence {
+            let mut steps = Vec::new();
+            for f in CONVERGENCE_FRACTIONS {
+                let k = n / f;
+                if k == 0 {
+                    continue;
+                }
+                let prefix = &y[..(k * step) as usize];
+                let (ix, used) = indices_from_groups(prefix, k, step as usize, &names, opts)?;
+                steps.push(ConvergenceStep { base_samples: k, groups_used: used, indices: ix });
+            }
+            convergence.push((metric.clone(), steps));
+        }
+    }
+    let result = SobolResult {
+        indices: Named(indices),
+        convergence: Named(convergence),
+        failed,
+        groups_excluded: Named(excluded),
+        base_samples: opts.base_samples,
+        second_order: opts.second_order,
+        rows: m.rows,
+        num_resamples: opts.num_resamples,
+        conf_level: opts.conf_level,
+    };
+    write_sobol_files(dir, &result)?;
+    Ok(result)
+}
+
+/// Indices from the groups of `y` (`n` groups of `step` rows) whose values are all finite;
+/// also returns how many groups were used.
+fn indices_from_groups(
+    y: &[f64],
+    n: u64,
+    step: usize,
+    names: &[String],
+    opts: &SobolOptions,
+) -> Result<(Named<ParamIndices>, u64), BatchError> {
+    let d = names.len();
+    let good = |g: &[f64]| g.iter().all(|v| v.is_finite());
+    let all_good = y.chunks(step).all(good);
+    let compact;
+    let ys: &[f64] = if all_good {
+        y
+    } else {
+        compact = y.chunks(step).filter(|g| good(g)).flatten().copied().collect::<Vec<f64>>();
+        &compact
+    };
+    let used = (ys.len() / step) as u64;
+    debug_assert!(used <= n);
+    if used == 0 {
+        let nan = f64::NAN;
+        let ix = SobolIndices {
+            s1: vec![nan; d],
+            s1_conf: vec![nan; d],
+            st: vec![nan; d],
+            st_conf: vec![nan; d],
+            s2: opts.second_order.then(|| vec![vec![nan; d]; d]),
+            s2_conf: opts.second_order.then(|| vec![vec![nan; d]; d]),
+        };
+        return Ok((named_indices(&ix, names), 0));
+    }
+    let ix = sobol_indices(ys, d, opts.second_order, opts.num_resamples, opts.conf_level, opts.bootstrap_seed).map_err(BatchError::Run)?;
+    Ok((named_indices(&ix, names), used))
+}
+
+fn named_indices(ix: &SobolIndices, names: &[String]) -> Named<ParamIndices> {
+    let upper = |m: &Option<Vec<Vec<f64>>>, i: usize| -> Option<Named<f64>> {
+        let m = m.as_ref()?;
+        let row: Named<f64> = (i + 1..names.len()).map(|j| (names[j].clone(), m[i][j])).collect();
+        (!row.is_empty()).then_some(row)
+    };
+    names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            (
+                n.clone(),
+                ParamIndices {
+                    s1: ix.s1[i],
+                    s1_conf: ix.s1_conf[i],
+                    st: ix.st[i],
+                    st_conf: ix.st_conf[i],
+                    s2: upper(&ix.s2, i),
+                    s2_conf: upper(&ix.s2_conf, i),
+                },
+            )
+        })
+        .collect()
+}
+
+fn write_sobol_files(dir: &Path, r: &SobolResult) -> Result<(), BatchError> {
+    write_json(dir, "sobol.json", r)?;
+    let head = strings(&["metric", "parameter", "S1", "S1_conf", "ST", "ST_conf"]);
+    let mut rows = Vec::new();
+    let mut s2_rows = Vec::new();
+    for (metric, ix) in r.indices.iter() {
+        for (p, v) in ix.iter() {
+            rows.push(vec![
+                Cell::S(metric.into()),
+                Cell::S(p.into()),
+                Cell::F(v.s1),
+                Cell::F(v.s1_conf),
+                Cell::F(v.st),
+                Cell::F(v.st_conf),
+            ]);
+            if let (Some(s2), Some(c2)) = (&v.s2, &v.s2_conf) {
+                for ((q, s), (_, c)) in s2.iter().zip(c2.iter()) {
+                    s2_rows.push(vec![Cell::S(metric.into()), Cell::S(p.into()), Cell::S(q.into()), Cell::F(*s), Cell::F(*c)]);
+                }
+            }
+        }
+    }
+    write_csv(dir, "sobol_indices.csv", &head, &rows)?;
+    if r.second_order {
+        let head = strings(&["metric", "parameter_i", "parameter_j", "S2", "S2_conf"]);
+        write_csv(dir, "sobol_s2.csv", &head, &s2_rows)?;
+    }
+    if !r.convergence.is_empty() {
+        let head = strings(&["metric", "base_samples", "groups_used", "parameter", "S1", "S1_conf", "ST", "ST_conf"]);
+        let mut rows = Vec::new();
+        for (metric, steps) in r.convergence.iter() {
+            for s in steps {
+                for (p, v) in s.indices.iter() {
+                    rows.push(vec![
+                        Cell::S(metric.into()),
+                        Cell::U(s.base_samples),
+                        Cell::U(s.groups_used),
+                        Cell::S(p.into()),
+                        Cell::F(v.s1),
+                        Cell::F(v.s1_conf),
+                        Cell::F(v.st),
+                        Cell::F(v.st_conf),
+                    ]);
+                }
+            }
+        }
+        write_csv(dir, "sobol_convergence.csv", &head, &rows)?;
+    }
+    Ok(())
+}

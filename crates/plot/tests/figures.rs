@@ -1,0 +1,267 @@
+//! Every figure is produced, decodes at its stated size, is not blank, and is byte-identical
+//! when drawn again; missing inputs are skipped and broken ones are reported.
+
+mod common;
+
+use circuitc_plot::{figure_size, plot_dir, write_report, PlotError};
+use common::*;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+fn names(files: &[PathBuf]) -> BTreeSet<String> {
+    files.iter().map(|f| f.file_name().unwrap().to_string_lossy().into_owned()).collect()
+}
+
+fn expected(stems: &[&str]) -> BTreeSet<String> {
+    stems.iter().flat_map(|s| [format!("{s}.png"), format!("{s}.svg")]).collect()
+}
+
+fn check_all(files: &[PathBuf]) {
+    for f in files {
+        let stem = f.file_stem().unwrap().to_str().unwrap();
+        let size = figure_size(stem).unwrap_or_else(|| panic!("no size for {stem}"));
+        match f.extension().unwrap().to_str().unwrap() {
+            "png" => check_png(f, size),
+            "svg" => check_svg(f, size),
+            other => panic!("unexpected file type {other}"),
+        }
+    }
+}
+
+fn snapshot(files: &[PathBuf]) -> Vec<(PathBuf, Vec<u8>)> {
+    files.iter().map(|f| (f.clone(), std::fs::read(f).unwrap())).collect()
+}
+
+const RUN_FIGURES: [&str; 3] = ["waveforms", "waveforms_run", "pv_loops"];
+const STUDY_FIGURES: [&str; 11] = [
+    "waveforms",
+    "pv_loops",
+    "sweep_overlay",
+    "change_volumes",
+    "change_pressures",
+    "scenarios_resection",
+    "local_sensitivity",
+    "sobol_s1",
+    "sobol_st",
+    "sobol_convergence",
+    "attribution",
+];
+
+#[test]
+fn circuit_run_figures_are_drawn_at_their_size_and_not_blank() {
+    let dir = scratch("run", "run_figures");
+    let set = plot_dir(&dir).unwrap();
+    assert_eq!(names(&set.files), expected(&RUN_FIGURES));
+    for f in &set.files {
+        assert_eq!(f.parent().unwrap(), dir.join("figures"));
+    }
+    check_all(&set.files);
+}
+
+#[test]
+fn study_run_figures_are_drawn_at_their_size_and_not_blank() {
+    let dir = scratch("study", "study_figures");
+    let set = plot_dir(&dir).unwrap();
+    assert_eq!(names(&set.files), expected(&STUDY_FIGURES));
+    check_all(&set.files);
+    assert_eq!(set.pngs().count(), STUDY_FIGURES.len());
+}
+
+#[test]
+fn plotting_again_gives_identical_bytes() {
+    for fixture in ["run", "study"] {
+        let dir = scratch(fixture, "twice");
+        let first = snapshot(&plot_dir(&dir).unwrap().files);
+        std::fs::remove_dir_all(dir.join("figures")).unwrap();
+        let second = snapshot(&plot_dir(&dir).unwrap().files);
+        assert_eq!(first.len(), second.len());
+        for ((p, a), (q, b)) in first.iter().zip(&second) {
+            assert_eq!(p, q);
+            assert!(a == b, "{} differs between two plots", p.display());
+        }
+        // A copy elsewhere (another path, existing figures present) draws the same bytes.
+        let other = scratch(fixture, "elsewhere");
+        let third = snapshot(&plot_dir(&other).unwrap().files);
+        for ((p, a), (_, b)) in first.iter().zip(&third) {
+            assert!(a == b, "{} depends on where the results are", p.display());
+        }
+    }
+}
+
+#[test]
+fn only_what_exists_is_drawn() {
+    // Final-cycle waveforms alone, without metrics.json or the whole run.
+    let dir = scratch("run", "partial");
+    std::fs::remove_file(dir.join("metrics.json")).unwrap();
+    std::fs::remove_file(dir.join("waveforms_run.csv")).unwrap();
+    let set = plot_dir(&dir).unwrap();
+    assert_eq!(names(&set.files), expected(&["waveforms", "pv_loops"]));
+    check_all(&set.files);
+
+    // A study directory holding only Sobol indices.
+    let dir = empty("sobol_only");
+    std::fs::create_dir_all(dir.join("sobol")).unwrap();
+    std::fs::copy(fixture("study").join("sobol/indices.json"), dir.join("sobol/indices.json")).unwrap();
+    let set = plot_dir(&dir).unwrap();
+    assert_eq!(names(&set.files), expected(&["sobol_s1", "sobol_st", "sobol_convergence"]));
+    check_all(&set.files);
+
+    // A study without sweep waveforms still draws its percent-change figures.
+    let dir = scratch("study", "no_sweep_waves");
+    std::fs::remove_dir_all(dir.join("waveforms")).unwrap();
+    let set = plot_dir(&dir).unwrap();
+    let got = names(&set.files);
+    assert!(got.contains("change_volumes.png") && !got.contains("sweep_overlay.png"));
+    assert!(!got.contains("waveforms.png"), "no baseline waveforms, no waveform figure");
+}
+
+#[test]
+fn waveform_columns_are_found_without_a_model_summary() {
+    // metrics.json without "model": chambers come from the CSV header (LV.V, P[lv], ...).
+    let dir = scratch("run", "no_model");
+    let text = std::fs::read_to_string(dir.join("metrics.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v.as_object_mut().unwrap().remove("model");
+    std::fs::write(dir.join("metrics.json"), v.to_string()).unwrap();
+    let set = plot_dir(&dir).unwrap();
+    assert_eq!(names(&set.files), expected(&RUN_FIGURES));
+    // Same columns, same colours: the figures equal those drawn with the summary.
+    let with_model = scratch("run", "with_model");
+    let a = snapshot(&plot_dir(&with_model).unwrap().files);
+    let b = snapshot(&set.files);
+    for ((p, x), (_, y)) in a.iter().zip(&b) {
+        if p.extension().unwrap() == "png" && !p.ends_with("waveforms_run.png") {
+            let (ix, iy) = (decode_png(x), decode_png(y));
+            let same = ix.data.iter().zip(&iy.data).filter(|(a, b)| a == b).count();
+            assert!(same as f64 / ix.data.len() as f64 > 0.99, "{} differs without the model summary", p.display());
+        }
+    }
+}
+
+#[test]
+fn an_empty_directory_is_an_error_that_says_what_was_expected() {
+    let dir = empty("nothing");
+    match plot_dir(&dir) {
+        Err(e @ PlotError::NoResults { .. }) => {
+            let msg = e.to_string();
+            assert!(msg.contains("metrics.json") && msg.contains("results.json"), "{msg}");
+        }
+        other => panic!("expected NoResults, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_broken_results_file_is_reported_with_its_path() {
+    let dir = scratch("study", "broken");
+    std::fs::write(dir.join("local/sensitivity.json"), "{\"sigma\": [1, 2").unwrap();
+    match plot_dir(&dir) {
+        Err(e @ PlotError::Parse { .. }) => {
+            let msg = e.to_string();
+            assert!(msg.contains("sensitivity.json"), "{msg}");
+        }
+        other => panic!("expected a parse error, got {other:?}"),
+    }
+}
+
+fn decode_base64(s: &str) -> Vec<u8> {
+    let val = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        b'/' => 63,
+        _ => panic!("bad base64 byte {c}"),
+    };
+    let bytes: Vec<u8> = s.bytes().filter(|&c| c != b'=').collect();
+    let mut out = Vec::new();
+    for chunk in bytes.chunks(4) {
+        let v: Vec<u32> = chunk.iter().map(|&c| val(c) as u32).collect();
+        let n = v.iter().enumerate().fold(0, |a, (i, x)| a | x << (18 - 6 * i));
+        out.push((n >> 16) as u8);
+        if v.len() > 2 {
+            out.push((n >> 8) as u8);
+        }
+        if v.len() > 3 {
+            out.push(n as u8);
+        }
+    }
+    out
+}
+
+fn embedded_images(html: &str) -> Vec<Vec<u8>> {
+    html.split("src=\"data:image/png;base64,").skip(1).map(|s| decode_base64(&s[..s.find('"').unwrap()])).collect()
+}
+
+fn check_report(dir: &Path, figures: &[&str], must_contain: &[&str]) {
+    let path = write_report(dir, "9.8.7-test").unwrap();
+    assert_eq!(path, dir.join("report.html"));
+    let html = std::fs::read_to_string(&path).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    for needle in must_contain {
+        assert!(html.contains(needle), "report lacks {needle:?}");
+    }
+    // Self-contained: no external addresses at all, only data URIs for images.
+    for bad in ["http://", "https://", "src=\"/", "src=\"figures", "<script", "url("] {
+        assert!(!html.contains(bad), "report contains {bad:?}");
+    }
+    // Each figure embedded once, as the PNG plot_dir wrote.
+    let images = embedded_images(&html);
+    assert_eq!(images.len(), figures.len());
+    let mut on_disk: Vec<Vec<u8>> = figures.iter().map(|f| std::fs::read(dir.join("figures").join(format!("{f}.png"))).unwrap()).collect();
+    let mut embedded = images.clone();
+    on_disk.sort();
+    embedded.sort();
+    assert!(on_disk == embedded, "embedded images differ from figures/*.png");
+    // Writing it again gives the same page.
+    write_report(dir, "9.8.7-test").unwrap();
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), html);
+}
+
+#[test]
+fn report_embeds_every_figure_with_tables_model_and_version() {
+    let dir = scratch("study", "report_study");
+    check_report(
+        &dir,
+        &STUDY_FIGURES,
+        &[
+            "circuitc 9.8.7-test",
+            "heart_lung",
+            "Closed-loop heart and lungs", // model description from circuit.yaml
+            "Emax = 3 mmHg/ml",            // an element parameter
+            "<td class=\"l\">rho</td>",    // a global parameter
+            "right_pneumonectomy",         // a scenario label
+            "CVODE error: too much work",  // a failed point's message
+            "0.36 ± 0.01",                 // a Sobol index with its interval
+            "pneumonectomy",               // an attribution cohort
+            "LVEDV",
+        ],
+    );
+    let dir = scratch("run", "report_run");
+    check_report(&dir, &RUN_FIGURES, &["circuitc 9.8.7-test", "converged", "CVODE BDF", "LVEDV", "mmHg"]);
+}
+
+#[test]
+fn attribution_inside_results_json_is_drawn_and_sized_by_its_cohorts() {
+    // The CLI keeps an attribution study's result in results.json (`studies.<name>.attribution`).
+    let dir = scratch("study", "attribution_in_results");
+    let attribution: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("attribution/attribution.json")).unwrap()).unwrap();
+    std::fs::remove_dir_all(dir.join("attribution")).unwrap();
+    let path = dir.join("results.json");
+    let mut results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut cohorts = attribution["cohorts"].as_object().unwrap().clone();
+    // Four cohorts (two rows of panels), one of them without a grid.
+    for (k, v) in attribution["cohorts"].as_object().unwrap() {
+        cohorts.insert(format!("{k}_again"), v.clone());
+    }
+    cohorts.insert("no_grid".into(), serde_json::json!({"error": "no grid point has all the cohort's metrics"}));
+    results["studies"]["attribution"] = serde_json::json!({"parameters": [], "points": [], "attribution": {"cohorts": cohorts}});
+    std::fs::write(&path, results.to_string()).unwrap();
+    let set = plot_dir(&dir).unwrap();
+    let png = dir.join("figures/attribution.png");
+    assert!(set.files.contains(&png));
+    let size = circuitc_plot::attribution_size(4);
+    assert_eq!(size, (1800, 900 + 640));
+    check_png(&png, size);
+    check_svg(&dir.join("figures/attribution.svg"), size);
+}

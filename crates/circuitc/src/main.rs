@@ -59,6 +59,10 @@ enum Command {
     },
     /// Print the element catalog: equations, parameters, units
     Elements,
+    /// Redraw the figures of a results directory (written by `run --out`) without re-running
+    Plot { dir: PathBuf },
+    /// Write DIR/report.html: figures, tables, the model and its parameters, in one offline file
+    Report { dir: PathBuf },
 }
 
 /// What went wrong, mapped to an exit code.
@@ -79,6 +83,13 @@ impl From<Diagnostics> for Failure {
     fn from(d: Diagnostics) -> Self {
         Failure::Input(d)
     }
+}
+
+/// Draw the figures of a results directory; the number of files written.
+pub fn plot(dir: &Path) -> Result<usize, Failure> {
+    circuitc_plot::plot_dir(dir)
+        .map(|f| f.files.len())
+        .map_err(|e| Failure::Input(Diagnostic::new(format!("cannot draw figures: {e}")).into()))
 }
 
 /// What a file on the command line turned out to be.
@@ -146,6 +157,10 @@ fn main() -> ExitCode {
             Input::Circuit(n) => run::graph(&n),
             Input::Study(s) => run::graph(&s.netlist),
         }),
+        Command::Plot { dir } => plot(&dir).map(|n| eprintln!("{n} figure files in {}", dir.join("figures").display())),
+        Command::Report { dir } => circuitc_plot::write_report(&dir, env!("CARGO_PKG_VERSION"))
+            .map(|p| eprintln!("report: {}", p.display()))
+            .map_err(|e| Failure::Input(Diagnostic::new(format!("cannot write the report: {e}")).into())),
         Command::Elements => {
             print!("{}", catalog::render());
             Ok(())

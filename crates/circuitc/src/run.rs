@@ -30,6 +30,7 @@ pub fn run(
     if let Some(dir) = out {
         let model = sim.model_info(&netlist.name);
         write_outputs(dir, path, &outcome, model).map_err(|e| Failure::Run(format!("cannot write results to `{}`: {e}", dir.display())))?;
+        crate::plot(dir)?;
     }
     if json {
         println!("{}", serde_json::to_string_pretty(&outcome).unwrap_or_default());

@@ -44,6 +44,7 @@ pub fn run(sf: &StudyFile, json: bool, out: Option<&Path>, cycles: Option<u32>) 
     let elapsed = started.elapsed();
     if let Some(dir) = out {
         write_outputs(dir, sf, &report).map_err(|e| Failure::Run(format!("cannot write results to `{}`: {e}", dir.display())))?;
+        crate::plot(dir)?;
     }
     if json {
         println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());

@@ -87,6 +87,20 @@ pub struct Simulator {
     cvode: Option<Cvode<System>>,
     plan: MetricPlan,
     settings: circuitc_model::SimulationSettings,
+    /// Where a warm start begins: the first cycle boundary after every activation delay, so
+    /// a state saved at any cycle boundary of a periodic run continues exactly on its orbit.
+    warm_t0: f64,
+}
+
+/// First multiple of the period at or after the largest chamber activation delay.
+fn warm_start_time(resolved: &Resolved) -> f64 {
+    let period = resolved.simulation.period;
+    let td = resolved
+        .elements
+        .iter()
+        .filter_map(|e| e.kind.param_index("Td").map(|i| e.values[i]))
+        .fold(0.0, f64::max);
+    period * (td / period).ceil().max(1.0)
 }
 
 /// The metric plan of a compiled system: which state and node feed which metric.
@@ -118,7 +132,7 @@ impl Simulator {
         let options = SolverOptions { rtol: s.rtol, atol: s.atol, max_steps: 500_000, ..SolverOptions::default() };
         let y0 = system.y0.clone();
         let cvode = Cvode::new(system, 0.0, &y0, &options).map_err(|error| RunFailure { cycle: 0, error })?;
-        Ok(Simulator { cvode: Some(cvode), plan, settings: s.clone() })
+        Ok(Simulator { cvode: Some(cvode), plan, settings: s.clone(), warm_t0: warm_start_time(resolved) })
     }
 
     /// Compile and prepare a netlist in one call.
@@ -156,6 +170,7 @@ impl Simulator {
         let same_size = self.system().len() == system.len();
         self.plan = metric_plan(&system, resolved);
         self.settings = resolved.simulation.clone();
+        self.warm_t0 = warm_start_time(resolved);
         if same_size {
             let cv = self.cvode.as_mut().expect("simulator holds a solver");
             *cv.system_mut() = system;
@@ -172,7 +187,10 @@ impl Simulator {
         let cv = self.cvode.as_mut().expect("simulator holds a solver");
         let start = y0.map_or_else(|| cv.system().y0.clone(), <[f64]>::to_vec);
         let before = cv.stats();
-        cv.reinit(0.0, &start).map_err(|error| RunFailure { cycle: 1, error })?;
+        // A cold start begins at t = 0 as the paper does; a warm start (a state saved at a
+        // cycle boundary) at a cycle boundary where every chamber is already periodic.
+        let t0 = if y0.is_some() && self.settings.duration.is_none() { self.warm_t0 } else { 0.0 };
+        cv.reinit(t0, &start).map_err(|error| RunFailure { cycle: 1, error })?;
         let plan = &self.plan;
         let s = &self.settings;
         let nodes = cv.system().node_names.len();
@@ -202,7 +220,7 @@ impl Simulator {
             (1, true, 0.0, 0.0)
         } else {
             let popts = PeriodicOptions {
-                t0: 0.0,
+                t0,
                 period: s.period,
                 fixed_cycles: opts.cycles.or(s.cycles),
                 max_cycles: s.max_cycles,

@@ -10,7 +10,8 @@
 #      systemic one stays an rcr. The code's post-processing, which produced the published
 #      PASP/PADP, uses q_PV: node pa is that read-out (a probe that carries no flow), so the
 #      metrics PASP, PADP, mPAP are the published ones. (`resect` transforms act on an rcr, so
-#      this variant's resection is set by hand on the globals Za_pul, R_pul, C_pul.)
+#      this variant's resection is the closed form on the globals Za_pul, R_pul, C_pul, all
+#      three set by the one global alpha.)
 #   2. Valve opening/closing rates are 1/10 of the table (Kvo, Kvc / 10).
 #   3. MV leff = 1.9 cm (not 1.25). The code takes 1 mmHg = 1333 dyn/cm^2 (here 1333.22):
 #      rho is scaled by 1333.22/1333 so that B = rho/(2A^2) and L = rho leff/A come out in
@@ -24,11 +25,12 @@
 #
 # The resection and contractility sweeps of the published code tabulate E(t) at 0.0001 s and
 # read the cycle starting at 6.4 s sampled every 0.0001 s: run them with
-#   circuitc run models/heart_lung_published.yaml --cycles 9 --set "Estep=0.0001 s" --set "Ostep=0.0001 s"
-# (Estep and Ostep are globals because --set reaches parameters, not `simulation:` settings),
-# and alpha = n/N of the pulmonary segments removed as
-#   --set "Za_pul=0.01995/(1-alpha)" --set "R_pul=0.1237/(1-alpha)" --set "C_pul=3.6258*(1-alpha)"
-# or a contractility loss as --set "RV.Emax=0.8*(1-0.49)".
+#   circuitc run models/heart_lung_published.yaml --set Ncycles=9 --set "Estep=0.0001 s" --set "Ostep=0.0001 s"
+# (Ncycles, Estep and Ostep are globals because --set reaches parameters, not `simulation:`
+# settings), and alpha = n/N of the pulmonary segments removed (the published code: n = 45 of
+# N = 100) as --set alpha=0.45, which gives Za_pul/(1-alpha), R_pul/(1-alpha), C_pul*(1-alpha);
+# or a contractility loss as --set "RV.Emax=0.8*(1-0.49)". models/lung_resection_published.yaml
+# runs both published sweeps with these settings.
 # Units: mmHg, ml, s unless written.
 name: heart_lung_published
 description: Closed-loop heart and lungs as the paper's published code computes them (q_TV in the pulmonary inlet pressure, valve rates / 10, MV leff 1.9 cm, tabulated E(t))
@@ -38,9 +40,11 @@ parameters:
   rho: 1.06 g/cm^3 * 1333.22/1333     # blood density; x 1333.22/1333: the code's 1 mmHg = 1333 dyn/cm^2
   Estep: 0.01 s                       # E(t) table step of the published baseline run
   Ostep: 0.01 s                       # metric sampling step of the published baseline run
-  Za_pul: 0.01995                     # pulmonary Windkessel (mmHg s/ml, mmHg s/ml, ml/mmHg):
-  R_pul: 0.1237                       #   globals, so that a sweep sets each once
-  C_pul: 3.6258                       #   (--set Za_pul=... R_pul=... C_pul=...)
+  Ncycles: 11                         # cycles run from the initial state (metrics from the last)
+  alpha: 0                            # resected fraction n/N of the pulmonary bed (MODEL.md study 5)
+  Za_pul: 0.01995/(1 - alpha)         # pulmonary Windkessel (mmHg s/ml, mmHg s/ml, ml/mmHg):
+  R_pul: 0.1237/(1 - alpha)           #   globals, so that a sweep of alpha sets all three
+  C_pul: 3.6258*(1 - alpha)           #   (closed form of n of N equal parallel segments removed)
 
 nodes: [la, lv, ao, ra, rv, pa_tv, pc, pa]
 
@@ -86,7 +90,7 @@ elements:
 
 simulation:
   period: T
-  cycles: 11            # the published code reads the cycle starting at 8.0 s = 10 T
+  cycles: Ncycles       # 11: the published code reads the cycle starting at 8.0 s = 10 T
   output_step: Ostep    # ... sampled every 0.01 s
   rtol: 1e-6
   atol: 1e-8

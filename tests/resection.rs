@@ -12,7 +12,10 @@ fn tight(mut n: Netlist) -> Netlist {
         let expr = circuitc_expr::parse(value).unwrap();
         match n.simulation.iter_mut().find(|(k, _)| k.value == key) {
             Some((_, s)) => s.value = circuitc_model::Value::Expr(expr),
-            None => n.simulation.push((circuitc_syntax::Spanned::new(key.to_string(), span.clone()), circuitc_model::Setting { value: circuitc_model::Value::Expr(expr), span })),
+            None => n.simulation.push((
+                circuitc_syntax::Spanned::new(key.to_string(), span.clone()),
+                circuitc_model::Setting { value: circuitc_model::Value::Expr(expr), span },
+            )),
         }
     }
     n
@@ -84,4 +87,21 @@ fn a_diseased_segment_is_not_merged() {
     let merged = resolved.elements.iter().find(|e| e.name == "pulmonary").unwrap();
     // S2 and S3 remain: two segments of R_seg = 4 R in parallel.
     assert!((merged.values[r] - 4.0 * 0.1237 / 2.0).abs() < 1e-12);
+}
+
+#[test]
+fn a_warm_start_lands_on_the_cold_start_orbit() {
+    // The warm state comes from the baseline; the resected circuit has a smaller pulmonary
+    // compliance, so the same pressures would hold less blood: the simulator must rescale.
+    let (mut base, _) = Simulator::from_netlist(&tight(load("models/heart_lung.yaml"))).unwrap_or_else(|_| panic!("setup"));
+    let warm = base.run(&RunOptions::default(), None).unwrap().final_state;
+    let resected = closed_form(0.5);
+    let (mut sim, _) = Simulator::from_netlist(&resected).unwrap_or_else(|_| panic!("setup"));
+    let cold = sim.run(&RunOptions::default(), None).unwrap();
+    let hot = sim.run(&RunOptions::default(), Some(&warm)).unwrap();
+    assert!(hot.cycles < cold.cycles, "warm {} vs cold {} cycles", hot.cycles, cold.cycles);
+    for (k, v) in &cold.metrics.0 {
+        let w = hot.metrics.get(k).unwrap();
+        assert!((v - w).abs() <= 1e-5 * v.abs().max(1.0), "{k}: cold {v}, warm {w}");
+    }
 }

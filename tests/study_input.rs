@@ -28,12 +28,42 @@ fn expect_error(name: &str, studies: &str, line_col: &str, needle: &str) {
 
 #[test]
 fn resect_errors() {
-    expect_error("unknown_element", "  a:\n    transforms: [{resect: pulmonery}]\n    sweep: {pulmonery.alpha: {values: [0.1]}}\n", "4:27", "unknown element `pulmonery`");
-    expect_error("unknown_element2", "  a:\n    transforms: [{resect: pulmonery, alpha: 0.1}]\n    sweep: {RV.Emax: {values: [0.8]}}\n", "4:27", "`resect` names unknown element `pulmonery`");
-    expect_error("not_rcr", "  a:\n    transforms: [{resect: MV, alpha: 0.1}]\n    sweep: {RV.Emax: {values: [0.8]}}\n", "4:27", "only an rcr can be resected");
-    expect_error("too_many", "  a:\n    transforms: [{resect: pulmonary, segments: 4}]\n    sweep: {pulmonary.remove: {values: [1, 4]}}\n", "5:44", "leaves no lung");
-    expect_error("alpha_range", "  a:\n    transforms: [{resect: pulmonary, segments: 4}]\n    sweep: {pulmonary.alpha: {values: [0, 1]}}\n", "5:43", "outside [0, 1)");
-    expect_error("lobe", "  a:\n    transforms: [{resect: pulmonary}]\n    scenarios: {x: {pulmonary.resection: right_uper}}\n", "5:42", "unknown segment or lobe `right_uper`");
+    expect_error(
+        "unknown_element",
+        "  a:\n    transforms: [{resect: pulmonery}]\n    sweep: {pulmonery.alpha: {values: [0.1]}}\n",
+        "4:27",
+        "unknown element `pulmonery`",
+    );
+    expect_error(
+        "unknown_element2",
+        "  a:\n    transforms: [{resect: pulmonery, alpha: 0.1}]\n    sweep: {RV.Emax: {values: [0.8]}}\n",
+        "4:27",
+        "`resect` names unknown element `pulmonery`",
+    );
+    expect_error(
+        "not_rcr",
+        "  a:\n    transforms: [{resect: MV, alpha: 0.1}]\n    sweep: {RV.Emax: {values: [0.8]}}\n",
+        "4:27",
+        "only an rcr can be resected",
+    );
+    expect_error(
+        "too_many",
+        "  a:\n    transforms: [{resect: pulmonary, segments: 4}]\n    sweep: {pulmonary.remove: {values: [1, 4]}}\n",
+        "5:44",
+        "leaves no lung",
+    );
+    expect_error(
+        "alpha_range",
+        "  a:\n    transforms: [{resect: pulmonary, segments: 4}]\n    sweep: {pulmonary.alpha: {values: [0, 1]}}\n",
+        "5:43",
+        "outside [0, 1)",
+    );
+    expect_error(
+        "lobe",
+        "  a:\n    transforms: [{resect: pulmonary}]\n    scenarios: {x: {pulmonary.resection: right_uper}}\n",
+        "5:42",
+        "unknown segment or lobe `right_uper`",
+    );
 }
 
 #[test]

@@ -182,14 +182,26 @@ impl Simulator {
         }
     }
 
-    /// Run from the system's initial state (or `y0` if given).
+    /// Run from the system's initial state, or warm-start from `y0`, a state saved at a
+    /// cycle boundary of another parameter set's run (a nearby periodic orbit).
+    ///
+    /// A warm start never changes the answer: a fixed cycle count (the paper's protocol)
+    /// always runs from the initial state, and in a closed loop the warm state is rescaled
+    /// to the blood volume this parameter set's own initial state holds, because that volume
+    /// selects the periodic orbit (a smaller compliance at the same pressure holds less).
     pub fn run(&mut self, opts: &RunOptions, y0: Option<&[f64]>) -> Result<Outcome, RunFailure> {
+        let fixed = opts.cycles.or(self.settings.cycles).is_some();
         let cv = self.cvode.as_mut().expect("simulator holds a solver");
-        let start = y0.map_or_else(|| cv.system().y0.clone(), <[f64]>::to_vec);
+        let warm = y0.filter(|w| !fixed && self.settings.duration.is_none() && w.len() == cv.system().len());
+        let start = match warm {
+            Some(w) if cv.system().closed => cv.system().with_stored_volume(w, cv.system().stored_volume(&cv.system().y0)),
+            Some(w) => w.to_vec(),
+            None => cv.system().y0.clone(),
+        };
         let before = cv.stats();
-        // A cold start begins at t = 0 as the paper does; a warm start (a state saved at a
-        // cycle boundary) at a cycle boundary where every chamber is already periodic.
-        let t0 = if y0.is_some() && self.settings.duration.is_none() { self.warm_t0 } else { 0.0 };
+        // A cold start begins at t = 0 as the paper does; a warm start at a cycle boundary
+        // where every chamber is already periodic.
+        let t0 = if warm.is_some() { self.warm_t0 } else { 0.0 };
         cv.reinit(t0, &start).map_err(|error| RunFailure { cycle: 1, error })?;
         let plan = &self.plan;
         let s = &self.settings;

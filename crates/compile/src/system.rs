@@ -42,6 +42,9 @@ pub struct System {
     /// Labels of the primitives that carry a flow, with `flow_matrix` rows in this order.
     pub flow_labels: Vec<String>,
     pub y0: Vec<f64>,
+    /// No branch or source reaches ground: the blood volume in storage is conserved, so it
+    /// (set by the initial state) selects which periodic orbit the circuit settles on.
+    pub closed: bool,
     storages: Vec<Storage>,
     branches: Vec<Branch>,
     flow_sources: Vec<TimeFn>,
@@ -295,7 +298,13 @@ impl System {
         }
         let branch_dp: Vec<f64> = branch_nodes.iter().flat_map(|&(a, b)| to_u(&p_lin(a).add(&p_lin(b), -1.0))).collect();
         let n = state_names.len();
+        let closed = prims.iter().all(|p| match &p.kind {
+            PrimitiveKind::Compliance { .. } | PrimitiveKind::Chamber { .. } => true,
+            PrimitiveKind::FlowSource { .. } | PrimitiveKind::PressureSource { .. } => false,
+            other => !other.nodes().contains(&circuitc_model::GROUND),
+        });
         Ok(System {
+            closed,
             state_names,
             node_names: graph.names[1..].to_vec(),
             flow_labels,
@@ -436,6 +445,19 @@ impl System {
                 StorageLaw::Chamber { .. } => y[s.state],
             })
             .sum()
+    }
+
+    /// Scale a state's storage states so it holds `volume` in storage (chamber volumes and
+    /// C P of compliances scale together).
+    pub fn with_stored_volume(&self, y: &[f64], volume: f64) -> Vec<f64> {
+        let k = volume / self.stored_volume(y);
+        let mut out = y.to_vec();
+        if k.is_finite() && k > 0.0 {
+            for s in &self.storages {
+                out[s.state] *= k;
+            }
+        }
+        out
     }
 
     /// Indices of the storage states (volumes and compliance pressures): the slow states

@@ -207,7 +207,8 @@ mod tests {
         let samples: Vec<f64> = (0..=80_000).map(|i| d.elastance(i as f64 * t / 80_000.0)).collect();
         let max = samples.iter().cloned().fold(f64::MIN, f64::max);
         let min = samples.iter().cloned().fold(f64::MAX, f64::min);
-        assert!((max - 3.0).abs() < 1e-9, "max {max}");
+        // The sampled maximum sits within curvature x step^2 (~1e-8 here) of the true peak.
+        assert!((max - 3.0).abs() < 1e-7, "max {max}");
         assert!((min - 0.08).abs() < 1e-12, "min {min}");
         // periodic
         assert!((d.elastance(0.3) - d.elastance(0.3 + 5.0 * t)).abs() < 1e-12);

@@ -131,7 +131,9 @@ impl CircuitGraph {
         }
         if groups.len() > 1 {
             let mut parts: Vec<Vec<usize>> = groups.into_values().collect();
-            parts.sort_by_key(|g| std::cmp::Reverse(g.len()));
+            // The largest piece is the circuit; ties go to the piece declared first, so the
+            // report does not depend on hash order.
+            parts.sort_by_key(|g| (std::cmp::Reverse(g.len()), g.iter().copied().min()));
             for part in &parts[1..] {
                 let list: Vec<&str> = part.iter().map(|&i| names[i].as_str()).collect();
                 let elements: Vec<&str> = prims

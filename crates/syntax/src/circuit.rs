@@ -188,18 +188,14 @@ fn element_from_tree(
 }
 
 /// Reject a mapping that repeats a key, pointing at both.
-pub fn check_unique_keys(
-    entries: &[(Spanned<String>, Spanned<Tree>)],
-    what: &str,
-) -> Result<(), Diagnostic> {
-    for (i, (k, _)) in entries.iter().enumerate() {
-        if let Some((first, _)) = entries[..i].iter().find(|(f, _)| f.value == k.value) {
-            return Err(
-                Diagnostic::at(&k.span, format!("duplicate {what} `{}`", k.value))
-                    .label("defined again here")
-                    .related(&first.span, "first defined here"),
-            );
+pub fn check_unique_keys(entries: &[(Spanned<String>, Spanned<Tree>)], what: &str) -> Result<(), Diagnostic> {
+    // A map from name to first occurrence keeps this linear for circuits of 100k elements.
+    let mut first: std::collections::HashMap<&str, &Spanned<String>> = std::collections::HashMap::with_capacity(entries.len());
+    for (k, _) in entries {
+        if let Some(f) = first.get(k.value.as_str()) {
+            return Err(Diagnostic::at(&k.span, format!("duplicate {what} `{}`", k.value)).label("defined again here").related(&f.span, "first defined here"));
         }
+        first.insert(&k.value, k);
     }
     Ok(())
 }

@@ -1,17 +1,22 @@
 //! Front end of circuitc: circuit files as a syntax tree with spans, and located diagnostics.
 //!
-//! Text goes in (YAML today), a [`CircuitAst`] comes out whose every name and value remembers
-//! the file, line and column it came from, so later stages can point at the user's mistake.
+//! Text goes in (YAML, or the compact text language of [`dsl`]), a [`CircuitAst`] comes out
+//! whose every name and value remembers the file, line and column it came from, so later stages
+//! can point at the user's mistake. [`mod@write`] turns a circuit back into either format.
 
 pub mod circuit;
 pub mod diagnostic;
+pub mod dsl;
 pub mod source;
 pub mod tree;
+pub mod write;
 
 pub use circuit::{circuit_from_tree, parse_circuit_yaml, CircuitAst, ElementAst, Entry};
 pub use diagnostic::{closest, Diagnostic, Diagnostics};
+pub use dsl::{parse_circuit_cir, parse_circuit_cir_with};
 pub use source::{SourceFile, Span, Spanned};
 pub use tree::{parse_yaml, Tree};
+pub use write::{circuit_eq, format_file, parse_circuit_file, to_cir, to_yaml, Format};
 
 /// Read a circuit file from disk; the error for a missing file is a diagnostic like any other.
 pub fn read_source(path: &std::path::Path) -> Result<std::sync::Arc<SourceFile>, Diagnostic> {

@@ -55,6 +55,10 @@ pub fn parse_yaml(file: &Arc<SourceFile>) -> Result<Spanned<Tree>, Diagnostic> {
     // Duplicate keys are passed through so the readers can report both places by name.
     let mut options = serde_saphyr::options::Options::default();
     options.duplicate_keys = serde_saphyr::options::DuplicateKeyPolicy::PassThrough;
+    // Refuse deep nesting inside the parser, before its recursion can exhaust the stack.
+    let mut budget = serde_saphyr::budget::Budget::default();
+    budget.max_depth = MAX_DEPTH + 2;
+    options.budget = Some(budget);
     let raw: serde_saphyr::Spanned<Raw> = serde_saphyr::from_str_with_options(&file.text, options)
         .map_err(|e| yaml_error(file, &e))?;
     let tree = convert(file, raw, 0)?;
@@ -65,6 +69,10 @@ fn yaml_error(file: &Arc<SourceFile>, e: &serde_saphyr::Error) -> Diagnostic {
     let message = e.without_snippet().to_string();
     // The library's message may end with its own " at line X column Y"; our snippet shows that.
     let message = message.lines().next().unwrap_or("invalid YAML").to_string();
+    if message.contains("budget breached: Depth") {
+        let span = e.location().map_or_else(|| Span::new(file, 0, 0), |l| location_span(file, &l));
+        return Diagnostic::at(&span, format!("nesting deeper than {MAX_DEPTH} levels")).label("a circuit file needs only a few levels");
+    }
     match e.location() {
         Some(loc) => {
             let span = location_span(file, &loc);

@@ -1,0 +1,3 @@
+nodes: [a]
+elements:
+  R: {from: a, to: ground, R: 1}

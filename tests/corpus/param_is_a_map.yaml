@@ -1,0 +1,2 @@
+parameters:
+  T: {value: 0.8}

@@ -1,0 +1,2 @@
+parameters:
+	T: 0.8 s

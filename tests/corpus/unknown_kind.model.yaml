@@ -1,0 +1,3 @@
+nodes: [a]
+elements:
+  R1: {kind: resistr, from: a, to: ground, R: 1}

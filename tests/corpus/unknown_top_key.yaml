@@ -1,0 +1,3 @@
+nodes: [a]
+elemnts:
+  R: {kind: resistor, from: a, to: ground}

@@ -4,6 +4,17 @@
 #   circuitc run models/lung_resection.yaml --json     # one JSON document
 #   circuitc run models/lung_resection.yaml --out out  # results.json, one CSV per study, waveforms
 #
+# The batch studies (search, local, sobol: MODEL.md studies 2-4) run only when selected:
+#
+#   circuitc run models/lung_resection.yaml --study local                 # 6 simulations
+#   circuitc run models/lung_resection.yaml --study sobol --samples 64    # quick: 64 x 7 runs
+#   circuitc run models/lung_resection.yaml --study sobol --out out       # the paper's 3,670,016 runs
+#   circuitc run models/lung_resection.yaml --study sobol --shard 3/16 --out shard-3   # a cluster slice
+#   circuitc merge out/sobol shard-*/sobol && circuitc run ... --study sobol --out out --resume
+#
+# Their results go to OUT/<study>/: every sample in chunks/*.parquet (pandas:
+# pd.read_parquet("out/sobol/chunks")), summaries in CSV and JSON.
+#
 # Two mechanisms of right-heart dysfunction after resection (MODEL.md, studies 5 and 6):
 # afterload increase (part of the pulmonary vascular bed removed) and RV contractility loss,
 # alone and together, and which combination explains what clinical cohorts observed.
@@ -59,3 +70,66 @@ studies:
         elrakhawy_2018_pneumonectomy: {description: "Elrakhawy 2018, 36 pneumonectomies", RVEDV: 37.7, RVEF: -21.6, mPAP: 98.4}
         okada_1994_mixed:      {description: "Okada 1994, 20 lobectomies and pneumonectomies", mPAP: -6.3, PASP: -3.9}
         nishimura_1993_lobectomy: {description: "Nishimura 1993, 9 lobectomies", mPAP: 13.7}
+
+  # --- Batch studies (run only with --study NAME) -------------------------------------
+  # Parameter ranges are the paper's tables, in mmHg, ml, s; all on a linear scale as in
+  # the paper (`[lower, upper, log]` samples a range uniformly in its logarithm). Every
+  # sample starts from the circuit's initial state, as the paper's runs do (`start: baseline`
+  # would start from the baseline's steady state, but in this closed loop that changes the
+  # blood volume whenever a compliance changes: C Pc is stored volume).
+  #
+  # Solver tolerances of the search and the Sobol study (the circuit's are rtol 1e-6,
+  # atol 1e-8, steady_tol 1e-5): against rtol 1e-9 / steady_tol 1e-8 on 224 samples of the
+  # Sobol design, metrics move by at most 2e-4 (relative, median 1e-5) and the indices by
+  # at most 2e-4, under 0.4 of their projected confidence interval at N = 2^19, for 2.1x
+  # fewer solver steps. rtol 1e-4 with the circuit's steady_tol 1e-5 fails: the cycle-to-
+  # cycle change never drops below the integration error.
+
+  search:
+    description: >-
+      The paper's exhaustive search over the six Windkessel parameters (Table "parameter
+      ranges used for the exhaustive search"): every row of a Saltelli design with
+      N = 65536 base samples, N (6 + 2) = 524,288 simulations, as SALib's
+      sample.sobol(problem, 65536, calc_second_order=False); scored by the published code's
+      sum of squared relative errors against physiological targets. The best sample is
+      the baseline.
+    search:
+      samples: 65536           # base N of the Saltelli design: N (D + 2) = 524,288 runs
+      sampler: saltelli
+      parameters:
+        pulmonary.C: [1.33, 53.33]
+        pulmonary.Za: [0.00225, 0.075]
+        pulmonary.R: [0.0225, 0.675]
+        systemic.C: [0.2667, 7.99]
+        systemic.Za: [0.015, 0.45]
+        systemic.R: [0.225, 4.5]
+      targets: {RVSV: 71.7, LVSV: 73, LVEF: 54, RVEF: 61, LVSP: 120, RVSP: 30, AODP: 80}
+      objective: relative
+      top: 10
+      solver: {rtol: 1e-4, atol: 1e-6, steady_tol: 1e-4}
+
+  local:
+    description: >-
+      Local sensitivity, +1 % on each parameter one at a time, sigma = (dy/y)/(dx/x);
+      the paper ranks the top 10 by |sigma|.
+    local:
+      parameters: [pulmonary.C, pulmonary.Za, pulmonary.R, RV.Emax, RV.Emin]
+      step: 1 %
+      metrics: [LVSP, LVEDV, LVESV, LVSV, LVEF, RVSP, PASP, PADP, RVEDV, RVESV, RVSV, RVEF]
+      top: 10                  # the circuit's tolerances: sigma within 1.2e-4 of rtol 1e-9
+
+  sobol:
+    description: >-
+      Global sensitivity (Sobol, Saltelli 2010 / Jansen estimators as SALib) of the same
+      five parameters over the ranges of the paper's Table "parameter ranges used for the
+      global sensitivity analysis": N = 2^19 base samples, N (5 + 2) = 3,670,016 runs.
+    sobol:
+      samples: 524288          # base N: N (D + 2) runs
+      parameters:
+        pulmonary.C: [0.667, 13.333]
+        pulmonary.Za: [7.5e-4, 4.5e-2]
+        pulmonary.R: [0.0375, 0.375]
+        RV.Emax: [0.2, 2]
+        RV.Emin: [0.01, 0.16]
+      metrics: [LVSP, LVEDV, LVESV, LVSV, LVEF, RVSP, PASP, PADP, RVEDV, RVESV, RVSV, RVEF]
+      solver: {rtol: 1e-4, atol: 1e-6, steady_tol: 1e-4}

@@ -14,10 +14,8 @@ use std::path::Path;
 pub fn convert(input: &Path, output: &Path) -> Result<(), Diagnostic> {
     let name = output.display().to_string();
     let Some(format) = Format::of_output(&name) else {
-        return Err(Diagnostic::new(format!(
-            "cannot tell the format of `{name}` from its name"
-        ))
-        .label("expected an output file ending in `.cir`, `.yaml` or `.yml`"));
+        return Err(Diagnostic::new(format!("cannot tell the format of `{name}` from its name"))
+            .label("expected an output file ending in `.cir`, `.yaml` or `.yml`"));
     };
     let file = read_source(input)?;
     let ast = parse_circuit_file(&file)?;
@@ -42,8 +40,6 @@ pub fn is_formatted(file: &Path) -> Result<bool, Diagnostic> {
 }
 
 fn write(path: &Path, text: &str) -> Result<(), Diagnostic> {
-    std::fs::write(path, text).map_err(|e| {
-        Diagnostic::new(format!("cannot write `{}`: {e}", path.display()))
-            .label("expected a writable file")
-    })
+    std::fs::write(path, text)
+        .map_err(|e| Diagnostic::new(format!("cannot write `{}`: {e}", path.display())).label("expected a writable file"))
 }

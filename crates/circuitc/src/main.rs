@@ -2,6 +2,7 @@
 //!
 //! Exit codes: 0 success, 1 a run failed (solver error, no steady state), 2 bad input or usage.
 
+mod batch;
 mod catalog;
 mod run;
 mod study;
@@ -42,6 +43,40 @@ enum Command {
         /// Keep identical parallel branches (resected lung segments) as separate states
         #[arg(long)]
         no_merge: bool,
+        /// Run only this study of a study file. Batch studies (search, local, sobol) run
+        /// only when selected; their results go to OUT/<study>/ (OUT from --out, else `out`)
+        #[arg(long, value_name = "NAME")]
+        study: Option<String>,
+        /// Base sample count of the selected batch study (a Sobol study makes N (D + 2) runs)
+        #[arg(long, value_name = "N")]
+        samples: Option<u64>,
+        /// Run only shard K of N of the selected batch study (a contiguous slice of its chunks)
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Continue the batch already in the output directory: finished chunks are kept
+        #[arg(long)]
+        resume: bool,
+        /// Delete a batch already in the output directory and start over
+        #[arg(long, conflicts_with = "resume")]
+        overwrite: bool,
+        /// Worker threads for a batch study (default: every core)
+        #[arg(long, value_name = "N")]
+        threads: Option<usize>,
+        /// Rows per chunk file of a batch study (default 4096; must match on --resume and merge)
+        #[arg(long, value_name = "N")]
+        chunk_rows: Option<u64>,
+    },
+    /// Join the shard directories of a batch study: `merge OUT SHARD...` into the batch
+    /// directory OUT, or `merge --out ROOT SHARD...` into ROOT/<study>; then
+    /// `run STUDY.yaml --study NAME --out ROOT --resume` analyses it
+    Merge {
+        /// The merged batch directory OUT, then the shard directories (each a batch directory,
+        /// or the results root of a shard's run, holding one batch)
+        #[arg(required = true, value_name = "DIR")]
+        dirs: Vec<PathBuf>,
+        /// Merge into ROOT/<study> instead; every DIR is then a shard
+        #[arg(long, value_name = "ROOT")]
+        out: Option<PathBuf>,
     },
     /// Validate a circuit or study file; print nodes, elements (after transforms) and the state vector
     Check {
@@ -129,12 +164,58 @@ pub fn load_circuit(path: &Path, sets: &[String]) -> Result<Netlist, Failure> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { file, set, json, out, cycles, whole_run, no_merge } => {
-            Input::load(&file, &set, no_merge).and_then(|input| match input {
-                Input::Circuit(n) => run::run(&n, &file, json, out.as_deref(), cycles, whole_run),
-                Input::Study(s) => study::run(&s, json, out.as_deref(), cycles),
-            })
-        }
+        Command::Run {
+            file,
+            set,
+            json,
+            out,
+            cycles,
+            whole_run,
+            no_merge,
+            study,
+            samples,
+            shard,
+            resume,
+            overwrite,
+            threads,
+            chunk_rows,
+        } => (|| {
+            let shard = shard.as_deref().map(circuitc_batch::parse_shard).transpose().map_err(|e| {
+                Failure::Input(Diagnostic::new(e.to_string()).label("expected `--shard K/N` with 1 <= K <= N, e.g. 2/8").into())
+            })?;
+            if threads == Some(0) || chunk_rows == Some(0) {
+                return Err(Failure::Input(Diagnostic::new("--threads and --chunk-rows must be at least 1").into()));
+            }
+            let mut model_args: Vec<String> = set.iter().map(|s| format!("--set {s}")).collect();
+            if no_merge {
+                model_args.push("--no-merge".into());
+            }
+            let args =
+                batch::BatchArgs { samples, shard, resume, overwrite, out: out.clone(), threads, chunk_rows, json, cycles, model_args };
+            let batch_only = samples.is_some() || args.shard.is_some() || resume || overwrite || chunk_rows.is_some();
+            match Input::load(&file, &set, no_merge)? {
+                Input::Circuit(n) => {
+                    if study.is_some() || batch_only {
+                        return Err(Failure::Input(
+                            Diagnostic::new(format!(
+                                "`{}` is a circuit file; --study, --samples, --shard, --resume, --overwrite and --chunk-rows apply to study files",
+                                file.display()
+                            ))
+                            .into(),
+                        ));
+                    }
+                    run::run(&n, &file, json, out.as_deref(), cycles, whole_run)
+                }
+                Input::Study(s) => study::run(&s, json, out.as_deref(), cycles, study.as_deref(), &args, batch_only),
+            }
+        })(),
+        Command::Merge { dirs, out } => match &out {
+            Some(root) => batch::merge(None, Some(root), &dirs),
+            None if dirs.len() >= 2 => batch::merge(Some(&dirs[0]), None, &dirs[1..]),
+            None => Err(Failure::Input(
+                Diagnostic::new("merge needs an output and at least one shard: `circuitc merge OUT SHARD_DIR...`").into(),
+            )),
+        },
         Command::Check { file, no_merge } => Input::load(&file, &[], no_merge).and_then(|input| match input {
             Input::Circuit(n) => run::check(&n, &file),
             Input::Study(s) => {
@@ -146,7 +227,9 @@ fn main() -> ExitCode {
                         circuitc_analysis::study::StudyKind::Attribution(a) => {
                             format!("attribution of {} cohorts on `{}`", a.cohorts.len(), a.grid.value)
                         }
-                        circuitc_analysis::study::StudyKind::Batch { kind, .. } => format!("{kind} study"),
+                        circuitc_analysis::study::StudyKind::Batch { .. } => {
+                            format!("{} (run with --study {})", batch::describe(&s, st)?, st.name.value)
+                        }
                     };
                     println!("  {:<16} {what}", st.name.value);
                 }

@@ -28,7 +28,74 @@ pub fn load_study(file: &Arc<SourceFile>, tree: &Spanned<Tree>, sets: &[String])
     Ok(sf)
 }
 
-pub fn run(sf: &StudyFile, json: bool, out: Option<&Path>, cycles: Option<u32>) -> Result<(), Failure> {
+/// Runs the study file: one study with `--study NAME` (a batch study only then), else every
+/// points study (sweeps, grids, scenarios, attribution), noting the batch studies left out.
+pub fn run(
+    sf: &StudyFile,
+    json: bool,
+    out: Option<&Path>,
+    cycles: Option<u32>,
+    selected: Option<&str>,
+    batch_args: &crate::batch::BatchArgs,
+    batch_only: bool,
+) -> Result<(), Failure> {
+    let batch_names: Vec<&str> = sf.studies.iter().filter(|s| crate::batch::is_batch(s)).map(|s| s.name.value.as_str()).collect();
+    let Some(name) = selected else {
+        if batch_only {
+            return Err(Failure::Input(
+                Diagnostic::new(
+                    "--samples, --shard, --resume, --overwrite and --chunk-rows apply to a batch study; select one with --study NAME",
+                )
+                .label(if batch_names.is_empty() {
+                    "this file has no batch study (search, local or sobol)".to_string()
+                } else {
+                    format!("this file's batch studies: {}", batch_names.join(", "))
+                })
+                .into(),
+            ));
+        }
+        if !batch_names.is_empty() && !json {
+            eprintln!("not running the batch studies {} (run one with --study NAME)", batch_names.join(", "));
+        }
+        return run_points(sf, json, out, cycles);
+    };
+    let Some(study) = sf.studies.iter().find(|s| s.name.value == name) else {
+        let names: Vec<&str> = sf.studies.iter().map(|s| s.name.value.as_str()).collect();
+        return Err(Failure::Input(
+            Diagnostic::new(format!("`{name}` is not a study of {}", sf.file.name))
+                .label(format!("expected one of: {}", names.join(", ")))
+                .suggest(name, names.iter().copied())
+                .into(),
+        ));
+    };
+    if crate::batch::is_batch(study) {
+        return crate::batch::run(sf, study, batch_args);
+    }
+    if batch_only {
+        return Err(Failure::Input(
+            Diagnostic::at(
+                &study.name.span,
+                format!("`{name}` is not a batch study; --samples, --shard, --resume, --overwrite and --chunk-rows do not apply"),
+            )
+            .label("a sweep, grid, scenario or attribution study")
+            .into(),
+        ));
+    }
+    // That study alone (with the grid an attribution reads).
+    let grid = match &study.kind {
+        circuitc_analysis::study::StudyKind::Attribution(a) => Some(a.grid.value.clone()),
+        _ => None,
+    };
+    let only = StudyFile {
+        file: sf.file.clone(),
+        circuit_path: sf.circuit_path.clone(),
+        netlist: sf.netlist.clone(),
+        studies: sf.studies.iter().filter(|s| s.name.value == name || Some(&s.name.value) == grid.as_ref()).cloned().collect(),
+    };
+    run_points(&only, json, out, cycles)
+}
+
+fn run_points(sf: &StudyFile, json: bool, out: Option<&Path>, cycles: Option<u32>) -> Result<(), Failure> {
     let opts = RunOptions { cycles, waveforms: false, whole_run: false };
     let started = std::time::Instant::now();
     let show = std::io::stderr().is_terminal() && !json;

@@ -4,6 +4,7 @@
 
 mod batch;
 mod catalog;
+mod convert;
 mod run;
 mod study;
 
@@ -94,6 +95,15 @@ enum Command {
     },
     /// Print the element catalog: equations, parameters, units
     Elements,
+    /// Convert a circuit between YAML and the compact text language (format from the output's extension)
+    Convert { input: PathBuf, output: PathBuf },
+    /// Format a circuit file in place (YAML or .cir)
+    Fmt {
+        file: PathBuf,
+        /// Only check: exit 2 if the file is not formatted
+        #[arg(long)]
+        check: bool,
+    },
     /// Redraw the figures of a results directory (written by `run --out`) without re-running
     Plot { dir: PathBuf },
     /// Write DIR/report.html: figures, tables, the model and its parameters, in one offline file
@@ -136,8 +146,9 @@ pub enum Input {
 impl Input {
     pub fn load(path: &Path, sets: &[String], no_merge: bool) -> Result<Input, Failure> {
         let file = circuitc_syntax::read_source(path)?;
-        let tree = circuitc_syntax::parse_yaml(&file)?;
-        let mut input = if circuitc_analysis::study::is_study(&tree) {
+        let is_cir = circuitc_syntax::write::Format::of(&path.display().to_string()) == circuitc_syntax::write::Format::Cir;
+        let tree = if is_cir { None } else { Some(circuitc_syntax::parse_yaml(&file)?) };
+        let mut input = if let Some(tree) = tree.as_ref().filter(|t| circuitc_analysis::study::is_study(t)) {
             Input::Study(study::load_study(&file, &tree, sets)?)
         } else {
             Input::Circuit(load_circuit(path, sets)?)
@@ -153,7 +164,7 @@ impl Input {
 /// Read and check a circuit file, applying `--set` overrides.
 pub fn load_circuit(path: &Path, sets: &[String]) -> Result<Netlist, Failure> {
     let file = circuitc_syntax::read_source(path)?;
-    let ast = circuitc_syntax::parse_circuit_yaml(&file)?;
+    let ast = circuitc_syntax::write::parse_circuit_file(&file)?;
     let mut netlist = Netlist::from_ast(&ast)?;
     for s in sets {
         netlist.set_from_arg(s)?;
@@ -244,6 +255,13 @@ fn main() -> ExitCode {
         Command::Report { dir } => circuitc_plot::write_report(&dir, env!("CARGO_PKG_VERSION"))
             .map(|p| eprintln!("report: {}", p.display()))
             .map_err(|e| Failure::Input(Diagnostic::new(format!("cannot write the report: {e}")).into())),
+        Command::Convert { input, output } => convert::convert(&input, &output).map_err(Failure::from),
+        Command::Fmt { file, check: false } => convert::fmt(&file).map_err(Failure::from),
+        Command::Fmt { file, check: true } => match convert::is_formatted(&file) {
+            Ok(true) => Ok(()),
+            Ok(false) => Err(Diagnostic::new(format!("`{}` is not formatted", file.display())).label("run `circuitc fmt` on it").into()),
+            Err(d) => Err(d.into()),
+        },
         Command::Elements => {
             print!("{}", catalog::render());
             Ok(())

@@ -73,7 +73,9 @@ fn last_point(name: &str, path: &str, expected: f64) -> Netlist {
     let (k, v, _) = &p.values[0];
     assert_eq!(k, path);
     match v {
-        circuitc_analysis::study::PointValue::Number(x) => assert!((x - expected).abs() < 1e-9, "{name}: last point {x}, expected {expected}"),
+        circuitc_analysis::study::PointValue::Number(x) => {
+            assert!((x - expected).abs() < 1e-9, "{name}: last point {x}, expected {expected}")
+        }
         other => panic!("{name}: last point {other:?}"),
     }
     apply_point(&sf.netlist, &s.transforms, p).unwrap_or_else(|d| panic!("{d}"))
@@ -100,7 +102,10 @@ fn baseline_reproduces_the_papers_table() {
     // The sweeps' baseline: E(t) and sampling at 0.0001 s, cycle starting at 6.4 s.
     check_table("study baseline (0.0001 s, 9 cycles)", baseline());
     // The circuit file on its own: the baseline run's protocol, 0.01 s, cycle starting at 8.0 s.
-    check_table("circuit baseline (0.01 s, 11 cycles)", &simulate_cycles(&load("models/heart_lung_published.yaml"), "circuit baseline", 11));
+    check_table(
+        "circuit baseline (0.01 s, 11 cycles)",
+        &simulate_cycles(&load("models/heart_lung_published.yaml"), "circuit baseline", 11),
+    );
 }
 
 #[test]

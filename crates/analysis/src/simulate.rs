@@ -95,11 +95,7 @@ pub struct Simulator {
 /// First multiple of the period at or after the largest chamber activation delay.
 fn warm_start_time(resolved: &Resolved) -> f64 {
     let period = resolved.simulation.period;
-    let td = resolved
-        .elements
-        .iter()
-        .filter_map(|e| e.kind.param_index("Td").map(|i| e.values[i]))
-        .fold(0.0, f64::max);
+    let td = resolved.elements.iter().filter_map(|e| e.kind.param_index("Td").map(|i| e.values[i])).fold(0.0, f64::max);
     period * (td / period).ceil().max(1.0)
 }
 

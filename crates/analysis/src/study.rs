@@ -355,7 +355,9 @@ fn range_values(range: &Spanned<Tree>, base: Option<f64>) -> Result<Vec<(PointVa
     } else {
         1.0
     };
-    Ok((0..n).map(|i| (PointValue::Number(scale * if n == 1 { a } else { a + (b - a) * i as f64 / (n - 1) as f64 }), range.span.clone())).collect())
+    Ok((0..n)
+        .map(|i| (PointValue::Number(scale * if n == 1 { a } else { a + (b - a) * i as f64 / (n - 1) as f64 }), range.span.clone()))
+        .collect())
 }
 
 /// The netlist of one study point: the base, the point's values, the study's transforms.

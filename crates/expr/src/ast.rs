@@ -158,14 +158,7 @@ fn build_chain(pair: Pair<'_, Rule>, item_rule: Rule) -> Result<Node, ExprError>
     if rest.is_empty() {
         return Ok(first);
     }
-    node(
-        NodeKind::Chain {
-            first: Box::new(first),
-            rest,
-        },
-        span,
-        depth + 1,
-    )
+    node(NodeKind::Chain { first: Box::new(first), rest }, span, depth + 1)
 }
 
 fn build_item(pair: Pair<'_, Rule>, item_rule: Rule) -> Result<Node, ExprError> {
@@ -292,10 +285,7 @@ fn build_call(pair: Pair<'_, Rule>) -> Result<Node, ExprError> {
         return Err(ExprError::new(
             ErrorKind::UnknownName,
             span_of(&ident),
-            format!(
-                "unknown function `{fname}` (known functions: {})",
-                known.join(", ")
-            ),
+            format!("unknown function `{fname}` (known functions: {})", known.join(", ")),
         ));
     };
     let mut args = Vec::new();
@@ -330,30 +320,13 @@ fn build_quantity(pair: Pair<'_, Rule>) -> Result<Node, ExprError> {
     let num = inner.next().expect("quantity has a number");
     let literal: f64 = num.as_str().parse().map_err(|_| {
         // The grammar only admits what Rust's float parser reads; keep a message anyway.
-        ExprError::new(
-            ErrorKind::Syntax,
-            span_of(&num),
-            format!("`{}` is not a number", num.as_str()),
-        )
+        ExprError::new(ErrorKind::Syntax, span_of(&num), format!("`{}` is not a number", num.as_str()))
     })?;
     if !literal.is_finite() {
-        return Err(ExprError::new(
-            ErrorKind::NonFinite,
-            span_of(&num),
-            format!("the number `{}` is too large", num.as_str()),
-        ));
+        return Err(ExprError::new(ErrorKind::NonFinite, span_of(&num), format!("the number `{}` is too large", num.as_str())));
     }
     let Some(tail) = inner.next() else {
-        return node(
-            NodeKind::Number(Number {
-                literal,
-                unit: None,
-                value: literal,
-                dim: None,
-            }),
-            span,
-            1,
-        );
+        return node(NodeKind::Number(Number { literal, unit: None, value: literal, dim: None }), span, 1);
     };
     let (factor, dim) = unit_tail(tail.clone())?;
     let value = literal * factor;
@@ -361,27 +334,11 @@ fn build_quantity(pair: Pair<'_, Rule>) -> Result<Node, ExprError> {
         return Err(ExprError::new(
             ErrorKind::NonFinite,
             span.clone(),
-            format!(
-                "`{}` is too large in internal units",
-                span_text(&tail, span)
-            ),
+            format!("`{}` is too large in internal units", span_text(&tail, span)),
         ));
     }
-    let unit: String = tail
-        .as_str()
-        .chars()
-        .filter(|c| !c.is_whitespace())
-        .collect();
-    node(
-        NodeKind::Number(Number {
-            literal,
-            unit: Some(unit),
-            value,
-            dim: Some(dim),
-        }),
-        span,
-        1,
-    )
+    let unit: String = tail.as_str().chars().filter(|c| !c.is_whitespace()).collect();
+    node(NodeKind::Number(Number { literal, unit: Some(unit), value, dim: Some(dim) }), span, 1)
 }
 
 fn span_text(pair: &Pair<'_, Rule>, span: Span) -> String {
@@ -415,11 +372,7 @@ pub(crate) fn unit_tail(pair: Pair<'_, Rule>) -> Result<(f64, Dim), ExprError> {
 }
 
 fn too_big(span: Span) -> ExprError {
-    ExprError::new(
-        ErrorKind::TooComplex,
-        span,
-        "unit exponents beyond 127 are not supported",
-    )
+    ExprError::new(ErrorKind::TooComplex, span, "unit exponents beyond 127 are not supported")
 }
 
 fn unit_expr(pair: Pair<'_, Rule>) -> Result<(f64, Dim), ExprError> {
@@ -465,15 +418,8 @@ fn unit_factor_pair(pair: Pair<'_, Rule>) -> Result<(f64, Dim), ExprError> {
             match inner.next() {
                 None => Ok((def.factor, def.dim)),
                 Some(pow) => {
-                    let n: i32 = pow
-                        .as_str()
-                        .trim_start_matches('+')
-                        .parse()
-                        .map_err(|_| too_big(span.clone()))?;
-                    let dim = def
-                        .dim
-                        .checked_powi(n)
-                        .ok_or_else(|| too_big(span.clone()))?;
+                    let n: i32 = pow.as_str().trim_start_matches('+').parse().map_err(|_| too_big(span.clone()))?;
+                    let dim = def.dim.checked_powi(n).ok_or_else(|| too_big(span.clone()))?;
                     Ok((def.factor.powi(n), dim))
                 }
             }

@@ -84,10 +84,7 @@ impl Dim {
 
     /// The everyday name of this dimension ("pressure", "resistance", ...), if it has one.
     pub fn name(&self) -> Option<&'static str> {
-        Dim::NAMED
-            .iter()
-            .find(|(d, _)| d == self)
-            .map(|(_, name)| *name)
+        Dim::NAMED.iter().find(|(d, _)| d == self).map(|(_, name)| *name)
     }
 
     pub fn is_dimensionless(&self) -> bool {
@@ -96,30 +93,18 @@ impl Dim {
 
     /// Product of quantities: exponents add. `None` if an exponent leaves the i8 range.
     pub fn checked_mul(self, other: Dim) -> Option<Dim> {
-        Some(dim(
-            self.mass.checked_add(other.mass)?,
-            self.length.checked_add(other.length)?,
-            self.time.checked_add(other.time)?,
-        ))
+        Some(dim(self.mass.checked_add(other.mass)?, self.length.checked_add(other.length)?, self.time.checked_add(other.time)?))
     }
 
     /// Quotient of quantities: exponents subtract. `None` if an exponent leaves the i8 range.
     pub fn checked_div(self, other: Dim) -> Option<Dim> {
-        Some(dim(
-            self.mass.checked_sub(other.mass)?,
-            self.length.checked_sub(other.length)?,
-            self.time.checked_sub(other.time)?,
-        ))
+        Some(dim(self.mass.checked_sub(other.mass)?, self.length.checked_sub(other.length)?, self.time.checked_sub(other.time)?))
     }
 
     /// Integer power. `None` if an exponent leaves the i8 range.
     pub fn checked_powi(self, n: i32) -> Option<Dim> {
         let scale = |e: i8| -> Option<i8> { i8::try_from(i32::from(e).checked_mul(n)?).ok() };
-        Some(dim(
-            scale(self.mass)?,
-            scale(self.length)?,
-            scale(self.time)?,
-        ))
+        Some(dim(scale(self.mass)?, scale(self.length)?, scale(self.time)?))
     }
 
     /// Power with a real exponent: every exponent times `p` must be an integer (so `cm^2` may be
@@ -135,11 +120,7 @@ impl Dim {
                 Some(r as i8)
             }
         };
-        Some(dim(
-            scale(self.mass)?,
-            scale(self.length)?,
-            scale(self.time)?,
-        ))
+        Some(dim(scale(self.mass)?, scale(self.length)?, scale(self.time)?))
     }
 }
 
@@ -154,11 +135,7 @@ impl fmt::Display for Dim {
         let p = i32::from(self.mass);
         let len = i32::from(self.length) + p;
         let time = i32::from(self.time) + 2 * p;
-        let (len_unit, len_exp) = if len % 3 == 0 {
-            ("ml", len / 3)
-        } else {
-            ("cm", len)
-        };
+        let (len_unit, len_exp) = if len % 3 == 0 { ("ml", len / 3) } else { ("cm", len) };
         let factors = [("mmHg", p), (len_unit, len_exp), ("s", time)];
         let write_group = |f: &mut fmt::Formatter<'_>, group: &[(&str, i32)]| -> fmt::Result {
             for (i, (unit, e)) in group.iter().enumerate() {
@@ -174,11 +151,7 @@ impl fmt::Display for Dim {
             Ok(())
         };
         let num: Vec<(&str, i32)> = factors.iter().copied().filter(|(_, e)| *e > 0).collect();
-        let den: Vec<(&str, i32)> = factors
-            .iter()
-            .filter(|(_, e)| *e < 0)
-            .map(|(u, e)| (*u, -e))
-            .collect();
+        let den: Vec<(&str, i32)> = factors.iter().filter(|(_, e)| *e < 0).map(|(u, e)| (*u, -e)).collect();
         if num.is_empty() {
             f.write_str("1")?;
         } else {
@@ -223,10 +196,7 @@ impl Quantity {
 
     /// A value in the internal unit of `dim`.
     pub const fn with_dim(value: f64, dim: Dim) -> Quantity {
-        Quantity {
-            value,
-            dim: Some(dim),
-        }
+        Quantity { value, dim: Some(dim) }
     }
 
     /// Whether this quantity can be used where `expected` is wanted: bare numbers fit anywhere.

@@ -43,12 +43,7 @@ pub struct ExprError {
 
 impl ExprError {
     pub fn new(kind: ErrorKind, span: Span, message: impl Into<String>) -> ExprError {
-        ExprError {
-            span,
-            message: message.into(),
-            expected: None,
-            kind,
-        }
+        ExprError { span, message: message.into(), expected: None, kind }
     }
 
     /// Shift the span by `offset` bytes: for callers whose expression is a slice of a larger

@@ -153,11 +153,7 @@ impl Lowering<'_, '_> {
         if v.is_finite() {
             Ok(TNode::Const(v))
         } else {
-            Err(ExprError::new(
-                ErrorKind::NonFinite,
-                span.clone(),
-                format!("`{}` is not a finite number (it is {v})", self.text(span)),
-            ))
+            Err(ExprError::new(ErrorKind::NonFinite, span.clone(), format!("`{}` is not a finite number (it is {v})", self.text(span))))
         }
     }
 
@@ -165,28 +161,16 @@ impl Lowering<'_, '_> {
         ExprError::new(
             ErrorKind::TooComplex,
             span.clone(),
-            format!(
-                "the units of `{}` have exponents beyond 127, which is not supported",
-                self.text(span)
-            ),
+            format!("the units of `{}` have exponents beyond 127, which is not supported", self.text(span)),
         )
     }
 
-    fn require_dimensionless(
-        &self,
-        dim: Option<Dim>,
-        span: &Span,
-        what: &str,
-    ) -> Result<(), ExprError> {
+    fn require_dimensionless(&self, dim: Option<Dim>, span: &Span, what: &str) -> Result<(), ExprError> {
         match dim {
             Some(d) if !d.is_dimensionless() => Err(ExprError::new(
                 ErrorKind::DimensionMismatch,
                 span.clone(),
-                format!(
-                    "{what} must be dimensionless, but `{}` is {}",
-                    self.text(span),
-                    describe(dim)
-                ),
+                format!("{what} must be dimensionless, but `{}` is {}", self.text(span), describe(dim)),
             )),
             _ => Ok(()),
         }
@@ -203,18 +187,9 @@ impl Lowering<'_, '_> {
 
     fn lower_node_inner(&mut self, n: &Node) -> Result<Low, ExprError> {
         match &n.kind {
-            NodeKind::Number(num) => Ok(Low {
-                node: TNode::Const(num.value),
-                dim: num.dim,
-            }),
-            NodeKind::Pi => Ok(Low {
-                node: TNode::Const(std::f64::consts::PI),
-                dim: None,
-            }),
-            NodeKind::Time if self.time_is_variable => Ok(Low {
-                node: TNode::T,
-                dim: Some(Dim::TIME),
-            }),
+            NodeKind::Number(num) => Ok(Low { node: TNode::Const(num.value), dim: num.dim }),
+            NodeKind::Pi => Ok(Low { node: TNode::Const(std::f64::consts::PI), dim: None }),
+            NodeKind::Time if self.time_is_variable => Ok(Low { node: TNode::T, dim: Some(Dim::TIME) }),
             NodeKind::Time => self.lookup_name("t", &n.span),
             NodeKind::Name(name) => self.lookup_name(name, &n.span),
             NodeKind::Neg(x) => {
@@ -241,16 +216,11 @@ impl Lowering<'_, '_> {
     fn lookup_name(&mut self, name: &str, span: &Span) -> Result<Low, ExprError> {
         let Some(q) = (self.lookup)(name) else {
             let message = if name == "t" {
-                "unknown name `t`: time is not available here, the value must be a constant"
-                    .to_string()
+                "unknown name `t`: time is not available here, the value must be a constant".to_string()
             } else {
                 format!("unknown name `{name}`")
             };
-            return Err(ExprError::new(
-                ErrorKind::UnknownName,
-                span.clone(),
-                message,
-            ));
+            return Err(ExprError::new(ErrorKind::UnknownName, span.clone(), message));
         };
         let node = self.finite(q.value, span)?;
         Ok(Low { node, dim: q.dim })
@@ -271,11 +241,7 @@ impl Lowering<'_, '_> {
             _ => Err(ExprError::new(
                 ErrorKind::DimensionMismatch,
                 span.clone(),
-                format!(
-                    "{} in `{}`",
-                    what(describe(a), describe(b)),
-                    self.text(span)
-                ),
+                format!("{} in `{}`", what(describe(a), describe(b)), self.text(span)),
             )),
         }
     }
@@ -351,11 +317,7 @@ impl Lowering<'_, '_> {
                 (a, b) => {
                     let a = a.unwrap_or(Dim::DIMENSIONLESS);
                     let b = b.unwrap_or(Dim::DIMENSIONLESS);
-                    let d = if div {
-                        a.checked_div(b)
-                    } else {
-                        a.checked_mul(b)
-                    };
+                    let d = if div { a.checked_div(b) } else { a.checked_mul(b) };
                     Some(d.ok_or_else(|| self.dim_overflow(&span))?)
                 }
             };
@@ -411,10 +373,7 @@ impl Lowering<'_, '_> {
                     return Err(ExprError::new(
                         ErrorKind::DimensionMismatch,
                         exp_span.clone(),
-                        format!(
-                            "the exponent of a quantity with units ({}) must not depend on `t`",
-                            describe(b.dim)
-                        ),
+                        format!("the exponent of a quantity with units ({}) must not depend on `t`", describe(b.dim)),
                     ));
                 };
                 let scaled = d.checked_powf(p).ok_or_else(|| {
@@ -448,11 +407,7 @@ impl Lowering<'_, '_> {
         match func {
             Func::Sin | Func::Cos | Func::Tan | Func::Exp | Func::Log => {
                 let x = self.lower_node(&args[0])?;
-                self.require_dimensionless(
-                    x.dim,
-                    &args[0].span,
-                    &format!("the argument of `{name}`"),
-                )?;
+                self.require_dimensionless(x.dim, &args[0].span, &format!("the argument of `{name}`"))?;
                 let f = match func {
                     Func::Sin => F1::Sin,
                     Func::Cos => F1::Cos,
@@ -472,10 +427,7 @@ impl Lowering<'_, '_> {
                         ExprError::new(
                             ErrorKind::DimensionMismatch,
                             span.clone(),
-                            format!(
-                                "the square root of {} is not a whole power of the base units",
-                                describe(x.dim)
-                            ),
+                            format!("the square root of {} is not a whole power of the base units", describe(x.dim)),
                         )
                     })?),
                 };
@@ -488,9 +440,7 @@ impl Lowering<'_, '_> {
             Func::Min | Func::Max => {
                 let a = self.lower_node(&args[0])?;
                 let b = self.lower_node(&args[1])?;
-                let dim = self.same_dim(a.dim, b.dim, span, |x, y| {
-                    format!("`{name}` of {x} and {y} compares different dimensions")
-                })?;
+                let dim = self.same_dim(a.dim, b.dim, span, |x, y| format!("`{name}` of {x} and {y} compares different dimensions"))?;
                 let is_min = func == Func::Min;
                 let node = match (a.node.as_const(), b.node.as_const()) {
                     (Some(x), Some(y)) => TNode::Const(if is_min { x.min(y) } else { x.max(y) }),
@@ -535,9 +485,7 @@ impl TimeFn {
 
     /// A function that is `v` at all times.
     pub fn constant(v: f64) -> TimeFn {
-        TimeFn {
-            root: TNode::Const(v),
-        }
+        TimeFn { root: TNode::Const(v) }
     }
 
     /// The value, if it does not depend on time.

@@ -113,15 +113,9 @@ pub struct Expr {
 /// Parse an expression.
 pub fn parse(src: &str) -> Result<Expr, ExprError> {
     let main = parser::parse_rule(Rule::expr_main, src)?;
-    let expr = main
-        .into_inner()
-        .find(|p| p.as_rule() == Rule::expr)
-        .expect("expr_main holds an expr");
+    let expr = main.into_inner().find(|p| p.as_rule() == Rule::expr).expect("expr_main holds an expr");
     let root = ast::build_expr(expr)?;
-    Ok(Expr {
-        src: src.to_string(),
-        root,
-    })
+    Ok(Expr { src: src.to_string(), root })
 }
 
 impl Expr {
@@ -146,9 +140,7 @@ impl Expr {
     /// Whether the expression refers to the time variable `t`.
     pub fn uses_time(&self) -> bool {
         let mut found = false;
-        visit(&self.root, &mut |n| {
-            found |= matches!(n.kind, NodeKind::Time)
-        });
+        visit(&self.root, &mut |n| found |= matches!(n.kind, NodeKind::Time));
         found
     }
 
@@ -157,19 +149,10 @@ impl Expr {
     /// time-dependent expression as a constant fails cleanly. Division by an exact zero gives
     /// [`ErrorKind::DivisionByZero`] at the divisor's span, and an infinite or NaN intermediate
     /// result [`ErrorKind::NonFinite`] at the span of the operation that produced it.
-    pub fn eval(
-        &self,
-        lookup: &mut dyn FnMut(&str) -> Option<Quantity>,
-    ) -> Result<Quantity, ExprError> {
-        let mut lowering = Lowering {
-            lookup,
-            time_is_variable: false,
-            src: &self.src,
-        };
+    pub fn eval(&self, lookup: &mut dyn FnMut(&str) -> Option<Quantity>) -> Result<Quantity, ExprError> {
+        let mut lowering = Lowering { lookup, time_is_variable: false, src: &self.src };
         let (node, dim) = lowering.lower(&self.root)?;
-        let value = TimeFn { root: node }
-            .as_constant()
-            .expect("an expression without a time variable folds to a constant");
+        let value = TimeFn { root: node }.as_constant().expect("an expression without a time variable folds to a constant");
         Ok(Quantity { value, dim })
     }
 
@@ -178,15 +161,8 @@ impl Expr {
     /// time and is never passed to `lookup`. The same errors as [`Expr::eval`] are reported for
     /// everything that does not depend on `t`; in addition, a quantity with units cannot be
     /// raised to a power that depends on `t`.
-    pub fn compile_time_fn(
-        &self,
-        lookup: &mut dyn FnMut(&str) -> Option<Quantity>,
-    ) -> Result<(TimeFn, Option<Dim>), ExprError> {
-        let mut lowering = Lowering {
-            lookup,
-            time_is_variable: true,
-            src: &self.src,
-        };
+    pub fn compile_time_fn(&self, lookup: &mut dyn FnMut(&str) -> Option<Quantity>) -> Result<(TimeFn, Option<Dim>), ExprError> {
+        let mut lowering = Lowering { lookup, time_is_variable: true, src: &self.src };
         let (root, dim) = lowering.lower(&self.root)?;
         Ok((TimeFn { root }, dim))
     }
@@ -235,10 +211,7 @@ impl fmt::Display for Expr {
 /// and docs.
 pub fn unit_factor(unit_expr: &str) -> Result<(f64, Dim), ExprError> {
     let main = parser::parse_rule(Rule::unit_main, unit_expr)?;
-    let tail = main
-        .into_inner()
-        .find(|p| p.as_rule() == Rule::unit_tail)
-        .expect("unit_main holds a unit_tail");
+    let tail = main.into_inner().find(|p| p.as_rule() == Rule::unit_tail).expect("unit_main holds a unit_tail");
     ast::unit_tail(tail)
 }
 

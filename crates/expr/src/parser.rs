@@ -25,10 +25,7 @@ pub(crate) fn check_limits(src: &str) -> Result<usize, ExprError> {
         return Err(ExprError::new(
             ErrorKind::TooComplex,
             0..src.len(),
-            format!(
-                "expression is too long: {} bytes, at most {MAX_SOURCE_LEN} are allowed",
-                src.len()
-            ),
+            format!("expression is too long: {} bytes, at most {MAX_SOURCE_LEN} are allowed", src.len()),
         ));
     }
     let mut depth = 0usize;
@@ -57,10 +54,7 @@ pub(crate) fn check_limits(src: &str) -> Result<usize, ExprError> {
     Ok(deepest)
 }
 
-pub(crate) fn parse_rule(
-    rule: Rule,
-    src: &str,
-) -> Result<pest::iterators::Pair<'_, Rule>, ExprError> {
+pub(crate) fn parse_rule(rule: Rule, src: &str) -> Result<pest::iterators::Pair<'_, Rule>, ExprError> {
     let nesting = check_limits(src)?;
     // pest recurses through several rules per parenthesis, using up to about 16 KiB of stack
     // per level in unoptimised builds; make sure that much is there. (pest also checks the
@@ -100,15 +94,12 @@ impl Expected {
 fn classify(rule: Rule) -> Option<Expected> {
     use Rule::*;
     Some(match rule {
-        expr | product | factor | power | quantity | number | call | paren | bare_unit | name
-        | ident | neg => Expected::Value,
+        expr | product | factor | power | quantity | number | call | paren | bare_unit | name | ident | neg => Expected::Value,
         add_op | mul_op | pow_op => Expected::Operator,
         close => Expected::Close,
         comma => Expected::Comma,
         EOI => Expected::End,
-        unit_tail | unit_expr | unit_factor | unit_name | unit_recip | unit_op | unit_one => {
-            Expected::Unit
-        }
+        unit_tail | unit_expr | unit_factor | unit_name | unit_recip | unit_op | unit_one => Expected::Unit,
         unit_power => Expected::UnitPower,
         expr_main => Expected::Value,
         unit_main => Expected::Unit,
@@ -149,11 +140,7 @@ fn syntax_error(src: &str, e: pest::error::Error<Rule>) -> ExprError {
         ErrorVariant::ParsingError { positives, .. } => positives.clone(),
         // pest's own limits (call or stack limit) end up here.
         ErrorVariant::CustomError { message } => {
-            return ExprError::new(
-                ErrorKind::TooComplex,
-                pos..pos,
-                format!("expression is too complex to parse ({message})"),
-            );
+            return ExprError::new(ErrorKind::TooComplex, pos..pos, format!("expression is too complex to parse ({message})"));
         }
     };
     let mut expected: Vec<Expected> = positives.into_iter().filter_map(classify).collect();
@@ -161,9 +148,7 @@ fn syntax_error(src: &str, e: pest::error::Error<Rule>) -> ExprError {
     expected.dedup();
     // A unit is possible after every number, so pest always lists it there; it is only worth
     // saying when nothing else would do (`5 cm^`, or a unit expression on its own).
-    let unit_only = expected
-        .iter()
-        .all(|x| matches!(x, Expected::Unit | Expected::UnitPower));
+    let unit_only = expected.iter().all(|x| matches!(x, Expected::Unit | Expected::UnitPower));
     if !unit_only {
         expected.retain(|x| !matches!(x, Expected::Unit | Expected::UnitPower));
     }
@@ -177,9 +162,7 @@ fn syntax_error(src: &str, e: pest::error::Error<Rule>) -> ExprError {
     let (span, found): (Span, String) = match rest.chars().next() {
         None => (pos..pos, "end of input".to_string()),
         Some(c) if is_ident_start(c) => {
-            let len = rest
-                .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
-                .unwrap_or(rest.len());
+            let len = rest.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(rest.len());
             (pos..pos + len, format!("`{}`", &rest[..len]))
         }
         Some(c) => (pos..pos + c.len_utf8(), format!("`{c}`")),
@@ -219,10 +202,5 @@ fn syntax_error(src: &str, e: pest::error::Error<Rule>) -> ExprError {
         }
     }
 
-    ExprError {
-        span,
-        message: format!("expected {expected_text}, found {found}"),
-        expected: Some(expected_text),
-        kind: ErrorKind::Syntax,
-    }
+    ExprError { span, message: format!("expected {expected_text}, found {found}"), expected: Some(expected_text), kind: ErrorKind::Syntax }
 }

@@ -34,12 +34,7 @@ const DYN: f64 = GRAM;
 const PASCAL: f64 = 1.0 / MMHG_IN_PA;
 
 const fn unit(name: &'static str, factor: f64, dim: Dim, description: &'static str) -> UnitDef {
-    UnitDef {
-        name,
-        factor,
-        dim,
-        description,
-    }
+    UnitDef { name, factor, dim, description }
 }
 
 static UNITS: &[UnitDef] = &[
@@ -49,20 +44,10 @@ static UNITS: &[UnitDef] = &[
     unit("min", 60.0, Dim::TIME, "minute"),
     unit("Hz", 1.0, Dim::RATE, "hertz, 1/s"),
     // length, area, volume
-    unit(
-        "cm",
-        1.0,
-        Dim::LENGTH,
-        "centimetre (internal unit of length)",
-    ),
+    unit("cm", 1.0, Dim::LENGTH, "centimetre (internal unit of length)"),
     unit("mm", 0.1, Dim::LENGTH, "millimetre"),
     unit("m", 100.0, Dim::LENGTH, "metre"),
-    unit(
-        "ml",
-        1.0,
-        Dim::VOLUME,
-        "millilitre, cm^3 (internal unit of volume)",
-    ),
+    unit("ml", 1.0, Dim::VOLUME, "millilitre, cm^3 (internal unit of volume)"),
     unit("mL", 1.0, Dim::VOLUME, "millilitre, cm^3 (same as ml)"),
     unit("l", 1000.0, Dim::VOLUME, "litre"),
     unit("L", 1000.0, Dim::VOLUME, "litre (same as l)"),
@@ -72,20 +57,10 @@ static UNITS: &[UnitDef] = &[
     unit("dyn", DYN, Dim::FORCE, "dyne, g*cm/s^2"),
     unit("N", 1e5 * DYN, Dim::FORCE, "newton, kg*m/s^2 = 1e5 dyn"),
     // pressure
-    unit(
-        "mmHg",
-        1.0,
-        Dim::PRESSURE,
-        "millimetre of mercury, 133.322 Pa (internal unit of pressure)",
-    ),
+    unit("mmHg", 1.0, Dim::PRESSURE, "millimetre of mercury, 133.322 Pa (internal unit of pressure)"),
     unit("Pa", PASCAL, Dim::PRESSURE, "pascal, N/m^2 = 10 dyn/cm^2"),
     unit("kPa", 1000.0 * PASCAL, Dim::PRESSURE, "kilopascal"),
-    unit(
-        "cmH2O",
-        98.0665 * PASCAL,
-        Dim::PRESSURE,
-        "centimetre of water, 98.0665 Pa",
-    ),
+    unit("cmH2O", 98.0665 * PASCAL, Dim::PRESSURE, "centimetre of water, 98.0665 Pa"),
     // dimensionless
     unit("%", 0.01, Dim::DIMENSIONLESS, "percent, 0.01"),
 ];

@@ -33,10 +33,7 @@ fn parameters_carry_their_dimension() {
 
 #[test]
 fn dotted_names_are_one_name() {
-    let vars = [
-        ("RV.Emax", Quantity::with_dim(0.55, Dim::ELASTANCE)),
-        ("RV.Emin", Quantity::with_dim(0.05, Dim::ELASTANCE)),
-    ];
+    let vars = [("RV.Emax", Quantity::with_dim(0.55, Dim::ELASTANCE)), ("RV.Emin", Quantity::with_dim(0.05, Dim::ELASTANCE))];
     let e = parse("(RV.Emax - RV.Emin)/2").unwrap();
     let names: Vec<String> = e.names().into_iter().map(|(n, _)| n).collect();
     assert_eq!(names, ["RV.Emax", "RV.Emin"]);
@@ -50,10 +47,7 @@ fn names_in_order_with_spans_excluding_pi_and_t() {
     let src = "10*sin(2*pi*t/T) + A*B.c - A";
     let e = parse(src).unwrap();
     let names = e.names();
-    let got: Vec<(&str, &str)> = names
-        .iter()
-        .map(|(n, s)| (n.as_str(), &src[s.clone()]))
-        .collect();
+    let got: Vec<(&str, &str)> = names.iter().map(|(n, s)| (n.as_str(), &src[s.clone()])).collect();
     assert_eq!(got, [("T", "T"), ("A", "A"), ("B.c", "B.c"), ("A", "A")]);
     assert!(e.uses_time());
     assert!(!parse("2*pi*T").unwrap().uses_time());
@@ -73,10 +67,7 @@ fn bare_number_adopts_the_dimension_it_meets() {
     assert_eq!(q.dim, Some(Dim::FLOW));
     assert_rel(q.value, 15.0, EXACT);
     // Dimensionless by division stays dimensionless (Some), unlike a bare number.
-    assert_eq!(
-        eval("1 s / 2 s"),
-        Quantity::with_dim(0.5, Dim::DIMENSIONLESS)
-    );
+    assert_eq!(eval("1 s / 2 s"), Quantity::with_dim(0.5, Dim::DIMENSIONLESS));
 }
 
 #[test]
@@ -91,11 +82,7 @@ fn dimension_mismatch_points_at_the_operation() {
     let e = assert_kind(src, &[], ErrorKind::DimensionMismatch);
     assert_eq!(&src[e.span.clone()], "0.8 s - 1 mmHg");
 
-    let e = assert_kind(
-        "T + 1 ml",
-        &[("T", secs(1.0))],
-        ErrorKind::DimensionMismatch,
-    );
+    let e = assert_kind("T + 1 ml", &[("T", secs(1.0))], ErrorKind::DimensionMismatch);
     assert_eq!(e.span, 0..8);
     // Percent is dimensionless, not a bare number.
     assert_kind("50 % + 1 ml", &[], ErrorKind::DimensionMismatch);
@@ -183,25 +170,13 @@ fn non_finite_results() {
     assert_kind("10^400", &[], ErrorKind::NonFinite);
     assert_kind("1e400", &[], ErrorKind::NonFinite);
     assert_kind("exp(1000)", &[], ErrorKind::NonFinite);
-    let e = assert_kind(
-        "2*X",
-        &[("X", Quantity::unitless(f64::NAN))],
-        ErrorKind::NonFinite,
-    );
+    let e = assert_kind("2*X", &[("X", Quantity::unitless(f64::NAN))], ErrorKind::NonFinite);
     assert_eq!(e.span, 2..3);
 }
 
 #[test]
 fn quantity_display_parses_back() {
-    for src in [
-        "0.8 s",
-        "5 ml/s",
-        "2/s",
-        "3 /(mmHg*s)",
-        "1.5 mmHg*s/ml",
-        "-2 ml",
-        "7",
-    ] {
+    for src in ["0.8 s", "5 ml/s", "2/s", "3 /(mmHg*s)", "1.5 mmHg*s/ml", "-2 ml", "7"] {
         let q = eval(src);
         let printed = q.to_string();
         assert_eq!(eval(&printed), q, "{src} -> {printed}");

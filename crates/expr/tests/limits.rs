@@ -18,19 +18,10 @@ fn deep_parentheses_are_rejected_before_parsing() {
     let src = format!("{}1{}", "(".repeat(n), ")".repeat(n));
     let e = parse(&src).unwrap_err();
     assert_eq!(e.kind, ErrorKind::TooComplex);
-    assert_eq!(
-        e.span,
-        MAX_NESTING..MAX_NESTING + 1,
-        "points at the first parenthesis too many"
-    );
+    assert_eq!(e.span, MAX_NESTING..MAX_NESTING + 1, "points at the first parenthesis too many");
     let src = format!("{}1", "(".repeat(5000));
     too_complex(&src);
-    assert_eq!(
-        unit_factor(&format!("{}s{}", "(".repeat(n), ")".repeat(n)))
-            .unwrap_err()
-            .kind,
-        ErrorKind::TooComplex
-    );
+    assert_eq!(unit_factor(&format!("{}s{}", "(".repeat(n), ")".repeat(n))).unwrap_err().kind, ErrorKind::TooComplex);
 }
 
 #[test]
@@ -63,10 +54,7 @@ fn long_flat_chains_are_fine() {
     // Just under the size limit: a long sum does not nest.
     let n = (MAX_SOURCE_LEN - 1) / 2;
     let src = "1+".repeat(n) + "1";
-    assert_eq!(
-        parse(&src).unwrap().eval(&mut |_| None).unwrap().value,
-        (n + 1) as f64
-    );
+    assert_eq!(parse(&src).unwrap().eval(&mut |_| None).unwrap().value, (n + 1) as f64);
     let src = "t/T*".repeat(MAX_SOURCE_LEN / 4 - 1) + "1";
     let (f, dim) = parse(&src)
         .unwrap()
@@ -76,10 +64,7 @@ fn long_flat_chains_are_fine() {
     assert_eq!(f.eval(1.0), 1.0);
     // A run of minus signs is a repetition too.
     let src = "-".repeat(MAX_SOURCE_LEN - 1) + "1";
-    assert_eq!(
-        parse(&src).unwrap().eval(&mut |_| None).unwrap().value,
-        -1.0
-    );
+    assert_eq!(parse(&src).unwrap().eval(&mut |_| None).unwrap().value, -1.0);
 }
 
 #[test]

@@ -5,18 +5,10 @@ use proptest::prelude::*;
 
 /// Values for every name the generators use. Bare numbers, so the reference evaluator below need
 /// not track dimensions.
-const VARS: &[(&str, f64)] = &[
-    ("a", 0.5),
-    ("b1", -2.0),
-    ("x_y", 3.0),
-    ("RV.Emax", 1e-3),
-    ("t", 0.25),
-];
+const VARS: &[(&str, f64)] = &[("a", 0.5), ("b1", -2.0), ("x_y", 3.0), ("RV.Emax", 1e-3), ("t", 0.25)];
 
 fn lookup(name: &str) -> Option<Quantity> {
-    VARS.iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, v)| Quantity::unitless(*v))
+    VARS.iter().find(|(n, _)| *n == name).map(|(_, v)| Quantity::unitless(*v))
 }
 
 /// Any name at all resolves, so that random input gets as far as evaluation.
@@ -46,23 +38,18 @@ fn gen_tree() -> impl Strategy<Value = G> {
     leaf.prop_recursive(6, 48, 3, |inner| {
         prop_oneof![
             inner.clone().prop_map(|x| G::Neg(Box::new(x))),
-            (
-                prop::sample::select(vec!['+', '-', '*', '/', '^']),
-                inner.clone(),
-                inner.clone()
-            )
-                .prop_map(|(op, a, b)| G::Bin(op, Box::new(a), Box::new(b))),
-            (
-                prop::sample::select(vec!["sin", "cos", "tan", "exp", "log", "sqrt", "abs"]),
-                inner.clone()
-            )
+            (prop::sample::select(vec!['+', '-', '*', '/', '^']), inner.clone(), inner.clone()).prop_map(|(op, a, b)| G::Bin(
+                op,
+                Box::new(a),
+                Box::new(b)
+            )),
+            (prop::sample::select(vec!["sin", "cos", "tan", "exp", "log", "sqrt", "abs"]), inner.clone())
                 .prop_map(|(f, x)| G::F1(f, Box::new(x))),
-            (
-                prop::sample::select(vec!["min", "max", "pow"]),
-                inner.clone(),
-                inner
-            )
-                .prop_map(|(f, a, b)| G::F2(f, Box::new(a), Box::new(b))),
+            (prop::sample::select(vec!["min", "max", "pow"]), inner.clone(), inner).prop_map(|(f, a, b)| G::F2(
+                f,
+                Box::new(a),
+                Box::new(b)
+            )),
         ]
     })
 }
@@ -156,28 +143,16 @@ fn outcome(e: &Expr, lookup: fn(&str) -> Option<Quantity>) -> Outcome {
 }
 
 fn check_error_span(src: &str, span: &std::ops::Range<usize>) {
-    assert!(
-        span.start <= span.end && span.end <= src.len(),
-        "{span:?} in {src:?}"
-    );
+    assert!(span.start <= span.end && span.end <= src.len(), "{span:?} in {src:?}");
     assert!(src.is_char_boundary(span.start) && src.is_char_boundary(span.end));
 }
 
 /// Whatever parses prints canonically, re-parses, prints the same again, and evaluates the same.
 fn check_round_trip(src: &str, e: &Expr) {
     let printed = e.to_string();
-    let again =
-        parse(&printed).unwrap_or_else(|err| panic!("{src:?} printed as {printed:?}: {err}"));
-    assert_eq!(
-        again.to_string(),
-        printed,
-        "printing is idempotent for {src:?}"
-    );
-    assert_eq!(
-        outcome(&again, lookup_any),
-        outcome(e, lookup_any),
-        "{src:?} vs {printed:?}"
-    );
+    let again = parse(&printed).unwrap_or_else(|err| panic!("{src:?} printed as {printed:?}: {err}"));
+    assert_eq!(again.to_string(), printed, "printing is idempotent for {src:?}");
+    assert_eq!(outcome(&again, lookup_any), outcome(e, lookup_any), "{src:?} vs {printed:?}");
 }
 
 /// Tokens of the language, for random input that is more often nearly valid.

@@ -93,10 +93,7 @@ fn error_trailing_operator() {
     assert_eq!(e.kind, ErrorKind::Syntax);
     assert_eq!(e.span, 5..5);
     assert_eq!(e.expected.as_deref(), Some("a number, a name or `(`"));
-    assert_eq!(
-        e.message,
-        "expected a number, a name or `(`, found end of input"
-    );
+    assert_eq!(e.message, "expected a number, a name or `(`, found end of input");
 }
 
 #[test]
@@ -112,10 +109,7 @@ fn error_stray_character() {
     let e = syntax_err("3 $");
     assert_eq!(e.kind, ErrorKind::Syntax);
     assert_eq!(e.span, 2..3);
-    assert_eq!(
-        e.expected.as_deref(),
-        Some("an operator or the end of the expression")
-    );
+    assert_eq!(e.expected.as_deref(), Some("an operator or the end of the expression"));
     assert!(e.message.ends_with("found `$`"), "{}", e.message);
     // A multi-byte character is spanned whole.
     let e = syntax_err("1 + é");
@@ -127,12 +121,7 @@ fn error_unit_without_number() {
     let e = syntax_err("mmHg");
     assert_eq!(e.kind, ErrorKind::Syntax);
     assert_eq!(e.span, 0..4);
-    assert!(
-        e.message
-            .contains("expected a number before the unit `mmHg`"),
-        "{}",
-        e.message
-    );
+    assert!(e.message.contains("expected a number before the unit `mmHg`"), "{}", e.message);
     let e = syntax_err("2*L");
     assert_eq!(e.span, 2..3);
     assert!(e.message.contains("before the unit `L`"));

@@ -6,10 +6,7 @@ use common::*;
 use std::f64::consts::PI;
 
 fn compile(src: &str, vars: &[(&str, Quantity)]) -> (TimeFn, Option<Dim>) {
-    parse(src)
-        .unwrap()
-        .compile_time_fn(&mut env(vars))
-        .unwrap_or_else(|e| panic!("{src}: {e}"))
+    parse(src).unwrap().compile_time_fn(&mut env(vars)).unwrap_or_else(|e| panic!("{src}: {e}"))
 }
 
 const TS: [f64; 7] = [0.0, 0.05, 0.13, 0.2, 0.4, 0.61, 0.8];
@@ -34,11 +31,7 @@ fn assert_rel_abs(a: f64, b: f64) {
 
 #[test]
 fn compiled_matches_evaluation_with_t_looked_up() {
-    let vars = [
-        ("T", secs(0.8)),
-        ("Tmax", secs(0.3)),
-        ("P0", Quantity::with_dim(10.0, Dim::PRESSURE)),
-    ];
+    let vars = [("T", secs(0.8)), ("Tmax", secs(0.3)), ("P0", Quantity::with_dim(10.0, Dim::PRESSURE))];
     for src in [
         "P0 * (1 - cos(pi*t/Tmax))/2",
         "P0 * exp(-t/T) + 2 mmHg",
@@ -68,11 +61,7 @@ fn compiled_matches_evaluation_with_t_looked_up() {
 #[test]
 fn double_hill_activation() {
     // The double-Hill shape used by elastance chambers, with its closed form.
-    let vars = [
-        ("T", secs(0.8)),
-        ("tau1", secs(0.269 * 0.8)),
-        ("tau2", secs(0.452 * 0.8)),
-    ];
+    let vars = [("T", secs(0.8)), ("tau1", secs(0.269 * 0.8)), ("tau2", secs(0.452 * 0.8))];
     let src = "((t/tau1)^1.32 / (1 + (t/tau1)^1.32)) * (1 / (1 + (t/tau2)^21.9))";
     let (f, dim) = compile(src, &vars);
     assert_eq!(dim, Some(Dim::DIMENSIONLESS));
@@ -115,27 +104,16 @@ fn t_is_not_looked_up_and_has_dimension_time() {
 #[test]
 fn compile_errors() {
     let e = parse("t/(T-T)").unwrap();
-    let err = e
-        .compile_time_fn(&mut env(&[("T", secs(1.0))]))
-        .unwrap_err();
+    let err = e.compile_time_fn(&mut env(&[("T", secs(1.0))])).unwrap_err();
     assert_eq!(err.kind, ErrorKind::DivisionByZero);
     assert_eq!(err.span, 2..7);
     let e = parse("X*t").unwrap();
-    assert_eq!(
-        e.compile_time_fn(&mut |_| None).unwrap_err().kind,
-        ErrorKind::UnknownName
-    );
+    assert_eq!(e.compile_time_fn(&mut |_| None).unwrap_err().kind, ErrorKind::UnknownName);
     // A dimensionful base needs a constant exponent.
     let e = parse("(2 cm)^(t/1 s)").unwrap();
-    assert_eq!(
-        e.compile_time_fn(&mut |_| None).unwrap_err().kind,
-        ErrorKind::DimensionMismatch
-    );
+    assert_eq!(e.compile_time_fn(&mut |_| None).unwrap_err().kind, ErrorKind::DimensionMismatch);
     let e = parse("sin(t)").unwrap();
-    assert_eq!(
-        e.compile_time_fn(&mut |_| None).unwrap_err().kind,
-        ErrorKind::DimensionMismatch
-    );
+    assert_eq!(e.compile_time_fn(&mut |_| None).unwrap_err().kind, ErrorKind::DimensionMismatch);
     // A singularity at some t is the caller's to notice.
     let (f, _) = compile("1/(t - 1 s)", &[]);
     assert!(f.eval(1.0).is_infinite());

@@ -12,18 +12,8 @@ const EXACT: f64 = 1e-12;
 
 #[test]
 fn spec_examples() {
-    assert_quantity(
-        "103.4 dyn*s/cm^5",
-        103.4 / MMHG_DYN,
-        Some(Dim::RESISTANCE),
-        ROUNDED,
-    );
-    assert_quantity(
-        "0.00061 ml/(dyn/cm^2)",
-        0.00061 * MMHG_DYN,
-        Some(Dim::COMPLIANCE),
-        ROUNDED,
-    );
+    assert_quantity("103.4 dyn*s/cm^5", 103.4 / MMHG_DYN, Some(Dim::RESISTANCE), ROUNDED);
+    assert_quantity("0.00061 ml/(dyn/cm^2)", 0.00061 * MMHG_DYN, Some(Dim::COMPLIANCE), ROUNDED);
     assert_quantity("5 cm^2", 5.0, Some(Dim::AREA), EXACT);
     assert_quantity("1.06 g/cm^3", 1.06 / MMHG_DYN, Some(Dim::DENSITY), ROUNDED);
     assert_quantity("800 ms", 0.8, Some(Dim::TIME), EXACT);
@@ -37,12 +27,7 @@ fn unit_with_or_without_space() {
     assert_quantity("800ms", 0.8, Some(Dim::TIME), EXACT);
     assert_quantity("5cm^2", 5.0, Some(Dim::AREA), EXACT);
     assert_quantity("50%", 0.5, Some(Dim::DIMENSIONLESS), EXACT);
-    assert_quantity(
-        "2 dyn * s / cm^5",
-        2.0 / MMHG_DYN,
-        Some(Dim::RESISTANCE),
-        ROUNDED,
-    );
+    assert_quantity("2 dyn * s / cm^5", 2.0 / MMHG_DYN, Some(Dim::RESISTANCE), ROUNDED);
 }
 
 #[test]
@@ -73,12 +58,7 @@ fn pressures() {
     // 760 mmHg is one standard atmosphere, 101325 Pa.
     assert_quantity("101325 Pa", 760.0, Some(Dim::PRESSURE), ROUNDED);
     assert_quantity("1 N/m^2", 1.0 / 133.322387415, Some(Dim::PRESSURE), EXACT);
-    assert_quantity(
-        "10 dyn/cm^2",
-        1.0 / 133.322387415,
-        Some(Dim::PRESSURE),
-        EXACT,
-    );
+    assert_quantity("10 dyn/cm^2", 1.0 / 133.322387415, Some(Dim::PRESSURE), EXACT);
     // 1 cmH2O = 0.735559 mmHg.
     assert_quantity("1 cmH2O", 0.735559, Some(Dim::PRESSURE), ROUNDED);
     assert_quantity("1 kg*m/s^2", 1e5 / MMHG_DYN, Some(Dim::FORCE), ROUNDED);
@@ -104,11 +84,7 @@ fn vessel_formulas_give_element_dimensions() {
     // r = 0.5 cm: R = 3.2 / (pi * 0.0625) dyn*s/cm^5.
     let q = eval("8 * 0.04 dyn*s/cm^2 * 10 cm / (pi * (0.5 cm)^4)");
     assert_eq!(q.dim, Some(Dim::RESISTANCE));
-    assert_rel(
-        q.value,
-        3.2 / (std::f64::consts::PI * 0.0625) / MMHG_DYN,
-        ROUNDED,
-    );
+    assert_rel(q.value, 3.2 / (std::f64::consts::PI * 0.0625) / MMHG_DYN, ROUNDED);
     // Inertance L = rho l / A.
     let q = eval("1.06 g/cm^3 * 10 cm / 5 cm^2");
     assert_eq!(q.dim, Some(Dim::INERTANCE));

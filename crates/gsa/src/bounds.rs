@@ -25,19 +25,11 @@ pub struct Bounds {
 
 impl Bounds {
     pub fn linear(lower: f64, upper: f64) -> Self {
-        Bounds {
-            lower,
-            upper,
-            scale: Scale::Linear,
-        }
+        Bounds { lower, upper, scale: Scale::Linear }
     }
 
     pub fn log(lower: f64, upper: f64) -> Self {
-        Bounds {
-            lower,
-            upper,
-            scale: Scale::Log,
-        }
+        Bounds { lower, upper, scale: Scale::Log }
     }
 
     /// Map a unit coordinate `u` in `[0, 1]` onto the range.
@@ -70,22 +62,13 @@ impl Bounds {
     /// `Ok` when both ends are finite, `lower < upper`, and both are positive on a log scale.
     pub fn validate(&self) -> Result<(), String> {
         if !self.lower.is_finite() || !self.upper.is_finite() {
-            return Err(format!(
-                "bounds must be finite numbers (got lower = {}, upper = {})",
-                self.lower, self.upper
-            ));
+            return Err(format!("bounds must be finite numbers (got lower = {}, upper = {})", self.lower, self.upper));
         }
         if self.lower >= self.upper {
-            return Err(format!(
-                "lower bound {} must be less than upper bound {}",
-                self.lower, self.upper
-            ));
+            return Err(format!("lower bound {} must be less than upper bound {}", self.lower, self.upper));
         }
         if self.scale == Scale::Log && self.lower <= 0.0 {
-            return Err(format!(
-                "log-scale bounds must be positive (got lower = {}, upper = {})",
-                self.lower, self.upper
-            ));
+            return Err(format!("log-scale bounds must be positive (got lower = {}, upper = {})", self.lower, self.upper));
         }
         Ok(())
     }

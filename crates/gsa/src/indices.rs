@@ -83,24 +83,10 @@ pub fn sobol_indices(
     let std = (outputs.iter().map(|y| (y - mean) * (y - mean)).sum::<f64>() / len).sqrt();
     if std == 0.0 {
         // Constant output: SALib divides by zero here and every index and interval comes out 0.
-        return Ok(assemble(
-            d,
-            second_order,
-            vec![0.0; d],
-            vec![0.0; d],
-            vec![0.0; pairs],
-            vec![0.0; d],
-            vec![0.0; d],
-            vec![0.0; pairs],
-        ));
+        return Ok(assemble(d, second_order, vec![0.0; d], vec![0.0; d], vec![0.0; pairs], vec![0.0; d], vec![0.0; d], vec![0.0; pairs]));
     }
     let y: Vec<f64> = outputs.iter().map(|v| (v - mean) / std).collect();
-    let layout = Layout {
-        step,
-        d,
-        second_order,
-        n,
-    };
+    let layout = Layout { step, d, second_order, n };
 
     let point = layout.sums(&y, None);
     let est = point.estimates(&layout, point.max - point.min <= f64::EPSILON);
@@ -110,26 +96,15 @@ pub fn sobol_indices(
         .map(|b| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(b as u64);
-            let idx: Vec<usize> = (0..n)
-                .map(|_| rng.random_range(0..n as u64) as usize)
-                .collect();
+            let idx: Vec<usize> = (0..n).map(|_| rng.random_range(0..n as u64) as usize).collect();
             layout.sums(&y, Some(&idx))
         })
         .collect();
     // SALib takes peak-to-peak over all resamples together, for both checks below.
-    let lo = resamples
-        .iter()
-        .map(|s| s.min)
-        .fold(f64::INFINITY, f64::min);
-    let hi = resamples
-        .iter()
-        .map(|s| s.max)
-        .fold(f64::NEG_INFINITY, f64::max);
+    let lo = resamples.iter().map(|s| s.min).fold(f64::INFINITY, f64::min);
+    let hi = resamples.iter().map(|s| s.max).fold(f64::NEG_INFINITY, f64::max);
     let ptp = hi - lo;
-    let boot: Vec<Estimates> = resamples
-        .iter()
-        .map(|s| s.estimates(&layout, ptp <= f64::EPSILON))
-        .collect();
+    let boot: Vec<Estimates> = resamples.iter().map(|s| s.estimates(&layout, ptp <= f64::EPSILON)).collect();
     let z = z_value(conf_level);
     let conf = |f: &dyn Fn(&Estimates) -> f64, check_ptp: bool| -> f64 {
         if check_ptp && ptp == 0.0 {
@@ -141,16 +116,7 @@ pub fn sobol_indices(
     let s1_conf = (0..d).map(|j| conf(&|e| e.s1[j], true)).collect();
     let st_conf = (0..d).map(|j| conf(&|e| e.st[j], true)).collect();
     let s2_conf = (0..pairs).map(|p| conf(&|e| e.s2[p], false)).collect();
-    Ok(assemble(
-        d,
-        second_order,
-        est.s1,
-        est.st,
-        est.s2,
-        s1_conf,
-        st_conf,
-        s2_conf,
-    ))
+    Ok(assemble(d, second_order, est.s1, est.st, est.s2, s1_conf, st_conf, s2_conf))
 }
 
 /// Indices from growing prefixes of the design: for each `f` in `fractions`, the first
@@ -179,30 +145,14 @@ pub fn sobol_convergence(
                 return Err(format!("N/{f} is zero base samples for N = {n}"));
             }
             let rows = (k * step) as usize;
-            let indices = sobol_indices(
-                &outputs[..rows],
-                dims,
-                second_order,
-                num_resamples,
-                conf_level,
-                seed,
-            )?;
-            Ok(ConvergenceRow {
-                base_samples: k,
-                indices,
-            })
+            let indices = sobol_indices(&outputs[..rows], dims, second_order, num_resamples, conf_level, seed)?;
+            Ok(ConvergenceRow { base_samples: k, indices })
         })
         .collect()
 }
 
 /// Validates the arguments; returns N, the number of base samples.
-fn check_inputs(
-    outputs: &[f64],
-    dims: usize,
-    second_order: bool,
-    num_resamples: usize,
-    conf_level: f64,
-) -> Result<usize, String> {
+fn check_inputs(outputs: &[f64], dims: usize, second_order: bool, num_resamples: usize, conf_level: f64) -> Result<usize, String> {
     if dims == 0 {
         return Err("Sobol indices need at least one parameter".into());
     }
@@ -216,14 +166,10 @@ fn check_inputs(
         ));
     }
     if !(conf_level > 0.0 && conf_level < 1.0) {
-        return Err(format!(
-            "confidence level must be between 0 and 1 (got {conf_level})"
-        ));
+        return Err(format!("confidence level must be between 0 and 1 (got {conf_level})"));
     }
     if num_resamples < 2 {
-        return Err(format!(
-            "bootstrap intervals need at least 2 resamples (got {num_resamples})"
-        ));
+        return Err(format!("bootstrap intervals need at least 2 resamples (got {num_resamples})"));
     }
     let bad = outputs.iter().filter(|v| !v.is_finite()).count();
     if bad > 0 {
@@ -278,11 +224,7 @@ impl Layout {
             max = max.max(a).max(b);
         }
         let m = sum / (2 * n) as f64;
-        let pairs = if self.second_order {
-            d * (d - 1) / 2
-        } else {
-            0
-        };
+        let pairs = if self.second_order { d * (d - 1) / 2 } else { 0 };
         let (mut ss, mut s1, mut st, mut s2) = (0.0, vec![0.0; d], vec![0.0; d], vec![0.0; pairs]);
         for i in 0..n {
             let r = block(i);
@@ -305,14 +247,7 @@ impl Layout {
                 }
             }
         }
-        Sums {
-            min,
-            max,
-            var: ss / (2 * n) as f64,
-            s1,
-            st,
-            s2,
-        }
+        Sums { min, max, var: ss / (2 * n) as f64, s1, st, s2 }
     }
 }
 
@@ -322,21 +257,13 @@ impl Sums {
         let ok = !constant && self.var > f64::EPSILON;
         let div = |s: f64| if ok { (s / n) / self.var } else { 0.0 };
         let s1: Vec<f64> = self.s1.iter().map(|&s| div(s)).collect();
-        let st = self
-            .st
-            .iter()
-            .map(|&s| if ok { 0.5 * (s / n) / self.var } else { 0.0 })
-            .collect();
+        let st = self.st.iter().map(|&s| if ok { 0.5 * (s / n) / self.var } else { 0.0 }).collect();
         let mut s2 = Vec::with_capacity(self.s2.len());
         if l.second_order {
             let mut p = 0;
             for j in 0..l.d {
                 for k in j + 1..l.d {
-                    s2.push(if constant {
-                        0.0
-                    } else {
-                        div(self.s2[p]) - s1[j] - s1[k]
-                    });
+                    s2.push(if constant { 0.0 } else { div(self.s2[p]) - s1[j] - s1[k] });
                     p += 1;
                 }
             }
@@ -373,14 +300,7 @@ fn assemble(
         }
         m
     };
-    SobolIndices {
-        s2: second_order.then(|| square(&s2)),
-        s2_conf: second_order.then(|| square(&s2_conf)),
-        s1,
-        s1_conf,
-        st,
-        st_conf,
-    }
+    SobolIndices { s2: second_order.then(|| square(&s2)), s2_conf: second_order.then(|| square(&s2_conf)), s1, s1_conf, st, st_conf }
 }
 
 /// Serde for a NaN-padded matrix: NaN <-> `null`, because JSON has no NaN.
@@ -390,20 +310,13 @@ mod nan_matrix {
     type Matrix = Option<Vec<Vec<f64>>>;
 
     pub fn serialize<S: Serializer>(m: &Matrix, s: S) -> Result<S::Ok, S::Error> {
-        let m: Option<Vec<Vec<Option<f64>>>> = m.as_ref().map(|m| {
-            m.iter()
-                .map(|r| r.iter().map(|v| (!v.is_nan()).then_some(*v)).collect())
-                .collect()
-        });
+        let m: Option<Vec<Vec<Option<f64>>>> =
+            m.as_ref().map(|m| m.iter().map(|r| r.iter().map(|v| (!v.is_nan()).then_some(*v)).collect()).collect());
         m.serialize(s)
     }
 
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Matrix, D::Error> {
         let m: Option<Vec<Vec<Option<f64>>>> = Option::deserialize(d)?;
-        Ok(m.map(|m| {
-            m.into_iter()
-                .map(|r| r.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
-                .collect()
-        }))
+        Ok(m.map(|m| m.into_iter().map(|r| r.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect()))
     }
 }

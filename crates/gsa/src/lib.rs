@@ -45,8 +45,8 @@ mod sobol_seq;
 
 pub use bounds::{Bounds, Scale};
 pub use indices::{
-    sobol_convergence, sobol_indices, z_value, ConvergenceRow, SobolIndices, CONVERGENCE_FRACTIONS,
-    DEFAULT_CONF_LEVEL, DEFAULT_NUM_RESAMPLES,
+    sobol_convergence, sobol_indices, z_value, ConvergenceRow, SobolIndices, CONVERGENCE_FRACTIONS, DEFAULT_CONF_LEVEL,
+    DEFAULT_NUM_RESAMPLES,
 };
 pub use local::{local_sensitivity_central, local_sensitivity_forward};
 pub use nelder_mead::{nelder_mead, NelderMeadOptions, NelderMeadResult};

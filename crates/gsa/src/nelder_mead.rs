@@ -30,14 +30,7 @@ pub struct NelderMeadOptions {
 
 impl Default for NelderMeadOptions {
     fn default() -> Self {
-        NelderMeadOptions {
-            max_evals: 2000,
-            max_iters: 2000,
-            xatol: 1e-8,
-            fatol: 1e-12,
-            initial_step: 0.05,
-            adaptive: false,
-        }
+        NelderMeadOptions { max_evals: 2000, max_iters: 2000, xatol: 1e-8, fatol: 1e-12, initial_step: 0.05, adaptive: false }
     }
 }
 
@@ -65,12 +58,7 @@ pub struct NelderMeadResult {
 /// # Panics
 /// If `x0` is empty, `x0.len() != bounds.len()`, or a bound fails [`Bounds::validate`]
 /// (callers validate user input first).
-pub fn nelder_mead(
-    f: &mut dyn FnMut(&[f64]) -> f64,
-    x0: &[f64],
-    bounds: &[Bounds],
-    opts: NelderMeadOptions,
-) -> NelderMeadResult {
+pub fn nelder_mead(f: &mut dyn FnMut(&[f64]) -> f64, x0: &[f64], bounds: &[Bounds], opts: NelderMeadOptions) -> NelderMeadResult {
     let n = x0.len();
     assert!(n > 0, "nelder_mead needs at least one parameter");
     assert_eq!(n, bounds.len(), "nelder_mead needs one bound per parameter");
@@ -80,8 +68,7 @@ pub fn nelder_mead(
         }
     }
     let mut u: Vec<f64> = x0.iter().zip(bounds).map(|(&x, b)| b.unmap(x)).collect();
-    u.iter_mut()
-        .for_each(|v| *v = if v.is_nan() { 0.5 } else { v.clamp(0.0, 1.0) });
+    u.iter_mut().for_each(|v| *v = if v.is_nan() { 0.5 } else { v.clamp(0.0, 1.0) });
     let mut xbuf = vec![0.0; n];
     let mut eval = |u: &[f64]| -> f64 {
         for ((x, &ui), b) in xbuf.iter_mut().zip(u).zip(bounds) {
@@ -94,13 +81,7 @@ pub fn nelder_mead(
             v
         }
     };
-    let mut total = Run {
-        u,
-        f: f64::INFINITY,
-        evals: 0,
-        iters: 0,
-        converged: false,
-    };
+    let mut total = Run { u, f: f64::INFINITY, evals: 0, iters: 0, converged: false };
     loop {
         let limits = NelderMeadOptions {
             max_evals: opts.max_evals.saturating_sub(total.evals),
@@ -117,27 +98,12 @@ pub fn nelder_mead(
             total.u = run.u;
             total.f = run.f;
         }
-        if !run.converged
-            || !improved
-            || total.evals >= opts.max_evals
-            || total.iters >= opts.max_iters
-        {
+        if !run.converged || !improved || total.evals >= opts.max_evals || total.iters >= opts.max_iters {
             break;
         }
     }
-    let x = total
-        .u
-        .iter()
-        .zip(bounds)
-        .map(|(&u, b)| b.map(u).clamp(b.lower, b.upper))
-        .collect();
-    NelderMeadResult {
-        x,
-        f: total.f,
-        evals: total.evals,
-        iters: total.iters,
-        converged: total.converged,
-    }
+    let x = total.u.iter().zip(bounds).map(|(&u, b)| b.map(u).clamp(b.lower, b.upper)).collect();
+    NelderMeadResult { x, f: total.f, evals: total.evals, iters: total.iters, converged: total.converged }
 }
 
 struct Run {
@@ -149,11 +115,7 @@ struct Run {
 }
 
 /// One Nelder-Mead run in unit coordinates from `u0`.
-fn simplex_search(
-    eval: &mut dyn FnMut(&[f64]) -> f64,
-    u0: &[f64],
-    opts: &NelderMeadOptions,
-) -> Run {
+fn simplex_search(eval: &mut dyn FnMut(&[f64]) -> f64, u0: &[f64], opts: &NelderMeadOptions) -> Run {
     let n = u0.len();
     let (alpha, gamma, rho, sigma) = if opts.adaptive {
         let nf = n as f64;
@@ -173,11 +135,7 @@ fn simplex_search(
     let mut simplex: Vec<Vec<f64>> = vec![u0.to_vec()];
     for i in 0..n {
         let mut v = u0.to_vec();
-        v[i] = if v[i] + opts.initial_step <= 1.0 {
-            v[i] + opts.initial_step
-        } else {
-            v[i] - opts.initial_step
-        };
+        v[i] = if v[i] + opts.initial_step <= 1.0 { v[i] + opts.initial_step } else { v[i] - opts.initial_step };
         simplex.push(v);
     }
     let mut fvals: Vec<f64> = simplex.iter().map(|v| eval(v, &mut evals)).collect();
@@ -187,11 +145,7 @@ fn simplex_search(
     let mut centroid = vec![0.0; n];
     let trial = |c: &[f64], toward: &[f64], coef: f64| -> Vec<f64> {
         // c + coef (toward - c), projected onto the box.
-        let mut v: Vec<f64> = c
-            .iter()
-            .zip(toward)
-            .map(|(&ci, &ti)| ci + coef * (ti - ci))
-            .collect();
+        let mut v: Vec<f64> = c.iter().zip(toward).map(|(&ci, &ti)| ci + coef * (ti - ci)).collect();
         project(&mut v);
         v
     };
@@ -202,14 +156,8 @@ fn simplex_search(
         simplex = order.iter().map(|&i| simplex[i].clone()).collect();
         fvals = order.iter().map(|&i| fvals[i]).collect();
 
-        let xspread = simplex[1..]
-            .iter()
-            .flat_map(|v| v.iter().zip(&simplex[0]).map(|(a, b)| (a - b).abs()))
-            .fold(0.0, f64::max);
-        let fspread = fvals[1..]
-            .iter()
-            .map(|v| (v - fvals[0]).abs())
-            .fold(0.0, f64::max);
+        let xspread = simplex[1..].iter().flat_map(|v| v.iter().zip(&simplex[0]).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max);
+        let fspread = fvals[1..].iter().map(|v| (v - fvals[0]).abs()).fold(0.0, f64::max);
         if xspread <= opts.xatol && fspread <= opts.fatol {
             converged = true;
             break;
@@ -264,11 +212,5 @@ fn simplex_search(
         }
     }
 
-    Run {
-        u: simplex.swap_remove(0),
-        f: fvals[0],
-        evals,
-        iters,
-        converged,
-    }
+    Run { u: simplex.swap_remove(0), f: fvals[0], evals, iters, converged }
 }

@@ -39,9 +39,7 @@ pub fn latin_hypercube(n: usize, dims: usize, seed: u64) -> Vec<Vec<f64>> {
 /// `n` independent uniform points in `[0, 1)^dims`, row by row.
 pub fn uniform(n: usize, dims: usize, seed: u64) -> Vec<Vec<f64>> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..n)
-        .map(|_| (0..dims).map(|_| rng.random::<f64>()).collect())
-        .collect()
+    (0..n).map(|_| (0..dims).map(|_| rng.random::<f64>()).collect()).collect()
 }
 
 /// Whether `n` is a positive power of two. Sobol designs balance only at powers of two, so

@@ -37,13 +37,7 @@ impl SaltelliDesign {
     ///
     /// # Panics
     /// On the errors `try_new` reports; callers holding user input should use `try_new`.
-    pub fn new(
-        base: u64,
-        dims: usize,
-        second_order: bool,
-        skip: u64,
-        scramble: Option<u64>,
-    ) -> Self {
+    pub fn new(base: u64, dims: usize, second_order: bool, skip: u64, scramble: Option<u64>) -> Self {
         match Self::try_new(base, dims, second_order, skip, scramble) {
             Ok(d) => d,
             Err(e) => panic!("invalid Saltelli design: {e}"),
@@ -52,13 +46,7 @@ impl SaltelliDesign {
 
     /// A design with `base` base samples over `dims` parameters. `scramble = Some(seed)`
     /// scrambles the base sequence (see [`SobolSeq`]).
-    pub fn try_new(
-        base: u64,
-        dims: usize,
-        second_order: bool,
-        skip: u64,
-        scramble: Option<u64>,
-    ) -> Result<Self, String> {
+    pub fn try_new(base: u64, dims: usize, second_order: bool, skip: u64, scramble: Option<u64>) -> Result<Self, String> {
         if base == 0 {
             return Err("the base sample count must be at least 1".into());
         }
@@ -72,28 +60,14 @@ impl SaltelliDesign {
             ));
         }
         if skip.checked_add(base).is_none_or(|end| end > MAX_POINTS) {
-            return Err(format!(
-                "skip + base samples must not exceed 2^53 (got {skip} + {base})"
-            ));
+            return Err(format!("skip + base samples must not exceed 2^53 (got {skip} + {base})"));
         }
-        let per = if second_order {
-            2 * dims as u64 + 2
-        } else {
-            dims as u64 + 2
-        };
+        let per = if second_order { 2 * dims as u64 + 2 } else { dims as u64 + 2 };
         if base.checked_mul(per).is_none() {
-            return Err(format!(
-                "{base} base samples x {per} rows overflows the row count"
-            ));
+            return Err(format!("{base} base samples x {per} rows overflows the row count"));
         }
         let seq = SobolSeq::new(2 * dims, scramble)?;
-        Ok(SaltelliDesign {
-            base_samples: base,
-            dims,
-            second_order,
-            skip,
-            seq,
-        })
+        Ok(SaltelliDesign { base_samples: base, dims, second_order, skip, seq })
     }
 
     /// Rows per base sample: `D + 2`, or `2D + 2` with second order.
@@ -128,16 +102,8 @@ impl SaltelliDesign {
     /// # Panics
     /// If `r >= rows()` or `out.len() != dims`.
     pub fn row_unit(&self, r: u64, out: &mut [f64]) {
-        assert!(
-            r < self.rows(),
-            "row {r} is outside the design's {} rows",
-            self.rows()
-        );
-        assert_eq!(
-            out.len(),
-            self.dims,
-            "output slice length must equal the parameter count"
-        );
+        assert!(r < self.rows(), "row {r} is outside the design's {} rows", self.rows());
+        assert_eq!(out.len(), self.dims, "output slice length must equal the parameter count");
         let (i, kind) = self.row_kind(r);
         let idx = self.skip + i;
         let d = self.dims;

@@ -50,9 +50,7 @@ impl SobolSeq {
             return Err("a Sobol sequence needs at least one dimension".into());
         }
         if dims > MAX_DIMS {
-            return Err(format!(
-                "a Sobol sequence supports at most {MAX_DIMS} dimensions (Joe-Kuo 6.21201), got {dims}"
-            ));
+            return Err(format!("a Sobol sequence supports at most {MAX_DIMS} dimensions (Joe-Kuo 6.21201), got {dims}"));
         }
         // The three embedded tables are prefixes of the same 21201-dimension file; load the
         // smallest that covers `dims` because the large one takes a while to decompress.
@@ -93,12 +91,7 @@ impl SobolSeq {
                 shift[d] = rng.random::<u64>() & USED_MASK;
             }
         }
-        Ok(SobolSeq {
-            dims,
-            scramble,
-            dirs,
-            shift,
-        })
+        Ok(SobolSeq { dims, scramble, dirs, shift })
     }
 
     pub fn dims(&self) -> usize {
@@ -133,11 +126,7 @@ impl SobolSeq {
     /// # Panics
     /// If `out.len() != dims` or `index >= MAX_POINTS`.
     pub fn point(&self, index: u64, out: &mut [f64]) {
-        assert_eq!(
-            out.len(),
-            self.dims,
-            "output slice length must equal the dimension"
-        );
+        assert_eq!(out.len(), self.dims, "output slice length must equal the dimension");
         for (d, o) in out.iter_mut().enumerate() {
             *o = self.coord(index, d);
         }

@@ -35,21 +35,14 @@ fn ishigami_exact() -> IshigamiExact {
     let v2 = A * A / 8.0;
     let v13 = B * B * PI.powi(8) * (1.0 / 18.0 - 1.0 / 50.0);
     let v = v1 + v2 + v13;
-    IshigamiExact {
-        s1: [v1 / v, v2 / v, 0.0],
-        st: [(v1 + v13) / v, v2 / v, v13 / v],
-        s13: v13 / v,
-    }
+    IshigamiExact { s1: [v1 / v, v2 / v, 0.0], st: [(v1 + v13) / v, v2 / v, v13 / v], s13: v13 / v }
 }
 
 /// The analytic value must lie inside the bootstrap interval; the floor keeps a tiny interval
 /// (an index near 0 has almost no spread) from failing on quadrature error alone.
 fn within(what: &str, est: f64, conf: f64, exact: f64, floor: f64) {
     let tol = conf.max(floor);
-    assert!(
-        (est - exact).abs() <= tol,
-        "{what}: estimate {est} +- {conf} vs analytic {exact}"
-    );
+    assert!((est - exact).abs() <= tol, "{what}: estimate {est} +- {conf} vs analytic {exact}");
 }
 
 #[test]
@@ -101,20 +94,12 @@ fn g_function_first_and_total_order() {
     let a = [0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0];
     // Saltelli & Sobol (1995): V_i = 1 / (3 (1 + a_i)^2), V = prod(1 + V_i) - 1,
     // S_i = V_i / V, ST_i = V_i prod_{j != i}(1 + V_j) / V.
-    let vi: Vec<f64> = a
-        .iter()
-        .map(|ai| 1.0 / (3.0 * (1.0 + ai) * (1.0 + ai)))
-        .collect();
+    let vi: Vec<f64> = a.iter().map(|ai| 1.0 / (3.0 * (1.0 + ai) * (1.0 + ai))).collect();
     let prod: f64 = vi.iter().map(|v| 1.0 + v).product();
     let v = prod - 1.0;
     let bounds = [Bounds::linear(0.0, 1.0); 8];
     let design = SaltelliDesign::new(1 << 13, 8, false, 0, None);
-    let y = evaluate(&design, &bounds, |x| {
-        x.iter()
-            .zip(&a)
-            .map(|(xi, ai)| ((4.0 * xi - 2.0).abs() + ai) / (1.0 + ai))
-            .product()
-    });
+    let y = evaluate(&design, &bounds, |x| x.iter().zip(&a).map(|(xi, ai)| ((4.0 * xi - 2.0).abs() + ai) / (1.0 + ai)).product());
     let s = sobol_indices(&y, 8, false, 100, 0.95, 11).unwrap();
     for i in 0..8 {
         let s1 = vi[i] / v;
@@ -130,9 +115,7 @@ fn additive_linear_model_exact_indices() {
     let c = [1.0, 2.0, 3.0];
     let total: f64 = c.iter().map(|v| v * v).sum();
     let design = SaltelliDesign::new(1 << 12, 3, true, 0, None);
-    let y = evaluate(&design, &[Bounds::linear(0.0, 1.0); 3], |x| {
-        x.iter().zip(&c).map(|(a, b)| a * b).sum()
-    });
+    let y = evaluate(&design, &[Bounds::linear(0.0, 1.0); 3], |x| x.iter().zip(&c).map(|(a, b)| a * b).sum());
     let s = sobol_indices(&y, 3, true, 50, 0.95, 5).unwrap();
     for i in 0..3 {
         within("S1", s.s1[i], s.s1_conf[i], c[i] * c[i] / total, 0.002);
@@ -155,10 +138,7 @@ fn convergence_table_uses_prefixes() {
     // The N/4 row is the analysis of the design with N/4 base samples, which is a prefix.
     let small = SaltelliDesign::new(1024, 3, false, 0, None);
     let ys = evaluate(&small, &bounds, ishigami);
-    assert_eq!(
-        table[1].indices,
-        sobol_indices(&ys, 3, false, 50, 0.95, 9).unwrap()
-    );
+    assert_eq!(table[1].indices, sobol_indices(&ys, 3, false, 50, 0.95, 9).unwrap());
     // Error shrinks with N for the dominant index.
     let e = ishigami_exact();
     let err = |r: &ConvergenceRow| (r.indices.st[0] - e.st[0]).abs();
@@ -172,16 +152,10 @@ fn deterministic_and_thread_independent() {
     let design = SaltelliDesign::new(256, 3, true, 0, None);
     let y = evaluate(&design, &[Bounds::linear(-PI, PI); 3], ishigami);
     let a = sobol_indices(&y, 3, true, 100, 0.95, 42).unwrap();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let b = pool.install(|| sobol_indices(&y, 3, true, 100, 0.95, 42).unwrap());
     // Compared as JSON because the NaN padding of S2 is never == itself.
-    assert_eq!(
-        serde_json::to_string(&a).unwrap(),
-        serde_json::to_string(&b).unwrap()
-    );
+    assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap());
     let c = sobol_indices(&y, 3, true, 100, 0.95, 43).unwrap();
     assert_eq!(a.s1, c.s1);
     assert_ne!(a.s1_conf, c.s1_conf);
@@ -208,13 +182,7 @@ fn json_round_trip_keeps_nan_padding() {
 fn constant_output_gives_zero_indices() {
     let y = vec![3.5; 16 * 5];
     let s = sobol_indices(&y, 3, false, 10, 0.95, 0).unwrap();
-    assert!(s
-        .s1
-        .iter()
-        .chain(&s.st)
-        .chain(&s.s1_conf)
-        .chain(&s.st_conf)
-        .all(|&v| v == 0.0));
+    assert!(s.s1.iter().chain(&s.st).chain(&s.s1_conf).chain(&s.st_conf).all(|&v| v == 0.0));
 }
 
 #[test]
@@ -225,14 +193,10 @@ fn bad_inputs_are_errors() {
     y[17] = f64::INFINITY;
     let e = sobol_indices(&y, 3, false, 10, 0.95, 0).unwrap_err();
     assert!(e.contains("2 of 35"), "{e}");
-    assert!(sobol_convergence(&y, 3, false, &[1], 10, 0.95, 0)
-        .unwrap_err()
-        .contains("2 of 35"));
+    assert!(sobol_convergence(&y, 3, false, &[1], 10, 0.95, 0).unwrap_err().contains("2 of 35"));
     y[3] = 0.0;
     y[17] = 0.0;
-    assert!(sobol_indices(&y, 3, true, 10, 0.95, 0)
-        .unwrap_err()
-        .contains("multiple"));
+    assert!(sobol_indices(&y, 3, true, 10, 0.95, 0).unwrap_err().contains("multiple"));
     assert!(sobol_indices(&y, 3, false, 10, 0.95, 0).is_ok());
     assert!(sobol_indices(&y[..34], 3, false, 10, 0.95, 0).is_err());
     assert!(sobol_indices(&[], 3, false, 10, 0.95, 0).is_err());

@@ -19,11 +19,7 @@ fn latin_hypercube_one_point_per_stratum() {
         assert_eq!(pts.len(), n);
         for j in 0..d {
             assert!(pts.iter().all(|p| p.len() == d));
-            assert_eq!(
-                strata(pts.iter().map(|p| p[j]), n),
-                vec![1; n],
-                "n={n} dim {j}"
-            );
+            assert_eq!(strata(pts.iter().map(|p| p[j]), n), vec![1; n], "n={n} dim {j}");
         }
     }
     assert_eq!(latin_hypercube(50, 4, 7), latin_hypercube(50, 4, 7));
@@ -64,11 +60,7 @@ fn scrambled_sobol_is_still_a_net() {
         })
         .collect();
     for j in 0..10 {
-        assert_eq!(
-            strata(pts.iter().map(|p| p[j]), n as usize),
-            vec![1; n as usize],
-            "dim {j}"
-        );
+        assert_eq!(strata(pts.iter().map(|p| p[j]), n as usize), vec![1; n as usize], "dim {j}");
     }
     let mut boxes = vec![0; 256];
     for p in &pts {
@@ -153,20 +145,11 @@ fn saltelli_rows_structure() {
 fn bounds_validate_and_map() {
     assert!(Bounds::linear(0.0, 1.0).validate().is_ok());
     assert!(Bounds::linear(-1.0, 1.0).validate().is_ok());
-    assert!(Bounds::linear(1.0, 1.0)
-        .validate()
-        .unwrap_err()
-        .contains("less than"));
+    assert!(Bounds::linear(1.0, 1.0).validate().unwrap_err().contains("less than"));
     assert!(Bounds::linear(2.0, 1.0).validate().is_err());
-    assert!(Bounds::linear(f64::NAN, 1.0)
-        .validate()
-        .unwrap_err()
-        .contains("finite"));
+    assert!(Bounds::linear(f64::NAN, 1.0).validate().unwrap_err().contains("finite"));
     assert!(Bounds::linear(0.0, f64::INFINITY).validate().is_err());
-    assert!(Bounds::log(0.0, 1.0)
-        .validate()
-        .unwrap_err()
-        .contains("positive"));
+    assert!(Bounds::log(0.0, 1.0).validate().unwrap_err().contains("positive"));
     assert!(Bounds::log(-1.0, 1.0).validate().is_err());
     assert!(Bounds::log(0.01, 100.0).validate().is_ok());
 

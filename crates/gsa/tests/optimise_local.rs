@@ -17,14 +17,8 @@ fn power_law_sigma_is_its_exponent() {
             // Leading error terms: p(p-1)h/2 forward, p(p-1)(p-2)h^2/6 central.
             let fwd_err = (p * (p - 1.0) * h / 2.0).abs();
             let cen_err = (p * (p - 1.0) * (p - 2.0) * h * h / 6.0).abs();
-            assert!(
-                (fwd - p).abs() <= 1.1 * fwd_err + 1e-10,
-                "p={p} h={h}: forward {fwd}"
-            );
-            assert!(
-                (cen - p).abs() <= 1.1 * cen_err + 1e-10,
-                "p={p} h={h}: central {cen}"
-            );
+            assert!((fwd - p).abs() <= 1.1 * fwd_err + 1e-10, "p={p} h={h}: forward {fwd}");
+            assert!((cen - p).abs() <= 1.1 * cen_err + 1e-10, "p={p} h={h}: central {cen}");
         }
     }
     // Error orders: halving h halves the forward error and quarters the central one.
@@ -42,14 +36,8 @@ fn local_sensitivity_of_a_product_and_undefined_cases() {
     let f = |a: f64, b: f64| a * a / b;
     let (a, b, h) = (3.0, 0.7, 1e-3);
     let y0 = f(a, b);
-    assert!(
-        (local_sensitivity_central(y0, f(a * (1.0 - h), b), f(a * (1.0 + h), b), h) - 2.0).abs()
-            < 1e-9
-    );
-    assert!(
-        (local_sensitivity_central(y0, f(a, b * (1.0 - h)), f(a, b * (1.0 + h)), h) + 1.0).abs()
-            < 1e-5
-    );
+    assert!((local_sensitivity_central(y0, f(a * (1.0 - h), b), f(a * (1.0 + h), b), h) - 2.0).abs() < 1e-9);
+    assert!((local_sensitivity_central(y0, f(a, b * (1.0 - h)), f(a, b * (1.0 + h)), h) + 1.0).abs() < 1e-5);
     assert!((local_sensitivity_forward(y0, f(a * 1.01, b), 0.01) - 2.01).abs() < 1e-12);
     assert!(local_sensitivity_forward(0.0, 1.0, 0.01).is_nan());
     assert!(local_sensitivity_central(0.0, 1.0, 2.0, 0.01).is_nan());
@@ -59,20 +47,9 @@ fn local_sensitivity_of_a_product_and_undefined_cases() {
 #[test]
 fn nelder_mead_shifted_quadratic_with_log_parameter() {
     let c = [0.3, -2.0, 40.0];
-    let bounds = [
-        Bounds::linear(0.0, 1.0),
-        Bounds::linear(-5.0, 5.0),
-        Bounds::log(1.0, 1000.0),
-    ];
-    let mut f = |x: &[f64]| {
-        (x[0] - c[0]).powi(2) / 0.01 + (x[1] - c[1]).powi(2) + (x[2] / c[2]).ln().powi(2)
-    };
-    let r = nelder_mead(
-        &mut f,
-        &[0.9, 4.0, 2.0],
-        &bounds,
-        NelderMeadOptions::default(),
-    );
+    let bounds = [Bounds::linear(0.0, 1.0), Bounds::linear(-5.0, 5.0), Bounds::log(1.0, 1000.0)];
+    let mut f = |x: &[f64]| (x[0] - c[0]).powi(2) / 0.01 + (x[1] - c[1]).powi(2) + (x[2] / c[2]).ln().powi(2);
+    let r = nelder_mead(&mut f, &[0.9, 4.0, 2.0], &bounds, NelderMeadOptions::default());
     assert!(r.converged, "{r:?}");
     for i in 0..3 {
         assert!((r.x[i] - c[i]).abs() <= 1e-5 * c[i].abs().max(1.0), "{r:?}");
@@ -84,16 +61,9 @@ fn nelder_mead_shifted_quadratic_with_log_parameter() {
 fn nelder_mead_rosenbrock_in_a_box() {
     let bounds = [Bounds::linear(-2.0, 2.0), Bounds::linear(-1.0, 3.0)];
     let mut f = |x: &[f64]| (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2);
-    let opts = NelderMeadOptions {
-        max_evals: 5000,
-        max_iters: 5000,
-        ..Default::default()
-    };
+    let opts = NelderMeadOptions { max_evals: 5000, max_iters: 5000, ..Default::default() };
     let r = nelder_mead(&mut f, &[-1.2, 1.0], &bounds, opts.clone());
-    assert!(
-        (r.x[0] - 1.0).abs() < 1e-4 && (r.x[1] - 1.0).abs() < 1e-4,
-        "{r:?}"
-    );
+    assert!((r.x[0] - 1.0).abs() < 1e-4 && (r.x[1] - 1.0).abs() < 1e-4, "{r:?}");
     // Deterministic: the same run makes the same evaluations.
     let again = nelder_mead(&mut f, &[-1.2, 1.0], &bounds, opts);
     assert_eq!(r, again);
@@ -107,10 +77,7 @@ fn nelder_mead_boundary_optimum_and_failures() {
     let mut calls = 0;
     let mut f = |x: &[f64]| {
         calls += 1;
-        assert!(
-            x[0] >= 0.0 && x[0] <= 2.0 && x[1] >= 0.0 && x[1] <= 1.0,
-            "left the box: {x:?}"
-        );
+        assert!(x[0] >= 0.0 && x[0] <= 2.0 && x[1] >= 0.0 && x[1] <= 1.0, "left the box: {x:?}");
         if x[1] > 0.9 {
             f64::NAN
         } else {
@@ -118,34 +85,18 @@ fn nelder_mead_boundary_optimum_and_failures() {
         }
     };
     let r = nelder_mead(&mut f, &[0.5, 0.95], &bounds, NelderMeadOptions::default());
-    assert!(
-        (r.x[0] - 2.0).abs() < 1e-6 && (r.x[1] - 0.5).abs() < 1e-4,
-        "{r:?}"
-    );
+    assert!((r.x[0] - 2.0).abs() < 1e-6 && (r.x[1] - 0.5).abs() < 1e-4, "{r:?}");
     assert!((r.f - 9.0).abs() < 1e-6);
     assert_eq!(r.evals, calls);
     // Limits are respected.
     let mut g = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
-    let r = nelder_mead(
-        &mut g,
-        &[0.7; 5],
-        &[Bounds::linear(-1.0, 1.0); 5],
-        NelderMeadOptions {
-            max_evals: 30,
-            ..Default::default()
-        },
-    );
+    let r = nelder_mead(&mut g, &[0.7; 5], &[Bounds::linear(-1.0, 1.0); 5], NelderMeadOptions { max_evals: 30, ..Default::default() });
     assert!(!r.converged && r.evals <= 30 + 6);
     let r = nelder_mead(
         &mut g,
         &[0.7; 8],
         &[Bounds::linear(-1.0, 1.0); 8],
-        NelderMeadOptions {
-            adaptive: true,
-            max_evals: 20000,
-            max_iters: 20000,
-            ..Default::default()
-        },
+        NelderMeadOptions { adaptive: true, max_evals: 20000, max_iters: 20000, ..Default::default() },
     );
     assert!(r.converged && r.x.iter().all(|v| v.abs() < 1e-5), "{r:?}");
 }

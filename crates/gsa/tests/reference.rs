@@ -14,11 +14,7 @@ fn fixture(name: &str) -> Value {
 }
 
 fn f64s(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
 }
 
 fn matrix(v: &Value) -> Vec<Vec<f64>> {
@@ -37,13 +33,7 @@ fn sobol_points_equal_scipy_unscrambled() {
         for (i, want) in matrix(&case["points"]).iter().enumerate() {
             seq.point(start + i as u64, &mut p);
             for k in 0..d {
-                assert!(
-                    (p[k] - want[k]).abs() <= 1e-15,
-                    "d={d} index {} dim {k}: {} vs scipy {}",
-                    start + i as u64,
-                    p[k],
-                    want[k]
-                );
+                assert!((p[k] - want[k]).abs() <= 1e-15, "d={d} index {} dim {k}: {} vs scipy {}", start + i as u64, p[k], want[k]);
             }
             checked += 1;
         }
@@ -67,17 +57,11 @@ fn saltelli_design_equals_salib() {
         let n = case["base"].as_u64().unwrap();
         let so = case["second_order"].as_bool().unwrap();
         let skip = case["skip"].as_u64().unwrap();
-        let bounds: Vec<Bounds> = matrix(&case["bounds"])
-            .iter()
-            .map(|b| Bounds::linear(b[0], b[1]))
-            .collect();
+        let bounds: Vec<Bounds> = matrix(&case["bounds"]).iter().map(|b| Bounds::linear(b[0], b[1])).collect();
         let rows = matrix(&case["rows"]);
         let design = SaltelliDesign::new(n, d, so, skip, None);
         assert_eq!(design.rows(), rows.len() as u64, "D={d} N={n} so={so}");
-        assert_eq!(
-            design.rows(),
-            n * if so { 2 * d as u64 + 2 } else { d as u64 + 2 }
-        );
+        assert_eq!(design.rows(), n * if so { 2 * d as u64 + 2 } else { d as u64 + 2 });
         let mut out = vec![0.0; d];
         for (r, want) in rows.iter().enumerate() {
             design.row_mapped(r as u64, &bounds, &mut out);
@@ -104,10 +88,7 @@ fn salib_analyze_point_estimates() {
         let s = sobol_indices(&y, d, so, 100, 0.95, 7).unwrap();
         let close = |got: &[f64], want: &[f64], what: &str| {
             for (j, (g, w)) in got.iter().zip(want).enumerate() {
-                assert!(
-                    (g - w).abs() <= 1e-12,
-                    "{name} D={d} {what}[{j}]: {g} vs SALib {w}"
-                );
+                assert!((g - w).abs() <= 1e-12, "{name} D={d} {what}[{j}]: {g} vs SALib {w}");
             }
         };
         close(&s.s1, &f64s(&case["S1"]), "S1");
@@ -118,10 +99,7 @@ fn salib_analyze_point_estimates() {
             for (j, (g, w)) in got.iter().zip(want).enumerate() {
                 if *w > 1e-3 {
                     let ratio = g / w;
-                    assert!(
-                        (0.5..2.0).contains(&ratio),
-                        "{name} {what}[{j}]: {g} vs SALib {w}"
-                    );
+                    assert!((0.5..2.0).contains(&ratio), "{name} {what}[{j}]: {g} vs SALib {w}");
                 }
             }
         };
@@ -137,18 +115,10 @@ fn salib_analyze_point_estimates() {
                     match want[j][k].as_f64() {
                         None => assert!(s2[j][k].is_nan(), "S2[{j}][{k}] should be NaN"),
                         Some(w) => {
-                            assert!(
-                                (s2[j][k] - w).abs() <= 1e-12,
-                                "{name} S2[{j}][{k}]: {} vs {w}",
-                                s2[j][k]
-                            );
+                            assert!((s2[j][k] - w).abs() <= 1e-12, "{name} S2[{j}][{k}]: {} vs {w}", s2[j][k]);
                             let wc = want_c[j][k].as_f64().unwrap();
                             let ratio = s2c[j][k] / wc;
-                            assert!(
-                                (0.5..2.0).contains(&ratio),
-                                "{name} S2_conf[{j}][{k}]: {} vs {wc}",
-                                s2c[j][k]
-                            );
+                            assert!((0.5..2.0).contains(&ratio), "{name} S2_conf[{j}][{k}]: {} vs {wc}", s2c[j][k]);
                         }
                     }
                 }
@@ -163,10 +133,6 @@ fn salib_analyze_point_estimates() {
 fn z_value_equals_scipy_norm_ppf() {
     let fx = fixture("norm_ppf.json");
     for (c, z) in f64s(&fx["levels"]).iter().zip(f64s(&fx["z"])) {
-        assert!(
-            (z_value(*c) - z).abs() <= 1e-12,
-            "conf {c}: {} vs scipy {z}",
-            z_value(*c)
-        );
+        assert!((z_value(*c) - z).abs() <= 1e-12, "conf {c}: {} vs scipy {z}", z_value(*c));
     }
 }

@@ -39,23 +39,11 @@ pub struct ElementAst {
 
 impl ElementAst {
     pub fn field(&self, key: &str) -> Option<&Spanned<Tree>> {
-        self.fields
-            .iter()
-            .find(|(k, _)| k.value == key)
-            .map(|(_, v)| v)
+        self.fields.iter().find(|(k, _)| k.value == key).map(|(_, v)| v)
     }
 }
 
-pub const CIRCUIT_KEYS: &[&str] = &[
-    "name",
-    "description",
-    "parameters",
-    "nodes",
-    "elements",
-    "simulation",
-    "metrics",
-    "transforms",
-];
+pub const CIRCUIT_KEYS: &[&str] = &["name", "description", "parameters", "nodes", "elements", "simulation", "metrics", "transforms"];
 
 /// Read a YAML circuit file's text.
 pub fn parse_circuit_yaml(file: &Arc<SourceFile>) -> Result<CircuitAst, Diagnostic> {
@@ -65,16 +53,8 @@ pub fn parse_circuit_yaml(file: &Arc<SourceFile>) -> Result<CircuitAst, Diagnost
 
 /// Build a circuit from a spanned tree. `extra_keys` are top-level keys the caller handles
 /// itself (a study file embeds a circuit next to its `studies`).
-pub fn circuit_from_tree(
-    file: &Arc<SourceFile>,
-    tree: &Spanned<Tree>,
-    extra_keys: &[&str],
-) -> Result<CircuitAst, Diagnostic> {
-    let top = expect_map(
-        tree,
-        "the circuit file",
-        "a mapping with `parameters`, `nodes`, `elements`, `simulation`",
-    )?;
+pub fn circuit_from_tree(file: &Arc<SourceFile>, tree: &Spanned<Tree>, extra_keys: &[&str]) -> Result<CircuitAst, Diagnostic> {
+    let top = expect_map(tree, "the circuit file", "a mapping with `parameters`, `nodes`, `elements`, `simulation`")?;
     let mut ast = CircuitAst {
         file: file.clone(),
         name: None,
@@ -93,43 +73,27 @@ pub fn circuit_from_tree(
             "description" => ast.description = Some(expect_scalar(value, "`description`")?),
             "parameters" => ast.parameters = scalar_entries(value, "`parameters`", "parameter")?,
             "nodes" => {
-                ast.nodes = expect_list(value, "`nodes`")?
-                    .iter()
-                    .map(|n| expect_scalar(n, "a node name"))
-                    .collect::<Result<_, _>>()?;
+                ast.nodes = expect_list(value, "`nodes`")?.iter().map(|n| expect_scalar(n, "a node name")).collect::<Result<_, _>>()?;
                 let mut seen: Vec<&Spanned<String>> = Vec::new();
                 for n in &ast.nodes {
                     if let Some(first) = seen.iter().find(|s| s.value == n.value) {
-                        return Err(Diagnostic::at(
-                            &n.span,
-                            format!("node `{}` is declared twice", n.value),
-                        )
-                        .label("second declaration")
-                        .related(&first.span, "first declared here"));
+                        return Err(Diagnostic::at(&n.span, format!("node `{}` is declared twice", n.value))
+                            .label("second declaration")
+                            .related(&first.span, "first declared here"));
                     }
                     seen.push(n);
                 }
             }
             "elements" => {
-                let entries = expect_map(
-                    value,
-                    "`elements`",
-                    "a mapping from element names to their kind, nodes and parameters",
-                )?;
+                let entries = expect_map(value, "`elements`", "a mapping from element names to their kind, nodes and parameters")?;
                 check_unique_keys(entries, "element")?;
                 for (name, body) in entries {
                     ast.elements.push(element_from_tree(name, body)?);
                 }
             }
-            "simulation" => {
-                ast.simulation = scalar_entries(value, "`simulation`", "simulation setting")?
-            }
+            "simulation" => ast.simulation = scalar_entries(value, "`simulation`", "simulation setting")?,
             "metrics" => {
-                let entries = expect_map(
-                    value,
-                    "`metrics`",
-                    "a mapping such as `pressures: [pa, ao]`",
-                )?;
+                let entries = expect_map(value, "`metrics`", "a mapping such as `pressures: [pa, ao]`")?;
                 check_unique_keys(entries, "metrics setting")?;
                 ast.metrics = entries.to_vec();
             }
@@ -137,54 +101,28 @@ pub fn circuit_from_tree(
             other if extra_keys.contains(&other) => {}
             other => {
                 let all: Vec<&str> = CIRCUIT_KEYS.iter().chain(extra_keys).copied().collect();
-                return Err(Diagnostic::at(
-                    &key.span,
-                    format!("unknown key `{other}` in the circuit file"),
-                )
-                .label(format!("expected one of: {}", all.join(", ")))
-                .suggest(other, all.iter().copied()));
+                return Err(Diagnostic::at(&key.span, format!("unknown key `{other}` in the circuit file"))
+                    .label(format!("expected one of: {}", all.join(", ")))
+                    .suggest(other, all.iter().copied()));
             }
         }
     }
     Ok(ast)
 }
 
-fn element_from_tree(
-    name: &Spanned<String>,
-    body: &Spanned<Tree>,
-) -> Result<ElementAst, Diagnostic> {
-    let fields = expect_map(
-        body,
-        &format!("element `{}`", name.value),
-        "a mapping with `kind`, its nodes and its parameters",
-    )?;
+fn element_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<ElementAst, Diagnostic> {
+    let fields = expect_map(body, &format!("element `{}`", name.value), "a mapping with `kind`, its nodes and its parameters")?;
     check_unique_keys(fields, "field")?;
     let kind = match fields.iter().find(|(k, _)| k.value == "kind") {
         Some((_, v)) => expect_scalar(v, "`kind`")?,
         None => {
-            return Err(Diagnostic::at(
-                &name.span,
-                format!("element `{}` has no `kind`", name.value),
-            )
-            .label("expected a `kind:` field, e.g. `kind: resistor`")
-            .help("`circuitc elements` lists the element kinds"))
+            return Err(Diagnostic::at(&name.span, format!("element `{}` has no `kind`", name.value))
+                .label("expected a `kind:` field, e.g. `kind: resistor`")
+                .help("`circuitc elements` lists the element kinds"))
         }
     };
-    let span = Span::new(
-        &name.span.file,
-        name.span.start,
-        body.span.end.max(name.span.end),
-    );
-    Ok(ElementAst {
-        name: name.clone(),
-        kind,
-        fields: fields
-            .iter()
-            .filter(|(k, _)| k.value != "kind")
-            .cloned()
-            .collect(),
-        span,
-    })
+    let span = Span::new(&name.span.file, name.span.start, body.span.end.max(name.span.end));
+    Ok(ElementAst { name: name.clone(), kind, fields: fields.iter().filter(|(k, _)| k.value != "kind").cloned().collect(), span })
 }
 
 /// Reject a mapping that repeats a key, pointing at both.
@@ -193,68 +131,45 @@ pub fn check_unique_keys(entries: &[(Spanned<String>, Spanned<Tree>)], what: &st
     let mut first: std::collections::HashMap<&str, &Spanned<String>> = std::collections::HashMap::with_capacity(entries.len());
     for (k, _) in entries {
         if let Some(f) = first.get(k.value.as_str()) {
-            return Err(Diagnostic::at(&k.span, format!("duplicate {what} `{}`", k.value)).label("defined again here").related(&f.span, "first defined here"));
+            return Err(Diagnostic::at(&k.span, format!("duplicate {what} `{}`", k.value))
+                .label("defined again here")
+                .related(&f.span, "first defined here"));
         }
         first.insert(&k.value, k);
     }
     Ok(())
 }
 
-pub fn expect_map<'a>(
-    tree: &'a Spanned<Tree>,
-    what: &str,
-    expected: &str,
-) -> Result<&'a [(Spanned<String>, Spanned<Tree>)], Diagnostic> {
+pub fn expect_map<'a>(tree: &'a Spanned<Tree>, what: &str, expected: &str) -> Result<&'a [(Spanned<String>, Spanned<Tree>)], Diagnostic> {
     match &tree.value {
         Tree::Map(m) => Ok(m),
         Tree::Null => Ok(&[]),
-        other => Err(Diagnostic::at(
-            &tree.span,
-            format!("{what} is {}, not a mapping", other.kind_name()),
-        )
-        .label(format!("expected {expected}"))),
+        other => {
+            Err(Diagnostic::at(&tree.span, format!("{what} is {}, not a mapping", other.kind_name())).label(format!("expected {expected}")))
+        }
     }
 }
 
-pub fn expect_list<'a>(
-    tree: &'a Spanned<Tree>,
-    what: &str,
-) -> Result<&'a [Spanned<Tree>], Diagnostic> {
+pub fn expect_list<'a>(tree: &'a Spanned<Tree>, what: &str) -> Result<&'a [Spanned<Tree>], Diagnostic> {
     match &tree.value {
         Tree::List(l) => Ok(l),
         Tree::Null => Ok(&[]),
-        other => Err(Diagnostic::at(
-            &tree.span,
-            format!("{what} is {}, not a list", other.kind_name()),
-        )
-        .label("expected a list, e.g. `[a, b]`")),
+        other => {
+            Err(Diagnostic::at(&tree.span, format!("{what} is {}, not a list", other.kind_name())).label("expected a list, e.g. `[a, b]`"))
+        }
     }
 }
 
 pub fn expect_scalar(tree: &Spanned<Tree>, what: &str) -> Result<Spanned<String>, Diagnostic> {
     match &tree.value {
         Tree::Scalar(s) => Ok(Spanned::new(s.clone(), tree.span.clone())),
-        other => Err(
-            Diagnostic::at(&tree.span, format!("{what} is {}", other.kind_name()))
-                .label("expected a single value (a number, an expression or a name)"),
-        ),
+        other => Err(Diagnostic::at(&tree.span, format!("{what} is {}", other.kind_name()))
+            .label("expected a single value (a number, an expression or a name)")),
     }
 }
 
-pub fn scalar_entries(
-    tree: &Spanned<Tree>,
-    what: &str,
-    item: &str,
-) -> Result<Vec<Entry>, Diagnostic> {
+pub fn scalar_entries(tree: &Spanned<Tree>, what: &str, item: &str) -> Result<Vec<Entry>, Diagnostic> {
     let entries = expect_map(tree, what, &format!("a mapping of {item} names to values"))?;
     check_unique_keys(entries, item)?;
-    entries
-        .iter()
-        .map(|(k, v)| {
-            Ok((
-                k.clone(),
-                expect_scalar(v, &format!("{item} `{}`", k.value))?,
-            ))
-        })
-        .collect()
+    entries.iter().map(|(k, v)| Ok((k.clone(), expect_scalar(v, &format!("{item} `{}`", k.value))?))).collect()
 }

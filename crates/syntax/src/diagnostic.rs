@@ -18,20 +18,11 @@ pub struct Diagnostic {
 
 impl Diagnostic {
     pub fn new(message: impl Into<String>) -> Self {
-        Diagnostic {
-            message: message.into(),
-            span: None,
-            label: None,
-            related: Vec::new(),
-            help: None,
-        }
+        Diagnostic { message: message.into(), span: None, label: None, related: Vec::new(), help: None }
     }
 
     pub fn at(span: &Span, message: impl Into<String>) -> Self {
-        Diagnostic {
-            span: Some(span.clone()),
-            ..Diagnostic::new(message)
-        }
+        Diagnostic { span: Some(span.clone()), ..Diagnostic::new(message) }
     }
 
     pub fn label(mut self, label: impl Into<String>) -> Self {
@@ -81,18 +72,10 @@ fn snippet(out: &mut String, span: &Span, label: &str) {
     let text = span.file.line_text(line);
     let gutter = line.to_string().len();
     let pad = " ".repeat(gutter);
-    let width = if end_line == line {
-        end_col.saturating_sub(col).max(1)
-    } else {
-        text.chars().count().saturating_sub(col - 1).max(1)
-    };
+    let width = if end_line == line { end_col.saturating_sub(col).max(1) } else { text.chars().count().saturating_sub(col - 1).max(1) };
     out.push_str(&format!("{pad}--> {}:{}:{}\n", span.file.name, line, col));
     out.push_str(&format!("{pad} |\n{line} | {text}\n"));
-    out.push_str(&format!(
-        "{pad} | {}{} {label}\n",
-        " ".repeat(col - 1),
-        "^".repeat(width)
-    ));
+    out.push_str(&format!("{pad} | {}{} {label}\n", " ".repeat(col - 1), "^".repeat(width)));
 }
 
 impl fmt::Display for Diagnostic {
@@ -135,9 +118,7 @@ pub fn edit_distance(a: &str, b: &str) -> usize {
     for (i, ca) in a.iter().enumerate() {
         let mut cur = vec![i + 1; b.len() + 1];
         for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != cb))
-                .min(prev[j + 1] + 1)
-                .min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + usize::from(ca != cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
         }
         prev = cur;
     }
@@ -145,15 +126,7 @@ pub fn edit_distance(a: &str, b: &str) -> usize {
 }
 
 /// The candidate nearest to `written`, if it is near enough to be a plausible typo.
-pub fn closest<'a>(
-    written: &str,
-    candidates: impl IntoIterator<Item = &'a str>,
-) -> Option<&'a str> {
+pub fn closest<'a>(written: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let limit = (written.chars().count() / 3).max(1) + 1;
-    candidates
-        .into_iter()
-        .map(|c| (edit_distance(written, c), c))
-        .filter(|&(d, _)| d <= limit)
-        .min_by_key(|&(d, _)| d)
-        .map(|(_, c)| c)
+    candidates.into_iter().map(|c| (edit_distance(written, c), c)).filter(|&(d, _)| d <= limit).min_by_key(|&(d, _)| d).map(|(_, c)| c)
 }

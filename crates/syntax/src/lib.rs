@@ -22,9 +22,6 @@ pub use write::{circuit_eq, format_file, parse_circuit_file, to_cir, to_yaml, Fo
 pub fn read_source(path: &std::path::Path) -> Result<std::sync::Arc<SourceFile>, Diagnostic> {
     match std::fs::read_to_string(path) {
         Ok(text) => Ok(SourceFile::new(path.display().to_string(), text)),
-        Err(e) => Err(
-            Diagnostic::new(format!("cannot read `{}`: {e}", path.display()))
-                .label("expected a readable circuit or study file"),
-        ),
+        Err(e) => Err(Diagnostic::new(format!("cannot read `{}`: {e}", path.display())).label("expected a readable circuit or study file")),
     }
 }

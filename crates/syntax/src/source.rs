@@ -17,11 +17,7 @@ impl SourceFile {
         let text = text.into();
         let mut line_starts = vec![0];
         line_starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
-        Arc::new(SourceFile {
-            name: name.into(),
-            text,
-            line_starts,
-        })
+        Arc::new(SourceFile { name: name.into(), text, line_starts })
     }
 
     /// 1-based line and column (in characters) of a byte offset.
@@ -29,10 +25,7 @@ impl SourceFile {
         let offset = offset.min(self.text.len());
         let line = self.line_starts.partition_point(|&s| s <= offset) - 1;
         let start = self.line_starts[line];
-        let col = self
-            .text
-            .get(start..offset)
-            .map_or(offset - start, |s| s.chars().count());
+        let col = self.text.get(start..offset).map_or(offset - start, |s| s.chars().count());
         (line + 1, col + 1)
     }
 
@@ -42,9 +35,7 @@ impl SourceFile {
             return self.text.len();
         };
         let rest = &self.text[start..];
-        rest.char_indices()
-            .nth(col.saturating_sub(1))
-            .map_or(self.text.len(), |(i, _)| start + i)
+        rest.char_indices().nth(col.saturating_sub(1)).map_or(self.text.len(), |(i, _)| start + i)
     }
 
     /// The text of a 1-based line, without its line break.
@@ -69,11 +60,7 @@ pub struct Span {
 impl Span {
     pub fn new(file: &Arc<SourceFile>, start: usize, end: usize) -> Self {
         let end = end.max(start).min(file.text.len());
-        Span {
-            file: file.clone(),
-            start: start.min(end),
-            end,
-        }
+        Span { file: file.clone(), start: start.min(end), end }
     }
 
     /// A sub-span, given byte offsets relative to this span's start (e.g. a position

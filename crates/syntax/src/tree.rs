@@ -39,18 +39,12 @@ impl Tree {
 pub fn parse_yaml(file: &Arc<SourceFile>) -> Result<Spanned<Tree>, Diagnostic> {
     let whole = Span::new(file, 0, file.text.len());
     if file.text.len() > MAX_FILE_BYTES {
-        return Err(Diagnostic::at(
-            &Span::new(file, 0, 0),
-            format!("file is larger than {} MiB", MAX_FILE_BYTES >> 20),
-        ));
+        return Err(Diagnostic::at(&Span::new(file, 0, 0), format!("file is larger than {} MiB", MAX_FILE_BYTES >> 20)));
     }
-    if file
-        .text
-        .lines()
-        .all(|l| l.trim().is_empty() || l.trim_start().starts_with('#'))
-    {
-        return Err(Diagnostic::at(&whole, "the file is empty")
-            .label("expected a circuit: `parameters`, `nodes`, `elements`, `simulation`"));
+    if file.text.lines().all(|l| l.trim().is_empty() || l.trim_start().starts_with('#')) {
+        return Err(
+            Diagnostic::at(&whole, "the file is empty").label("expected a circuit: `parameters`, `nodes`, `elements`, `simulation`")
+        );
     }
     // Duplicate keys are passed through so the readers can report both places by name.
     let mut options = serde_saphyr::options::Options::default();
@@ -59,8 +53,7 @@ pub fn parse_yaml(file: &Arc<SourceFile>) -> Result<Spanned<Tree>, Diagnostic> {
     let mut budget = serde_saphyr::budget::Budget::default();
     budget.max_depth = MAX_DEPTH + 2;
     options.budget = Some(budget);
-    let raw: serde_saphyr::Spanned<Raw> = serde_saphyr::from_str_with_options(&file.text, options)
-        .map_err(|e| yaml_error(file, &e))?;
+    let raw: serde_saphyr::Spanned<Raw> = serde_saphyr::from_str_with_options(&file.text, options).map_err(|e| yaml_error(file, &e))?;
     let tree = convert(file, raw, 0)?;
     Ok(tree)
 }
@@ -76,8 +69,7 @@ fn yaml_error(file: &Arc<SourceFile>, e: &serde_saphyr::Error) -> Diagnostic {
     match e.location() {
         Some(loc) => {
             let span = location_span(file, &loc);
-            Diagnostic::at(&span, format!("invalid YAML: {message}"))
-                .label("the YAML syntax is broken here")
+            Diagnostic::at(&span, format!("invalid YAML: {message}")).label("the YAML syntax is broken here")
         }
         None => Diagnostic::at(&Span::new(file, 0, 0), format!("invalid YAML: {message}")),
     }
@@ -102,16 +94,11 @@ enum Raw {
     List(Vec<serde_saphyr::Spanned<Raw>>),
 }
 
-fn convert(
-    file: &Arc<SourceFile>,
-    raw: serde_saphyr::Spanned<Raw>,
-    depth: usize,
-) -> Result<Spanned<Tree>, Diagnostic> {
+fn convert(file: &Arc<SourceFile>, raw: serde_saphyr::Spanned<Raw>, depth: usize) -> Result<Spanned<Tree>, Diagnostic> {
     let mut span = location_span(file, &raw.referenced);
     if depth > MAX_DEPTH {
         return Err(
-            Diagnostic::at(&span, format!("nesting deeper than {MAX_DEPTH} levels"))
-                .label("a circuit file needs only a few levels"),
+            Diagnostic::at(&span, format!("nesting deeper than {MAX_DEPTH} levels")).label("a circuit file needs only a few levels")
         );
     }
     let tree = match raw.value {
@@ -138,12 +125,7 @@ fn convert(
             }
             Tree::Map(out)
         }
-        Raw::List(items) => Tree::List(
-            items
-                .into_iter()
-                .map(|v| convert(file, v, depth + 1))
-                .collect::<Result<_, _>>()?,
-        ),
+        Raw::List(items) => Tree::List(items.into_iter().map(|v| convert(file, v, depth + 1)).collect::<Result<_, _>>()?),
     };
     Ok(Spanned::new(tree, span))
 }

@@ -26,10 +26,7 @@ pub fn err(src: &str, vars: &[(&str, Quantity)]) -> ExprError {
 
 pub fn assert_rel(actual: f64, expected: f64, tol: f64) {
     let scale = expected.abs().max(1e-300);
-    assert!(
-        ((actual - expected) / scale).abs() <= tol,
-        "{actual} != {expected} (relative tolerance {tol})"
-    );
+    assert!(((actual - expected) / scale).abs() <= tol, "{actual} != {expected} (relative tolerance {tol})");
 }
 
 pub fn assert_quantity(src: &str, value: f64, dim: Option<Dim>, tol: f64) {

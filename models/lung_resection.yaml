@@ -75,15 +75,15 @@ studies:
   # Parameter ranges are the paper's tables, in mmHg, ml, s; all on a linear scale as in
   # the paper (`[lower, upper, log]` samples a range uniformly in its logarithm). Every
   # sample starts from the circuit's initial state, as the paper's runs do (`start: baseline`
-  # would start from the baseline's steady state, but in this closed loop that changes the
-  # blood volume whenever a compliance changes: C Pc is stored volume).
+  # starts from the baseline's steady state instead; on the Sobol design that saves no cycles).
   #
   # Solver tolerances of the search and the Sobol study (the circuit's are rtol 1e-6,
-  # atol 1e-8, steady_tol 1e-5): against rtol 1e-9 / steady_tol 1e-8 on 224 samples of the
-  # Sobol design, metrics move by at most 2e-4 (relative, median 1e-5) and the indices by
-  # at most 2e-4, under 0.4 of their projected confidence interval at N = 2^19, for 2.1x
-  # fewer solver steps. rtol 1e-4 with the circuit's steady_tol 1e-5 fails: the cycle-to-
-  # cycle change never drops below the integration error.
+  # atol 1e-8, steady_tol 1e-5), from a convergence study against rtol 1e-9, steady_tol 1e-8
+  # on the Sobol design: metrics move by at most 2e-4 (relative; median 1e-5) on 224 runs,
+  # and at N = 256 (1,792 runs) the indices move by at most 9e-5, 0.4 % of their confidence
+  # interval and under 0.2 of the interval scaled to N = 2^19; 2.1x fewer solver steps.
+  # rtol 1e-4 with the circuit's steady_tol 1e-5 fails: the cycle-to-cycle change never drops
+  # below the integration error. (The search's wider box is not covered by that study.)
 
   search:
     description: >-

@@ -149,7 +149,7 @@ struct Common {
 
 const SOLVER_KEYS: &[&str] = &["rtol", "atol", "steady_tol", "max_cycles", "output_step", "cycles"];
 
-fn common(f: &[(Spanned<String>, Spanned<Tree>)]) -> Result<Common, Diagnostic> {
+fn common(f: &Entries) -> Result<Common, Diagnostic> {
     let mut c = Common::default();
     if let Some(t) = get(f, "solver") {
         let sf = fields(t, "`solver`", "`{rtol: .., atol: .., steady_tol: .., max_cycles: .., output_step: .., cycles: ..}`", SOLVER_KEYS)?;
@@ -240,12 +240,10 @@ const SEARCH_KEYS: &[&str] = &[
 const LOCAL_KEYS: &[&str] = &["parameters", "step", "central", "metrics", "top", "solver", "start"];
 const REFINE_KEYS: &[&str] = &["starts", "max_evals", "max_iters", "xatol", "fatol", "initial_step", "adaptive"];
 
-fn fields<'a>(
-    tree: &'a Spanned<Tree>,
-    what: &str,
-    expected: &str,
-    allowed: &[&str],
-) -> Result<&'a [(Spanned<String>, Spanned<Tree>)], Diagnostic> {
+/// A mapping's entries as the YAML tree holds them.
+type Entries = [(Spanned<String>, Spanned<Tree>)];
+
+fn fields<'a>(tree: &'a Spanned<Tree>, what: &str, expected: &str, allowed: &[&str]) -> Result<&'a Entries, Diagnostic> {
     let entries = expect_map(tree, what, expected)?;
     check_unique_keys(entries, &format!("{what} setting"))?;
     for (k, _) in entries {
@@ -258,7 +256,7 @@ fn fields<'a>(
     Ok(entries)
 }
 
-fn get<'a>(entries: &'a [(Spanned<String>, Spanned<Tree>)], key: &str) -> Option<&'a Spanned<Tree>> {
+fn get<'a>(entries: &'a Entries, key: &str) -> Option<&'a Spanned<Tree>> {
     entries.iter().find(|(k, _)| k.value == key).map(|(_, v)| v)
 }
 
@@ -616,12 +614,7 @@ fn parse_kind(netlist: &Netlist, study: &Study, kind: &str, tree: &Spanned<Tree>
     }
 }
 
-fn required<'a>(
-    f: &'a [(Spanned<String>, Spanned<Tree>)],
-    tree: &Spanned<Tree>,
-    key: &str,
-    kind: &str,
-) -> Result<&'a Spanned<Tree>, Diagnostic> {
+fn required<'a>(f: &'a Entries, tree: &Spanned<Tree>, key: &str, kind: &str) -> Result<&'a Spanned<Tree>, Diagnostic> {
     get(f, key).ok_or_else(|| {
         Diagnostic::at(&tree.span, format!("the {kind} study needs `{key}`")).label(match key {
             "samples" => "expected `samples: N` (the base sample count)".to_string(),
@@ -653,12 +646,11 @@ pub struct CircuitModel {
     params: Vec<Param>,
     outputs: Vec<String>,
     /// With `start: baseline`, the baseline's periodic steady state, where every sample
-    /// starts (when the state vector has the same size). Off by default: in a closed loop
-    /// the initial state fixes the blood volume, and a compliance's stored volume is
-    /// `C Pc`, so starting a sample with another `C` from the baseline's `Pc` gives it
-    /// another blood volume than the circuit's initial state does (measured on the Sobol
-    /// design: metrics up to 17 % apart, linear in the change of `pulmonary.C`), and on
-    /// that design it saved no cycles (13.2 with, 13.1 without).
+    /// starts ([`Simulator::run`] rescales it to the sample's own blood volume in a closed
+    /// loop, and ignores it for a fixed cycle count). Off by default: on the paper's Sobol
+    /// design it saves no cycles (13.2 with, 13.1 without, at the circuit's tolerances;
+    /// 11.4 and 11.2 at rtol 1e-4), and the metrics agree with a cold start's within the
+    /// tolerances (both within 2e-4 of rtol 1e-9).
     warm: Option<Vec<f64>>,
     opts: RunOptions,
     solver: SolverOverride,
@@ -687,7 +679,6 @@ impl Evaluator for CircuitEvaluator {
 
     fn evaluate(&mut self, x: &[f64]) -> Result<Vec<f64>, String> {
         let m = &*self.model;
-        let t0 = std::time::Instant::now();
         let mut netlist = m.base.clone();
         for (p, &v) in m.params.iter().zip(x) {
             match &p.slot {
@@ -713,20 +704,7 @@ impl Evaluator for CircuitEvaluator {
         let sim = self.sim.as_mut().expect("just set");
         let n = sim.system().len();
         let y0 = m.warm.as_deref().filter(|w| w.len() == n);
-        let t1 = std::time::Instant::now();
         let out = sim.run(&m.opts, y0).map_err(|e| e.to_string())?;
-        if std::env::var_os("CIRCUITC_BATCH_TRACE").is_some() {
-            eprintln!(
-                "TRACE setup_us={} run_us={} cycles={} steps={} rhs={} jac={} conv={}",
-                (t1 - t0).as_micros(),
-                t1.elapsed().as_micros(),
-                out.cycles,
-                out.solver.steps,
-                out.solver.rhs_evals,
-                out.solver.jac_evals,
-                out.converged
-            );
-        }
         if !out.converged && !out.fixed_cycles {
             return Err(format!("no periodic steady state after {} cycles (change {:.1e})", out.cycles, out.residual));
         }
@@ -909,7 +887,7 @@ pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failur
             report_warnings(&run);
             if let Some(r) = &run.result {
                 write_plot_sobol(&dir, r).map_err(|e| Failure::Run(format!("cannot write {}: {e}", dir.join("indices.json").display())))?;
-                draw(&root, args);
+                draw(&root, name, args);
             }
             print_sobol(name, &run, &ps, args.json, started.elapsed());
         }
@@ -952,7 +930,7 @@ pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failur
             if let Some(r) = &run.result {
                 write_plot_local(&dir, r)
                     .map_err(|e| Failure::Run(format!("cannot write {}: {e}", dir.join("sensitivity.json").display())))?;
-                draw(&root, args);
+                draw(&root, name, args);
             }
             print_local(name, &run, args.json, started.elapsed());
         }
@@ -1039,9 +1017,12 @@ fn write_plot_local(dir: &Path, r: &LocalResult) -> std::io::Result<()> {
     std::fs::write(dir.join("sensitivity.json"), serde_json::to_string_pretty(r).unwrap_or_default() + "\n")
 }
 
-/// Draws the heatmaps of `root` (only studies named `sobol` and `local` are where the plot
-/// crate looks); a drawing failure is a warning, the batch results stand.
-fn draw(root: &Path, args: &BatchArgs) {
+/// Draws the heatmaps of `root`, for a study named `sobol` or `local` (where the plot crate
+/// looks); a drawing failure is a warning, the batch results stand.
+fn draw(root: &Path, name: &str, args: &BatchArgs) {
+    if name != "sobol" && name != "local" {
+        return;
+    }
     match circuitc_plot::plot_dir(root) {
         Ok(f) if !args.json => eprintln!("{} figure files in {}", f.files.len(), root.join("figures").display()),
         Ok(_) => {}

@@ -149,7 +149,7 @@ impl Input {
         let is_cir = circuitc_syntax::write::Format::of(&path.display().to_string()) == circuitc_syntax::write::Format::Cir;
         let tree = if is_cir { None } else { Some(circuitc_syntax::parse_yaml(&file)?) };
         let mut input = if let Some(tree) = tree.as_ref().filter(|t| circuitc_analysis::study::is_study(t)) {
-            Input::Study(study::load_study(&file, &tree, sets)?)
+            Input::Study(study::load_study(&file, tree, sets)?)
         } else {
             Input::Circuit(load_circuit(path, sets)?)
         };

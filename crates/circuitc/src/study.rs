@@ -100,7 +100,7 @@ fn run_points(sf: &StudyFile, json: bool, out: Option<&Path>, cycles: Option<u32
     let started = std::time::Instant::now();
     let show = std::io::stderr().is_terminal() && !json;
     let progress = |done: usize, total: usize| {
-        if show && (done % 8 == 0 || done == total) {
+        if show && (done.is_multiple_of(8) || done == total) {
             eprint!("\r  {done}/{total} simulations ({:.1} s)", started.elapsed().as_secs_f64());
             if done == total {
                 eprintln!();

@@ -236,6 +236,7 @@ impl Simulator {
                 output_step: s.output_step,
                 sample_all: whole_run,
                 compare: cv.system().storage_states(),
+                anderson: s.anderson as usize,
             };
             let run = run_periodic(cv, &popts, &mut sample).map_err(|e| RunFailure { cycle: e.cycle, error: e.error })?;
             (run.cycles, run.converged, run.residual, run.final_cycle_start)

@@ -113,6 +113,7 @@ struct SolverOverride {
     max_cycles: Option<u32>,
     output_step: Option<f64>,
     cycles: Option<u32>,
+    anderson: Option<u32>,
 }
 
 impl SolverOverride {
@@ -135,6 +136,9 @@ impl SolverOverride {
         if let Some(v) = self.cycles {
             s.cycles = Some(v);
         }
+        if let Some(v) = self.anderson {
+            s.anderson = v;
+        }
     }
 }
 
@@ -147,12 +151,17 @@ struct Common {
     warm_start: bool,
 }
 
-const SOLVER_KEYS: &[&str] = &["rtol", "atol", "steady_tol", "max_cycles", "output_step", "cycles"];
+const SOLVER_KEYS: &[&str] = &["rtol", "atol", "steady_tol", "max_cycles", "output_step", "cycles", "anderson"];
 
 fn common(f: &Entries) -> Result<Common, Diagnostic> {
     let mut c = Common::default();
     if let Some(t) = get(f, "solver") {
-        let sf = fields(t, "`solver`", "`{rtol: .., atol: .., steady_tol: .., max_cycles: .., output_step: .., cycles: ..}`", SOLVER_KEYS)?;
+        let sf = fields(
+            t,
+            "`solver`",
+            "`{rtol: .., atol: .., steady_tol: .., max_cycles: .., output_step: .., cycles: .., anderson: ..}`",
+            SOLVER_KEYS,
+        )?;
         let positive = |key: &str| -> Result<Option<f64>, Diagnostic> {
             match get(sf, key) {
                 None => Ok(None),
@@ -172,6 +181,7 @@ fn common(f: &Entries) -> Result<Common, Diagnostic> {
         c.solver.max_cycles =
             get(sf, "max_cycles").map(|v| count(v, "`max_cycles`", 1)).transpose()?.map(|n| n.min(u32::MAX as u64) as u32);
         c.solver.cycles = get(sf, "cycles").map(|v| count(v, "`cycles`", 1)).transpose()?.map(|n| n.min(u32::MAX as u64) as u32);
+        c.solver.anderson = get(sf, "anderson").map(|v| count(v, "`anderson`", 0)).transpose()?.map(|n| n.min(20) as u32);
     }
     if let Some(t) = get(f, "start") {
         c.warm_start = match expect_scalar(t, "`start`")?.value.as_str() {
@@ -770,8 +780,8 @@ fn model_fingerprint(sf: &StudyFile, study: &Study, args: &BatchArgs, settings: 
 
 fn fmt_sim_settings(s: &circuitc_model::SimulationSettings) -> String {
     format!(
-        "period={:?} cycles={:?} max_cycles={} steady_tol={:?} rtol={:?} atol={:?} output_step={:?} duration={:?}",
-        s.period, s.cycles, s.max_cycles, s.steady_tol, s.rtol, s.atol, s.output_step, s.duration
+        "period={:?} cycles={:?} max_cycles={} steady_tol={:?} anderson={} rtol={:?} atol={:?} output_step={:?} duration={:?}",
+        s.period, s.cycles, s.max_cycles, s.steady_tol, s.anderson, s.rtol, s.atol, s.output_step, s.duration
     )
 }
 

@@ -63,6 +63,13 @@ pub struct System {
     u: Vec<f64>,
     scratch_dy: Vec<f64>,
     scratch_dp: Vec<f64>,
+    /// E(t) of each storage (1 for a compliance) at time `elastance_t`: CVODE's Newton
+    /// iterations and Jacobian evaluations within one step all ask at the same t, and the
+    /// elastance curves' powers are the dearest part of the right-hand side.
+    elastance_now: Vec<f64>,
+    elastance_t: f64,
+    /// d u_k / d y_{u_state[k]} for the Jacobian.
+    du: Vec<f64>,
 }
 
 /// A variable of the flow-balance problem: an unknown (x) or a known (u).
@@ -322,6 +329,9 @@ impl System {
             u: vec![0.0; nu],
             scratch_dy: vec![0.0; n * n],
             scratch_dp: vec![0.0; n],
+            elastance_now: vec![1.0; ns],
+            elastance_t: f64::NAN,
+            du: vec![1.0; nu],
         })
     }
 
@@ -335,11 +345,20 @@ impl System {
 
     /// Fill u from the state and time; returns nothing, u is kept in self.
     fn knowns(&mut self, t: f64, y: &[f64]) {
+        // NaN never equals itself, so a fresh system always computes.
+        if t != self.elastance_t {
+            for (e, s) in self.elastance_now.iter_mut().zip(&self.storages) {
+                if let StorageLaw::Chamber { elastance, .. } = &s.law {
+                    *e = elastance.elastance(t);
+                }
+            }
+            self.elastance_t = t;
+        }
         let ns = self.storages.len();
         for (i, s) in self.storages.iter().enumerate() {
             self.u[i] = match &s.law {
                 StorageLaw::Compliance { .. } => y[s.state],
-                StorageLaw::Chamber { elastance, v0 } => elastance.elastance(t) * (y[s.state] - v0),
+                StorageLaw::Chamber { v0, .. } => self.elastance_now[i] * (y[s.state] - v0),
             };
         }
         for (i, b) in self.branches.iter().enumerate() {
@@ -378,13 +397,9 @@ impl System {
         let n = self.len();
         self.knowns(t, y);
         let nu = self.nu;
-        // d u_k / d y_{u_state[k]}: 1, or E(t) for a chamber pressure.
-        let du: Vec<f64> = (0..nu)
-            .map(|k| match self.storages.get(k).map(|s| &s.law) {
-                Some(StorageLaw::Chamber { elastance, .. }) => elastance.elastance(t),
-                _ => 1.0,
-            })
-            .collect();
+        // d u_k / d y_{u_state[k]}: 1, or E(t) for a chamber pressure (storages come first in u).
+        self.du[..self.storages.len()].copy_from_slice(&self.elastance_now);
+        let du = &self.du;
         for (i, s) in self.storages.iter().enumerate() {
             let row = &self.storage_in[i * nu..(i + 1) * nu];
             let scale = match &s.law {

@@ -1,5 +1,14 @@
 //! Periodic steady state: integrate cycle by cycle until the state at the cycle boundary
 //! stops changing, then read one more cycle on a fine grid from CVODE's dense output.
+//!
+//! The cycle map x -> P(x) (state at the end of a cycle started at x) converges slowly when
+//! a circuit has a slow mode, such as blood redistributing between a large compliance and the
+//! chambers: plain iteration shrinks the error by a fixed factor per cycle (0.4 on the seed
+//! circuit, 0.9 at the edges of the paper's search box). Anderson acceleration combines the
+//! last few cycles to cancel those modes, like a secant method on P(x) - x: 12 -> 8 cycles on
+//! the seed, 35 -> 14 on average over the search box, 450 -> 7 on the linear test problem
+//! (tests/periodic.rs). Only the compared (slow) states are extrapolated; the valves' fast
+//! states are taken from the end of the cycle, which they are slaved to.
 
 use crate::{Cvode, OdeSystem, SolveError};
 
@@ -20,6 +29,9 @@ pub struct PeriodicOptions {
     /// (volumes, pressures): fast valve states are slaved to them, and at a boundary that
     /// falls mid-closure they change so fast that timing noise would mask convergence.
     pub compare: Vec<usize>,
+    /// Anderson acceleration of the cycle map over the compared states, with this many past
+    /// cycles (0: plain cycle after cycle). Ignored for fixed cycle counts and `sample_all`.
+    pub anderson: usize,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -124,6 +136,11 @@ pub fn run_periodic<S: OdeSystem>(
     let mut residual = f64::INFINITY;
     let mut converged = false;
     let target = opts.fixed_cycles.unwrap_or(opts.max_cycles).max(1);
+    let accelerate = opts.anderson > 0 && opts.fixed_cycles.is_none() && !opts.sample_all;
+    let slow: Vec<usize> = if opts.compare.is_empty() { (0..previous.len()).collect() } else { opts.compare.clone() };
+    let mut anderson = Anderson::new(opts.anderson, slow.len());
+    let mut g = vec![0.0; slow.len()];
+    let mut start = vec![0.0; slow.len()];
     // Integrate whole cycles, leaving the last one to be sampled.
     while cycle + 1 < target {
         let t_end = opts.t0 + opts.period * f64::from(cycle + 1);
@@ -134,11 +151,25 @@ pub fn run_periodic<S: OdeSystem>(
         }
         cycle += 1;
         residual = cycle_change(cv.state(), &previous, &opts.compare);
-        previous.copy_from_slice(cv.state());
         if opts.fixed_cycles.is_none() && residual < opts.tol {
             converged = true;
             break;
         }
+        if accelerate && cycle >= 2 {
+            for (k, &i) in slow.iter().enumerate() {
+                g[k] = cv.state()[i];
+                start[k] = previous[i];
+            }
+            if let Some(next) = anderson.update(&start, &g) {
+                let mut y = cv.state().to_vec();
+                for (k, &i) in slow.iter().enumerate() {
+                    y[i] = next[k];
+                }
+                let t = cv.t();
+                cv.reinit(t, &y).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
+            }
+        }
+        previous.copy_from_slice(cv.state());
     }
     let start = cv.t();
     let t_end = opts.t0 + opts.period * f64::from(cycle + 1);
@@ -153,4 +184,104 @@ pub fn run_periodic<S: OdeSystem>(
         converged = last < opts.tol;
     }
     Ok(PeriodicRun { cycles: cycle, converged, final_cycle_start: start, residual })
+}
+
+/// Anderson acceleration (type II, Walker & Ni 2011) of a fixed-point map x -> g(x): the next
+/// iterate is g(x_k) minus the combination of past changes of g that best cancels the current
+/// residual f_k = g(x_k) - x_k. The combination's weights sum to one, so a linear invariant
+/// every g(x) shares (the blood volume of a closed loop) is kept.
+struct Anderson {
+    depth: usize,
+    /// Past residuals and map values, newest last.
+    f: Vec<Vec<f64>>,
+    g: Vec<Vec<f64>>,
+    /// Residual norm of the last update (a growing residual restarts the history).
+    last_norm: f64,
+    n: usize,
+}
+
+impl Anderson {
+    fn new(depth: usize, n: usize) -> Anderson {
+        Anderson { depth, f: Vec::new(), g: Vec::new(), last_norm: f64::INFINITY, n }
+    }
+
+    /// Record x_k and g(x_k); return the accelerated next iterate, or None to take g(x_k).
+    fn update(&mut self, x: &[f64], gx: &[f64]) -> Option<Vec<f64>> {
+        // Rows weighted like `cycle_change` (relative, with a floor of 1), with the current
+        // weights applied to the whole history: differences of residuals weighted
+        // differently would not be differences of one map.
+        let w: Vec<f64> = gx.iter().map(|v| 1.0 / (v.abs() + 1.0)).collect();
+        let f: Vec<f64> = (0..self.n).map(|i| gx[i] - x[i]).collect();
+        let norm = f.iter().zip(&w).map(|(v, w)| (v * w) * (v * w)).sum::<f64>().sqrt();
+        if !norm.is_finite() || norm > self.last_norm {
+            self.f.clear();
+            self.g.clear();
+        }
+        self.last_norm = norm;
+        self.f.push(f);
+        self.g.push(gx.to_vec());
+        if self.f.len() > self.depth + 1 {
+            self.f.remove(0);
+            self.g.remove(0);
+        }
+        let m = self.f.len() - 1;
+        if m == 0 {
+            return None;
+        }
+        let fk = &self.f[m];
+        // Columns dF_j = f_{j+1} - f_j; least squares min |fk - dF gamma| by normal equations
+        // with a small ridge (m <= depth is tiny; a near-dependent column only gets damped).
+        let df: Vec<Vec<f64>> = (0..m).map(|j| (0..self.n).map(|i| (self.f[j + 1][i] - self.f[j][i]) * w[i]).collect()).collect();
+        let fk: Vec<f64> = fk.iter().zip(&w).map(|(v, w)| v * w).collect();
+        let mut a = vec![vec![0.0; m]; m];
+        let mut b = vec![0.0; m];
+        for p in 0..m {
+            for q in 0..m {
+                a[p][q] = dot(&df[p], &df[q]);
+            }
+            b[p] = dot(&df[p], &fk);
+        }
+        let ridge = 1e-12 * (0..m).map(|p| a[p][p]).fold(0.0, f64::max);
+        for (p, row) in a.iter_mut().enumerate() {
+            row[p] += ridge;
+        }
+        let gamma = solve_small(a, b)?;
+        let mut next = self.g[m].clone();
+        for (j, gj) in gamma.iter().enumerate() {
+            for (i, v) in next.iter_mut().enumerate() {
+                *v -= gj * (self.g[j + 1][i] - self.g[j][i]);
+            }
+        }
+        next.iter().all(|v| v.is_finite()).then_some(next)
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Gaussian elimination with partial pivoting for the small Anderson system.
+fn solve_small(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let m = b.len();
+    for c in 0..m {
+        let p = (c..m).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+        if a[p][c].abs() < 1e-300 {
+            return None;
+        }
+        a.swap(c, p);
+        b.swap(c, p);
+        for r in c + 1..m {
+            let factor = a[r][c] / a[c][c];
+            for k in c..m {
+                a[r][k] -= factor * a[c][k];
+            }
+            b[r] -= factor * b[c];
+        }
+    }
+    let mut x = vec![0.0; m];
+    for c in (0..m).rev() {
+        let s: f64 = (c + 1..m).map(|k| a[c][k] * x[k]).sum();
+        x[c] = (b[c] - s) / a[c][c];
+    }
+    Some(x)
 }

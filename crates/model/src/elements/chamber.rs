@@ -115,20 +115,25 @@ pub struct DoubleHill {
     pub table_step: f64,
     /// (Emax - Emin) / max_s[H1(s) H2(s)], precomputed.
     scale: f64,
+    ln_tau1: f64,
+    ln_tau2: f64,
 }
 
 impl DoubleHill {
     #[allow(clippy::too_many_arguments)]
     pub fn new(emax: f64, emin: f64, tau1: f64, tau2: f64, m1: f64, m2: f64, td: f64, period: f64, table_step: f64) -> Self {
-        let mut d = DoubleHill { emax, emin, tau1, tau2, m1, m2, td, period, table_step, scale: 1.0 };
+        let mut d =
+            DoubleHill { emax, emin, tau1, tau2, m1, m2, td, period, table_step, scale: 1.0, ln_tau1: tau1.ln(), ln_tau2: tau2.ln() };
         d.scale = (emax - emin) / d.peak();
         d
     }
 
     /// H1(s) H2(s).
     pub fn activation(&self, s: f64) -> f64 {
-        let a = (s / self.tau1).powf(self.m1);
-        let b = (s / self.tau2).powf(self.m2);
+        // (s/tau)^m as exp(m (ln s - ln tau)): one logarithm for both powers (s = 0 gives 0).
+        let ln_s = s.ln();
+        let a = (self.m1 * (ln_s - self.ln_tau1)).exp();
+        let b = (self.m2 * (ln_s - self.ln_tau2)).exp();
         a / (1.0 + a) / (1.0 + b)
     }
 

@@ -1,0 +1,65 @@
+//! Where CVODE spends its steps in one cycle of a circuit after 12 cycles: steps per 10 ms
+//! bin and the smallest step in each. With `STEPS=1`, also every step of the first 60 ms with
+//! the seed circuit's valve pressure drops, openings and flows (state order of heart_lung.yaml).
+//!
+//!     cargo run --release -p circuitc-analysis --example step_trace -- models/heart_lung.yaml [rtol] [atol]
+
+use circuitc_compile::compile_netlist;
+use circuitc_model::Netlist;
+use circuitc_solve::{Cvode, SolverOptions};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let path = args.get(1).map(String::as_str).unwrap_or("models/heart_lung.yaml");
+    let rtol: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1e-6);
+    let atol: f64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(rtol * 1e-2);
+    let text = std::fs::read_to_string(path).expect("circuit file");
+    let netlist = Netlist::from_yaml_str(path, &text).unwrap_or_else(|d| panic!("{d}"));
+    let (resolved, system) = compile_netlist(&netlist).unwrap_or_else(|d| panic!("{d}"));
+    let period = resolved.simulation.period;
+    let y0 = system.y0.clone();
+    let mut cv = Cvode::new(system, 0.0, &y0, &SolverOptions { rtol, atol, ..Default::default() }).expect("cvode");
+    let cycles = 12;
+    let mut per_cycle = Vec::new();
+    for k in 1..=cycles {
+        let before = cv.stats().steps;
+        cv.advance_to(period * k as f64).expect("advance");
+        per_cycle.push(cv.stats().steps - before);
+    }
+    println!("steps per cycle: {per_cycle:?}");
+    let bins = (period / 0.01).round() as usize;
+    let mut count = vec![0u32; bins];
+    let mut hmin = vec![f64::INFINITY; bins];
+    let t_end = period * (cycles + 1) as f64;
+    let t_start = cv.t();
+    let s0 = cv.stats();
+    while cv.t() < t_end - 1e-12 {
+        let t = cv.step(t_end).expect("step");
+        let b = (((t - t_start) / 0.01) as usize).min(bins - 1);
+        count[b] += 1;
+        if std::env::var("STEPS").is_ok() && t - t_start < 0.06 {
+            let y = cv.state();
+            let mut p = vec![0.0; 8];
+            let ys = y.to_vec();
+            cv.system_mut().node_pressures(t, &ys, &mut p);
+            println!(
+                "t {:.6} h {:.2e}  dP MV {:8.3} AV {:8.3} TV {:8.3} PV {:8.3}  xi {:.2e} {:.2e} {:.2e} {:.2e} q {:8.2} {:8.2} {:8.2} {:8.2}",
+                t - t_start, cv.last_step(), p[0] - p[1], p[1] - p[2], p[3] - p[4], p[4] - p[5], ys[5], ys[7], ys[9], ys[11], ys[4], ys[6], ys[8], ys[10]
+            );
+        }
+        hmin[b] = hmin[b].min(cv.last_step());
+    }
+    let s1 = cv.stats();
+    println!(
+        "last cycle: {} steps, {} rhs, {} jac, {} setups, {} error-test failures, {} nonlinear failures",
+        s1.steps - s0.steps,
+        s1.rhs_evals - s0.rhs_evals,
+        s1.jac_evals - s0.jac_evals,
+        s1.linear_setups - s0.linear_setups,
+        s1.error_test_failures - s0.error_test_failures,
+        s1.nonlinear_convergence_failures - s0.nonlinear_convergence_failures
+    );
+    for b in 0..bins {
+        println!("{:5.0} ms {:5} steps  hmin {:.2e}  {}", b as f64 * 10.0, count[b], hmin[b], "#".repeat((count[b] / 4) as usize));
+    }
+}

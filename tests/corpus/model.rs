@@ -2,7 +2,8 @@
 //! in tests/corpus/ hold mistakes that only the element registry and the compiler can find
 //! (an unknown kind, parameter or state, a wrong unit, an undeclared node), each with its
 //! `.expected` diagnostic. The test shows that these diagnostics point into `.cir` files as
-//! well as into YAML. Also: the `.cir` seed circuit compiles to the same system as the YAML one.
+//! well as into YAML; `*.model.cir` study files (with `study` statements) go through the study
+//! reader. Also: the `.cir` seed circuit compiles to the same system as the YAML one.
 //!
 //! Runs from the circuitc crate (it needs circuitc-model and circuitc-compile).
 
@@ -18,8 +19,18 @@ fn corpus_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/corpus")
 }
 
-/// Every diagnostic the file gets, from reading through compiling.
+/// Every diagnostic the file gets, from reading through compiling (a `.cir` study file
+/// through the study reader).
 fn diagnostics(path: &Path) -> Vec<Diagnostic> {
+    if let Some(result) = read_source(path).ok().and_then(|f| {
+        let cir = circuitc_syntax::parse_cir_file(&f).ok().filter(|c| !c.studies.is_empty())?;
+        Some(circuitc_analysis::study::StudyFile::from_cir(&f, &cir))
+    }) {
+        return match result {
+            Ok(_) => Vec::new(),
+            Err(ds) => ds.0,
+        };
+    }
     let ast = match read_source(path).and_then(|f| parse_circuit_file(&f)) {
         Ok(ast) => ast,
         Err(d) => return vec![d],

@@ -2,6 +2,9 @@
 //! grids, named scenarios and the attribution of observed changes to the two resection
 //! mechanisms. Every point is a full simulation; points run in parallel on all cores.
 //!
+//! A `.cir` file with `study` statements is a study file too ([`StudyFile::from_cir`]): each
+//! statement is one entry of `studies:`, read by the same code.
+//!
 //! ```yaml
 //! circuit: heart_lung.yaml
 //! studies:
@@ -19,13 +22,13 @@ use circuitc_compile::System;
 use circuitc_model::transform::{Transform, RESECT_ARGS};
 use circuitc_model::{Netlist, Value};
 use circuitc_syntax::circuit::{check_unique_keys, expect_list, expect_map, expect_scalar};
-use circuitc_syntax::{circuit_from_tree, Diagnostic, Diagnostics, SourceFile, Span, Spanned, Tree};
+use circuitc_syntax::{circuit_from_tree, CirFile, Diagnostic, Diagnostics, SourceFile, Span, Spanned, Tree};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-pub const STUDY_KEYS: &[&str] = &["circuit", "studies", "set"];
+pub use circuitc_syntax::circuit::STUDY_KEYS;
 const STUDY_FIELDS: &[&str] = &["description", "transforms", "sweep", "grid", "scenarios", "attribution", "search", "local", "sobol"];
 
 /// A value a study point gives a path: a number (internal units) or a name (a lobe).
@@ -130,6 +133,30 @@ impl StudyFile {
         let Some((_, studies_tree)) = top.iter().find(|(k, _)| k.value == "studies") else {
             return Err(Diagnostic::at(&tree.span, "no `studies`").into());
         };
+        Self::with_studies(file, circuit_path, netlist, studies_tree)
+    }
+
+    /// Read a `.cir` study file: its circuit, and its `study` statements as the `studies:`
+    /// mapping a YAML study file has (the same reader reads both).
+    pub fn from_cir(file: &Arc<SourceFile>, cir: &CirFile) -> Result<StudyFile, Diagnostics> {
+        let Some(studies) = cir.studies_tree() else {
+            return Err(Diagnostic::at(&Span::new(file, 0, 0), "no `study` statements").label("expected a study file").into());
+        };
+        if cir.circuit.elements.is_empty() {
+            return Err(Diagnostic::at(&cir.studies[0].0.span, "the study names no circuit")
+                .label("expected the circuit in this file, or `include \"circuit.cir\"`")
+                .into());
+        }
+        Self::with_studies(file, None, Netlist::from_ast(&cir.circuit)?, &studies)
+    }
+
+    /// The studies of a study file on its (transformed, overridden) circuit.
+    fn with_studies(
+        file: &Arc<SourceFile>,
+        circuit_path: Option<PathBuf>,
+        netlist: Netlist,
+        studies_tree: &Spanned<Tree>,
+    ) -> Result<StudyFile, Diagnostics> {
         let entries = expect_map(studies_tree, "`studies`", "study names mapped to their definitions")?;
         check_unique_keys(entries, "study")?;
         let mut studies = Vec::new();

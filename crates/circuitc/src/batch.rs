@@ -738,7 +738,16 @@ fn model_fingerprint(sf: &StudyFile, study: &Study, args: &BatchArgs, settings: 
     if let Some(p) = &sf.circuit_path {
         parts.push(std::fs::read_to_string(p).unwrap_or_else(|e| format!("unreadable circuit {}: {e}", p.display())));
     }
-    if let Ok(tree) = circuitc_syntax::parse_yaml(&sf.file) {
+    if circuitc_syntax::Format::of(&sf.file.name) == circuitc_syntax::Format::Cir {
+        // A `.cir` study file: the circuit as read (its included files' values too) and this
+        // study's transforms, not the file's text, so that editing another study changes nothing.
+        let n = &sf.netlist;
+        parts.push(format!(
+            "netlist {:?} {:?} {:?} {:?} {:?} {:?} {:?}",
+            n.globals, n.nodes, n.elements, n.simulation, n.pressure_metrics, n.cardiac_output, n.transforms
+        ));
+        parts.push(format!("study.transforms={:?}", study.transforms));
+    } else if let Ok(tree) = circuitc_syntax::parse_yaml(&sf.file) {
         if let Tree::Map(top) = &tree.value {
             for (k, v) in top {
                 if k.value == "studies" {

@@ -4,13 +4,15 @@
 //! Both check their output before writing it: the converted text must read back as the same
 //! circuit, the formatted text must say the same as the file did. A `.cir` file's includes are
 //! followed by `convert` (the output is one self-contained file) and kept by `fmt`. Comments of
-//! the input file are carried over by both.
+//! the input file are carried over by both. A study file converts to a self-contained study
+//! file: the circuit it names (`circuit: FILE`) or includes is embedded.
 
-use circuitc_syntax::write::{format_checked, write_checked, Format};
-use circuitc_syntax::{parse_circuit_file, read_source, Diagnostic};
+use circuitc_syntax::write::{format_checked, write_checked, write_study_checked, Format};
+use circuitc_syntax::{parse_circuit_file, parse_study_parts, read_source, Diagnostic};
 use std::path::Path;
 
-/// Convert a circuit file to the format its output name asks for (`.cir`, `.yaml`, `.yml`).
+/// Convert a circuit or study file to the format its output name asks for (`.cir`, `.yaml`,
+/// `.yml`).
 pub fn convert(input: &Path, output: &Path) -> Result<(), Diagnostic> {
     let name = output.display().to_string();
     let Some(format) = Format::of_output(&name) else {
@@ -18,8 +20,12 @@ pub fn convert(input: &Path, output: &Path) -> Result<(), Diagnostic> {
             .label("expected an output file ending in `.cir`, `.yaml` or `.yml`"));
     };
     let file = read_source(input)?;
-    let ast = parse_circuit_file(&file)?;
-    let text = write_checked(&ast, format, &name)?;
+    // A study file (YAML with `studies:`, `.cir` with `study` statements) keeps its studies;
+    // its circuit is written out in full.
+    let text = match parse_study_parts(&file)? {
+        Some((ast, studies)) => write_study_checked(&ast, &studies, format, &name)?,
+        None => write_checked(&parse_circuit_file(&file)?, format, &name)?,
+    };
     write(output, &text)
 }
 

@@ -147,11 +147,21 @@ impl Input {
     pub fn load(path: &Path, sets: &[String], no_merge: bool) -> Result<Input, Failure> {
         let file = circuitc_syntax::read_source(path)?;
         let is_cir = circuitc_syntax::write::Format::of(&path.display().to_string()) == circuitc_syntax::write::Format::Cir;
-        let tree = if is_cir { None } else { Some(circuitc_syntax::parse_yaml(&file)?) };
-        let mut input = if let Some(tree) = tree.as_ref().filter(|t| circuitc_analysis::study::is_study(t)) {
-            Input::Study(study::load_study(&file, tree, sets)?)
+        let mut input = if is_cir {
+            // A `.cir` file with `study` statements is a study file.
+            let cir = circuitc_syntax::parse_cir_file(&file)?;
+            if cir.studies.is_empty() {
+                Input::Circuit(netlist_with_sets(&cir.circuit, sets)?)
+            } else {
+                Input::Study(study::load_study_cir(&file, &cir, sets)?)
+            }
         } else {
-            Input::Circuit(load_circuit(path, sets)?)
+            let tree = circuitc_syntax::parse_yaml(&file)?;
+            if circuitc_analysis::study::is_study(&tree) {
+                Input::Study(study::load_study(&file, &tree, sets)?)
+            } else {
+                Input::Circuit(load_circuit(path, sets)?)
+            }
         };
         match &mut input {
             Input::Circuit(n) => n.merge_parallel = !no_merge,
@@ -165,7 +175,11 @@ impl Input {
 pub fn load_circuit(path: &Path, sets: &[String]) -> Result<Netlist, Failure> {
     let file = circuitc_syntax::read_source(path)?;
     let ast = circuitc_syntax::write::parse_circuit_file(&file)?;
-    let mut netlist = Netlist::from_ast(&ast)?;
+    netlist_with_sets(&ast, sets)
+}
+
+fn netlist_with_sets(ast: &circuitc_syntax::CircuitAst, sets: &[String]) -> Result<Netlist, Failure> {
+    let mut netlist = Netlist::from_ast(ast)?;
     for s in sets {
         netlist.set_from_arg(s)?;
     }

@@ -28,6 +28,15 @@ pub fn load_study(file: &Arc<SourceFile>, tree: &Spanned<Tree>, sets: &[String])
     Ok(sf)
 }
 
+/// A `.cir` study file: its circuit and `study` statements, then the `--set` overrides.
+pub fn load_study_cir(file: &Arc<SourceFile>, cir: &circuitc_syntax::CirFile, sets: &[String]) -> Result<StudyFile, Failure> {
+    let mut sf = StudyFile::from_cir(file, cir)?;
+    for s in sets {
+        sf.netlist.set_from_arg(s)?;
+    }
+    Ok(sf)
+}
+
 /// Runs the study file: one study with `--study NAME` (a batch study only then), else every
 /// points study (sweeps, grids, scenarios, attribution), noting the batch studies left out.
 pub fn run(
@@ -247,7 +256,9 @@ fn write_outputs(dir: &Path, sf: &StudyFile, r: &StudyReport) -> std::io::Result
             }
         }
     }
-    std::fs::copy(&sf.file.name, dir.join("study.yaml"))?;
+    // The study file under its own format's extension (`study.cir` for the text language).
+    let ext = if circuitc_syntax::Format::of(&sf.file.name) == circuitc_syntax::Format::Cir { "cir" } else { "yaml" };
+    std::fs::copy(&sf.file.name, dir.join(format!("study.{ext}")))?;
     if let Some(c) = &sf.circuit_path {
         std::fs::copy(c, dir.join("circuit.yaml"))?;
     }

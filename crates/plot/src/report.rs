@@ -211,8 +211,10 @@ fn model_section(page: &mut Page, dir: &Path, results: &Results) {
         let _ =
             writeln!(page.body, "<details><summary>Circuit file <code>{}</code></summary><pre>{}</pre></details>", esc(file), esc(text));
     }
-    if let Ok(text) = std::fs::read_to_string(dir.join("study.yaml")) {
-        let _ = writeln!(page.body, "<details><summary>Study file <code>study.yaml</code></summary><pre>{}</pre></details>", esc(&text));
+    for name in ["study.yaml", "study.cir"] {
+        if let Ok(text) = std::fs::read_to_string(dir.join(name)) {
+            let _ = writeln!(page.body, "<details><summary>Study file <code>{name}</code></summary><pre>{}</pre></details>", esc(&text));
+        }
     }
 }
 

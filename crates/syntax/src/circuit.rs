@@ -43,6 +43,10 @@ impl ElementAst {
     }
 }
 
+/// Top-level keys of a YAML study file besides the circuit's own (an embedded circuit sits
+/// next to them).
+pub const STUDY_KEYS: &[&str] = &["circuit", "studies", "set"];
+
 pub const CIRCUIT_KEYS: &[&str] = &["name", "description", "parameters", "nodes", "elements", "simulation", "metrics", "transforms"];
 
 /// Read a YAML circuit file's text.
@@ -74,15 +78,7 @@ pub fn circuit_from_tree(file: &Arc<SourceFile>, tree: &Spanned<Tree>, extra_key
             "parameters" => ast.parameters = scalar_entries(value, "`parameters`", "parameter")?,
             "nodes" => {
                 ast.nodes = expect_list(value, "`nodes`")?.iter().map(|n| expect_scalar(n, "a node name")).collect::<Result<_, _>>()?;
-                let mut seen: Vec<&Spanned<String>> = Vec::new();
-                for n in &ast.nodes {
-                    if let Some(first) = seen.iter().find(|s| s.value == n.value) {
-                        return Err(Diagnostic::at(&n.span, format!("node `{}` is declared twice", n.value))
-                            .label("second declaration")
-                            .related(&first.span, "first declared here"));
-                    }
-                    seen.push(n);
-                }
+                check_unique_nodes(&ast.nodes)?;
             }
             "elements" => {
                 let entries = expect_map(value, "`elements`", "a mapping from element names to their kind, nodes and parameters")?;
@@ -127,17 +123,39 @@ fn element_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<Ele
 
 /// Reject a mapping that repeats a key, pointing at both.
 pub fn check_unique_keys(entries: &[(Spanned<String>, Spanned<Tree>)], what: &str) -> Result<(), Diagnostic> {
-    // A map from name to first occurrence keeps this linear for circuits of 100k elements.
-    let mut first: std::collections::HashMap<&str, &Spanned<String>> = std::collections::HashMap::with_capacity(entries.len());
-    for (k, _) in entries {
-        if let Some(f) = first.get(k.value.as_str()) {
-            return Err(Diagnostic::at(&k.span, format!("duplicate {what} `{}`", k.value))
-                .label("defined again here")
-                .related(&f.span, "first defined here"));
+    check_unique_names(entries.iter().map(|(k, _)| k), what)
+}
+
+/// Reject a name given twice ("duplicate parameter `T`"), pointing at both; both front ends
+/// use this for every kind of name.
+pub fn check_unique_names<'a>(names: impl Iterator<Item = &'a Spanned<String>>, what: &str) -> Result<(), Diagnostic> {
+    first_repeat(names).map_or(Ok(()), |(again, first)| {
+        Err(Diagnostic::at(&again.span, format!("duplicate {what} `{}`", again.value))
+            .label("defined again here")
+            .related(&first.span, "first defined here"))
+    })
+}
+
+/// Reject a node declared twice.
+pub fn check_unique_nodes(nodes: &[Spanned<String>]) -> Result<(), Diagnostic> {
+    first_repeat(nodes.iter()).map_or(Ok(()), |(again, first)| {
+        Err(Diagnostic::at(&again.span, format!("node `{}` is declared twice", again.value))
+            .label("second declaration")
+            .related(&first.span, "first declared here"))
+    })
+}
+
+/// The first name that repeats an earlier one, with that earlier one. A map from name to
+/// first occurrence keeps this linear for circuits of 100k elements.
+fn first_repeat<'a>(names: impl Iterator<Item = &'a Spanned<String>>) -> Option<(&'a Spanned<String>, &'a Spanned<String>)> {
+    let mut first: std::collections::HashMap<&str, &Spanned<String>> = std::collections::HashMap::new();
+    for n in names {
+        if let Some(f) = first.get(n.value.as_str()) {
+            return Some((n, f));
         }
-        first.insert(&k.value, k);
+        first.insert(&n.value, n);
     }
-    Ok(())
+    None
 }
 
 pub fn expect_map<'a>(tree: &'a Spanned<Tree>, what: &str, expected: &str) -> Result<&'a [(Spanned<String>, Spanned<Tree>)], Diagnostic> {

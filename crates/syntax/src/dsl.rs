@@ -40,6 +40,7 @@
 //! | `metrics key=VALUE ...` | `metrics:` |
 //! | `transform NAME key=VALUE ...` | one `transforms:` entry `{NAME: {key: VALUE, ...}}`; `transform [..]`, `transform {..}` or `transform "text"` for any other shape |
 //! | `include "file"` | splice another `.cir` (or YAML) circuit file in here |
+//! | `study NAME ["description"] key=VALUE ...` | one entry of a study file's `studies:` (below) |
 //!
 //! `param` may be written `params`, and `node` `nodes`. These words (and `description`,
 //! `study`) are reserved at the start of a line: an element kind spelled like one must be
@@ -65,14 +66,52 @@
 //! a comma inside parentheses, as in `min(a, b)`). The bare word `null` is YAML's null
 //! (nothing); `"null"` is the text.
 //!
-//! Names (kinds, elements, nodes, keys) are identifiers (`[A-Za-z_][A-Za-z0-9_]*`) or quoted.
+//! Names (kinds, elements, nodes, keys) are identifiers (`[A-Za-z_][A-Za-z0-9_]*`) or quoted;
+//! a key inside braces may also be a dotted parameter path (`{RV.Emax=0.8}`) without quotes.
+//!
+//! # Studies
+//!
+//! A `.cir` file with `study` statements is a study file: its circuit (usually brought in
+//! with `include "heart_lung.cir"`) plus the studies run on it, wherever a YAML study file is
+//! accepted (`circuitc run`, `check`, `--study NAME`, `convert`). Each statement is one entry
+//! of the YAML file's `studies:` mapping, the quoted text after the name its `description`,
+//! every `key=value` one study field with the value written as above; the study reader
+//! (circuitc-analysis) reads the two formats from the same tree, so every study kind (`sweep`,
+//! `grid`, `scenarios`, `attribution`, `search`, `local`, `sobol`) and every check works in
+//! both, with errors pointing into the `.cir` file:
+//!
+//! ```text
+//! include "heart_lung.cir"
+//!
+//! study afterload "Resection of a fraction alpha of 20 segments"
+//!     transforms=[{resect=pulmonary, segments=20}]
+//!     sweep={pulmonary.alpha={from=0, to=0.5, step=0.05}}
+//! study contractility sweep={RV.Emax={from=100 %, to=50 %, step=-1 %, relative=true}}
+//! ```
+//!
+//! is the YAML
+//!
+//! ```yaml
+//! studies:
+//!   afterload:
+//!     description: Resection of a fraction alpha of 20 segments
+//!     transforms: [{resect: pulmonary, segments: 20}]
+//!     sweep: {pulmonary.alpha: {from: 0, to: 0.5, step: 0.05}}
+//!   contractility:
+//!     sweep: {RV.Emax: {from: 100 %, to: 50 %, step: -1 %, relative: true}}
+//! ```
+//!
+//! Study statements belong in the main file (not in an included one); a YAML study file's
+//! `set:` has no statement (write the values into the circuit). A file without a `circuit`
+//! statement takes the name and description of the first included file that has one, so a
+//! study file around `include "heart_lung.cir"` runs the circuit `heart_lung`.
 //!
 //! # Includes
 //!
 //! `include "path"` is resolved relative to the including file. The included file's
 //! parameters, nodes, elements, settings and transforms are spliced in at that point and keep
 //! their spans, so errors point into the included file; its `circuit` name and description are
-//! ignored. A `.yaml`/`.yml` file can be included too. Including a file twice, an include
+//! used only when the main file has none. A `.yaml`/`.yml` file can be included too. Including a file twice, an include
 //! cycle, more than [`MAX_INCLUDE_DEPTH`] levels or more than [`MAX_INCLUDED_FILES`] files are
 //! errors.
 //!
@@ -85,11 +124,8 @@
 //! counted the way the YAML reader counts it (the file itself is level 0, an element's fields
 //! level 3), so that every circuit this reader accepts can be written as YAML; for the same
 //! reason an element cannot have a setting named `kind`.
-//!
-//! Study declarations (`study ...`) are not part of the text format yet: they are rejected with
-//! an error saying so.
 
-use crate::circuit::{expect_scalar, CircuitAst, ElementAst};
+use crate::circuit::{check_unique_keys, check_unique_names, check_unique_nodes, expect_scalar, CircuitAst, ElementAst};
 use crate::diagnostic::{closest, Diagnostic};
 use crate::source::{SourceFile, Span, Spanned};
 use crate::tree::Tree;
@@ -153,7 +189,10 @@ impl PartialEq for Statement {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum StatementKind {
-    Circuit { name: Spanned<String>, description: Option<Spanned<String>> },
+    Circuit {
+        name: Spanned<String>,
+        description: Option<Spanned<String>>,
+    },
     Description(Spanned<String>),
     Params(Vec<Field>),
     Nodes(Vec<Spanned<String>>),
@@ -162,6 +201,46 @@ pub enum StatementKind {
     Metrics(Vec<Field>),
     Transform(Spanned<Tree>),
     Include(Spanned<String>),
+    /// `study NAME ["description"] key=value ...`: one study of a study file.
+    Study(StudyStmt),
+}
+
+/// A study declaration: the entry `NAME: {description: ..., key: value, ...}` of a study
+/// file's `studies:` mapping, which the study reader (circuitc-analysis) reads from the tree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StudyStmt {
+    pub name: Spanned<String>,
+    pub description: Option<Spanned<String>>,
+    pub fields: Vec<Field>,
+}
+
+impl StudyStmt {
+    /// The study's body as the YAML study reader sees it: a mapping, the description first.
+    pub fn body(&self, span: &Span) -> Spanned<Tree> {
+        let mut entries = Vec::with_capacity(self.fields.len() + 1);
+        if let Some(d) = &self.description {
+            entries.push((
+                Spanned::new("description".to_string(), d.span.clone()),
+                Spanned::new(Tree::Scalar(d.value.clone()), d.span.clone()),
+            ));
+        }
+        entries.extend(self.fields.iter().cloned());
+        Spanned::new(Tree::Map(entries), span.clone())
+    }
+
+    /// The statement form of a study entry: a scalar `description` first becomes the quoted
+    /// text after the name. Reading the result back gives the same entry.
+    pub fn from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Option<StudyStmt> {
+        let Tree::Map(entries) = &body.value else { return None };
+        let (description, rest) = match entries.split_first() {
+            Some(((k, v), rest)) if k.value == "description" => match &v.value {
+                Tree::Scalar(d) => (Some(Spanned::new(d.clone(), v.span.clone())), rest),
+                _ => (None, &entries[..]),
+            },
+            _ => (None, &entries[..]),
+        };
+        Some(StudyStmt { name: name.clone(), description, fields: rest.to_vec() })
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -426,10 +505,18 @@ fn statement(file: &Arc<SourceFile>, p: Pair<Rule>) -> Result<Statement, Diagnos
             StatementKind::Include(name(file, parts.next().expect("include path"))?)
         }
         Rule::study_stmt => {
-            let kw = parts.next().expect("study keyword");
-            return Err(Diagnostic::at(&span_of(file, &kw), "study declarations are not supported in `.cir` files yet")
-                .label("expected a circuit statement")
-                .help("write the study in a YAML study file that refers to this circuit"));
+            parts.next(); // keyword
+            let sname = name(file, parts.next().expect("study name"))?;
+            let mut description = None;
+            let mut flds = Vec::new();
+            for p in parts {
+                match p.as_rule() {
+                    Rule::description => description = Some(name(file, p)?),
+                    Rule::field => flds.push(field(file, p)?),
+                    other => unreachable!("study part {other:?}"),
+                }
+            }
+            StatementKind::Study(StudyStmt { name: sname, description, fields: flds })
         }
         Rule::element => StatementKind::Element(element(file, parts)?),
         other => unreachable!("statement kind {other:?}"),
@@ -487,7 +574,7 @@ fn name(file: &Arc<SourceFile>, p: Pair<Rule>) -> Result<Spanned<String>, Diagno
     let mut p = p;
     loop {
         match p.as_rule() {
-            Rule::ident => return Ok(Spanned::new(p.as_str().to_string(), span_of(file, &p))),
+            Rule::ident | Rule::path_name => return Ok(Spanned::new(p.as_str().to_string(), span_of(file, &p))),
             Rule::string | Rule::desc_string | Rule::path_string => return string(file, p),
             _ => p = p.into_inner().next().expect("a name holds an identifier or a string"),
         }
@@ -583,6 +670,7 @@ enum Expected {
     CloseBracket,
     CloseBrace,
     Transform,
+    StudyName,
     Description,
     FileName,
     QuoteEnd,
@@ -606,6 +694,7 @@ impl Expected {
             Expected::CloseBracket => "`]`",
             Expected::CloseBrace => "`}`",
             Expected::Transform => "a transform (`NAME key=value ...`)",
+            Expected::StudyName => "the study's name",
             Expected::Description => "a description in double quotes",
             Expected::FileName => "a file name in double quotes",
             Expected::QuoteEnd => "a closing `\"`",
@@ -628,7 +717,8 @@ fn classify(rule: Rule) -> Option<Expected> {
         init_section | init_kw => Expected::Init,
         eq => Expected::Eq,
         value | item | list | map | text | btext => Expected::Value,
-        entry => Expected::Entry,
+        entry | entry_key | path_name => Expected::Entry,
+        study_name | study_tok => Expected::StudyName,
         comma => Expected::Comma,
         close_bracket => Expected::CloseBracket,
         close_brace => Expected::CloseBrace,
@@ -773,11 +863,47 @@ pub fn parse_circuit_cir(file: &Arc<SourceFile>) -> Result<CircuitAst, Diagnosti
 }
 
 /// Read a `.cir` circuit, loading included files through `load` (tests and fuzzers pass one
-/// that never touches the disk).
+/// that never touches the disk). A file that declares studies is a study file and refused
+/// here (read it with [`parse_cir_file_with`]).
 pub fn parse_circuit_cir_with(
     file: &Arc<SourceFile>,
     load: &mut dyn FnMut(&Path) -> std::io::Result<String>,
 ) -> Result<CircuitAst, Diagnostic> {
+    let cf = parse_cir_file_with(file, load)?;
+    if let Some((name, _)) = cf.studies.first() {
+        return Err(Diagnostic::at(&name.span, format!("`{}` declares studies: it is a study file, not a circuit", file.name))
+            .label("a study declaration")
+            .help("run or check the study file itself (`circuitc run FILE`), or keep the circuit in a file of its own"));
+    }
+    Ok(cf.circuit)
+}
+
+/// A `.cir` file read whole: its circuit (includes followed) and its study declarations.
+#[derive(Clone, Debug)]
+pub struct CirFile {
+    pub circuit: CircuitAst,
+    /// `study` statements as the entries of a YAML study file's `studies:` mapping, in file
+    /// order, spanned into the `.cir` file.
+    pub studies: Vec<(Spanned<String>, Spanned<Tree>)>,
+}
+
+impl CirFile {
+    /// The `studies:` mapping the study reader takes, if the file declares any.
+    pub fn studies_tree(&self) -> Option<Spanned<Tree>> {
+        let (first, last) = (self.studies.first()?, self.studies.last()?);
+        let span = Span::new(&first.0.span.file, first.0.span.start, last.1.span.end);
+        Some(Spanned::new(Tree::Map(self.studies.clone()), span))
+    }
+}
+
+/// Read a `.cir` file that may declare studies (a study file) as well as a circuit, following
+/// includes on the file system.
+pub fn parse_cir_file(file: &Arc<SourceFile>) -> Result<CirFile, Diagnostic> {
+    parse_cir_file_with(file, &mut |path: &Path| std::fs::read_to_string(path))
+}
+
+/// [`parse_cir_file`], loading included files through `load`.
+pub fn parse_cir_file_with(file: &Arc<SourceFile>, load: &mut dyn FnMut(&Path) -> std::io::Result<String>) -> Result<CirFile, Diagnostic> {
     let doc = parse_document(file)?;
     if doc.statements.is_empty() {
         return Err(Diagnostic::at(&Span::new(file, 0, file.text.len()), "the file is empty")
@@ -795,12 +921,29 @@ pub fn parse_circuit_cir_with(
         transforms: Vec::new(),
     };
     let key = path_key(Path::new(&file.name));
-    let mut ctx =
-        Includes { load, stack: vec![(key.clone(), file.name.clone())], seen: HashMap::from([(key, None)]), total_bytes: file.text.len() };
+    let mut ctx = Includes {
+        load,
+        stack: vec![(key.clone(), file.name.clone())],
+        seen: HashMap::from([(key, None)]),
+        total_bytes: file.text.len(),
+        included_name: None,
+    };
     let mut header = Header::default();
     add_document(&doc, &mut ctx, &mut ast, Some(&mut header))?;
+    // A file that only includes its circuit (a study file around `include "heart.cir"`) is
+    // that circuit: it takes the name of the first included file that names one.
+    if ast.name.is_none() && ast.description.is_none() {
+        if let Some((name, description)) = ctx.included_name.take() {
+            ast.name = Some(name);
+            ast.description = description;
+        }
+    }
     check_circuit(&ast)?;
-    Ok(ast)
+    // A study's body is level 2 of a YAML study file (`studies:` is level 1).
+    for (_, body) in &header.studies {
+        check_depth(body, 2)?;
+    }
+    Ok(CirFile { circuit: ast, studies: header.studies })
 }
 
 struct Includes<'a> {
@@ -810,12 +953,16 @@ struct Includes<'a> {
     /// Every file read so far, with the include statement that brought it in.
     seen: HashMap<PathBuf, Option<Span>>,
     total_bytes: usize,
+    /// Name and description of the first included file that names its circuit.
+    included_name: Option<(Spanned<String>, Option<Spanned<String>>)>,
 }
 
+/// What only the main file says: the circuit's name and description, and the studies.
 #[derive(Default)]
 struct Header {
     name: Option<Span>,
     description: Option<Span>,
+    studies: Vec<(Spanned<String>, Spanned<Tree>)>,
 }
 
 /// The identity of a file for cycle detection: its canonical path when it exists, else the
@@ -856,6 +1003,8 @@ fn add_document(doc: &Document, ctx: &mut Includes, ast: &mut CircuitAst, mut he
                     if let Some(d) = description {
                         set_description(h, ast, d, &st.span)?;
                     }
+                } else if ctx.included_name.is_none() {
+                    ctx.included_name = Some((name.clone(), description.clone()));
                 }
             }
             StatementKind::Description(d) => {
@@ -884,6 +1033,14 @@ fn add_document(doc: &Document, ctx: &mut Includes, ast: &mut CircuitAst, mut he
             StatementKind::Metrics(fs) => ast.metrics.extend(fs.iter().cloned()),
             StatementKind::Transform(t) => ast.transforms.push(t.clone()),
             StatementKind::Include(path) => include(doc, ctx, ast, path)?,
+            StatementKind::Study(study) => match header.as_deref_mut() {
+                Some(h) => h.studies.push((study.name.clone(), study.body(&st.span))),
+                None => {
+                    return Err(Diagnostic::at(&study.name.span, "a study declared in an included file")
+                        .label("studies are read only from the file that is run")
+                        .help("move the `study` statement into the main file"))
+                }
+            },
         }
     }
     Ok(())
@@ -939,6 +1096,9 @@ fn include(doc: &Document, ctx: &mut Includes, ast: &mut CircuitAst, path: &Span
     let ext = target.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if ext == "yaml" || ext == "yml" {
         let sub = crate::circuit::parse_circuit_yaml(&file)?;
+        if ctx.included_name.is_none() {
+            ctx.included_name = sub.name.clone().map(|n| (n, sub.description.clone()));
+        }
         if ast.elements.len() + sub.elements.len() > MAX_ELEMENTS {
             let el = &sub.elements[MAX_ELEMENTS.saturating_sub(ast.elements.len())];
             return Err(Diagnostic::at(&el.name.span, format!("more than {MAX_ELEMENTS} elements")));
@@ -960,23 +1120,11 @@ fn include(doc: &Document, ctx: &mut Includes, ast: &mut CircuitAst, path: &Span
 
 /// The checks the YAML reader makes by the shape of its mappings: no name defined twice.
 fn check_circuit(ast: &CircuitAst) -> Result<(), Diagnostic> {
-    let again = |what: &str| {
-        let what = what.to_string();
-        move |k: &Spanned<String>, first: &Span| {
-            Diagnostic::at(&k.span, format!("duplicate {what} `{}`", k.value))
-                .label("defined again here")
-                .related(first, "first defined here")
-        }
-    };
-    unique(ast.parameters.iter().map(|(k, _)| k), again("parameter"))?;
-    unique(ast.nodes.iter(), |n, first| {
-        Diagnostic::at(&n.span, format!("node `{}` is declared twice", n.value))
-            .label("second declaration")
-            .related(first, "first declared here")
-    })?;
-    unique(ast.elements.iter().map(|e| &e.name), again("element"))?;
+    check_unique_names(ast.parameters.iter().map(|(k, _)| k), "parameter")?;
+    check_unique_nodes(&ast.nodes)?;
+    check_unique_names(ast.elements.iter().map(|e| &e.name), "element")?;
     for el in &ast.elements {
-        unique(el.fields.iter().map(|(k, _)| k), again("field"))?;
+        check_unique_keys(&el.fields, "field")?;
         // As in YAML, where `kind:` says what the element is and so cannot be a setting too.
         if let Some((k, _)) = el.fields.iter().find(|(k, _)| k.value == "kind") {
             return Err(Diagnostic::at(&k.span, format!("element `{}` has a setting named `kind`", el.name.value))
@@ -997,8 +1145,8 @@ fn check_circuit(ast: &CircuitAst) -> Result<(), Diagnostic> {
             check_depth(v, 3)?;
         }
     }
-    unique(ast.simulation.iter().map(|(k, _)| k), again("simulation setting"))?;
-    unique(ast.metrics.iter().map(|(k, _)| k), again("metrics setting"))?;
+    check_unique_names(ast.simulation.iter().map(|(k, _)| k), "simulation setting")?;
+    check_unique_keys(&ast.metrics, "metrics setting")?;
     Ok(())
 }
 
@@ -1013,21 +1161,6 @@ fn check_depth(t: &Spanned<Tree>, depth: usize) -> Result<(), Diagnostic> {
         Tree::Map(entries) => entries.iter().try_for_each(|(_, v)| check_depth(v, depth + 1)),
         Tree::Null | Tree::Scalar(_) => Ok(()),
     }
-}
-
-/// Fail on the first name seen twice (in linear time: circuits can be large).
-fn unique<'a>(
-    names: impl Iterator<Item = &'a Spanned<String>>,
-    error: impl Fn(&Spanned<String>, &Span) -> Diagnostic,
-) -> Result<(), Diagnostic> {
-    let mut seen: HashMap<&str, &Span> = HashMap::new();
-    for n in names {
-        if let Some(first) = seen.get(n.value.as_str()) {
-            return Err(error(n, first));
-        }
-        seen.insert(&n.value, &n.span);
-    }
-    Ok(())
 }
 
 /// Whether `s` as a whole matches `rule` (one of the `*_main` rules): for the writer, to

@@ -13,10 +13,10 @@ pub mod write;
 
 pub use circuit::{circuit_from_tree, parse_circuit_yaml, CircuitAst, ElementAst, Entry};
 pub use diagnostic::{closest, Diagnostic, Diagnostics};
-pub use dsl::{parse_circuit_cir, parse_circuit_cir_with};
+pub use dsl::{parse_cir_file, parse_cir_file_with, parse_circuit_cir, parse_circuit_cir_with, CirFile};
 pub use source::{SourceFile, Span, Spanned};
 pub use tree::{parse_yaml, Tree};
-pub use write::{circuit_eq, format_file, parse_circuit_file, to_cir, to_yaml, Format};
+pub use write::{circuit_eq, format_file, parse_circuit_file, parse_study_parts, to_cir, to_cir_study, to_yaml, to_yaml_study, Format};
 
 /// Read a circuit file from disk; the error for a missing file is a diagnostic like any other.
 pub fn read_source(path: &std::path::Path) -> Result<std::sync::Arc<SourceFile>, Diagnostic> {

@@ -9,12 +9,18 @@
 //! (last) line, and single blank lines between entries are kept. Reading the output back gives
 //! the same syntax tree ([`circuit_eq`]).
 
+use crate::circuit::{circuit_from_tree, expect_map, expect_scalar, STUDY_KEYS};
 use crate::circuit::{parse_circuit_yaml, CircuitAst, ElementAst};
 use crate::diagnostic::Diagnostic;
-use crate::dsl::{self, parses_whole, Document, ElementStmt, Field, Ports, Rule, Statement, StatementKind, KEYWORDS, MAX_PAREN_DEPTH};
+use crate::dsl::{
+    self, parses_whole, Document, ElementStmt, Field, Ports, Rule, Statement, StatementKind, StudyStmt, KEYWORDS, MAX_PAREN_DEPTH,
+};
 use crate::source::{SourceFile, Span, Spanned};
-use crate::tree::Tree;
+use crate::tree::{parse_yaml, Tree};
 use std::sync::Arc;
+
+/// A study file's entries: study names and their bodies, as in YAML's `studies:` mapping.
+pub type Studies = Vec<(Spanned<String>, Spanned<Tree>)>;
 
 /// Lines are wrapped before this many columns where they can be.
 pub const LINE_WIDTH: usize = 100;
@@ -79,6 +85,80 @@ pub fn write_checked(ast: &CircuitAst, format: Format, name: &str) -> Result<Str
         Ok(_) => Err(internal(name, "the written text reads back as a different circuit")),
         Err(d) => Err(internal(name, &format!("the written text does not read back: {}", d.message))),
     }
+}
+
+/// A study file (circuit and studies) written in `format`, checked to read back as the same
+/// circuit and studies. The circuit is embedded: a YAML file's `circuit: FILE` is read and
+/// written out in full, as `convert` follows a `.cir` file's includes.
+pub fn write_study_checked(
+    ast: &CircuitAst,
+    studies: &[(Spanned<String>, Spanned<Tree>)],
+    format: Format,
+    name: &str,
+) -> Result<String, Diagnostic> {
+    let text = match format {
+        Format::Cir => {
+            let text = to_cir_study(ast, studies)
+                .ok_or_else(|| Diagnostic::new("a study is not a mapping").label("expected `NAME: {sweep: ..., ...}` for every study"))?;
+            if !cir_fits(&text) {
+                return Err(Diagnostic::new("the study file cannot be written as `.cir`: a name or value is too long")
+                    .label(format!("a line of a `.cir` file holds at most {} bytes", dsl::MAX_LINE_BYTES)));
+            }
+            text
+        }
+        Format::Yaml => to_yaml_study(ast, studies),
+    };
+    let file = SourceFile::new(name, text.clone());
+    let again = match format {
+        Format::Cir => dsl::parse_cir_file_with(&file, &mut |p: &std::path::Path| {
+            Err(std::io::Error::other(format!("unexpected include of {}", p.display())))
+        })
+        .map(|c| Some((c.circuit, c.studies))),
+        Format::Yaml => parse_study_parts(&file),
+    };
+    match again {
+        Ok(Some((a, s))) if circuit_eq(ast, &a) && s.as_slice() == studies => Ok(text),
+        Ok(_) => Err(internal(name, "the written text reads back as a different study file")),
+        Err(d) => Err(internal(name, &format!("the written text does not read back: {}", d.message))),
+    }
+}
+
+/// A study file's circuit and studies, read from either format (a YAML file's `circuit: FILE`
+/// is read from disk, and its top-level `transforms` join the circuit's, as the study reader
+/// applies them); `None` for a circuit file. Only the syntax is checked here.
+pub fn parse_study_parts(file: &Arc<SourceFile>) -> Result<Option<(CircuitAst, Studies)>, Diagnostic> {
+    if Format::of(&file.name) == Format::Cir {
+        let cf = dsl::parse_cir_file(file)?;
+        return Ok((!cf.studies.is_empty()).then_some((cf.circuit, cf.studies)));
+    }
+    let tree = parse_yaml(file)?;
+    let Tree::Map(top) = &tree.value else { return Ok(None) };
+    let Some((_, studies)) = top.iter().find(|(k, _)| k.value == "studies") else { return Ok(None) };
+    if let Some((k, _)) = top.iter().find(|(k, _)| k.value == "set") {
+        // `set` overrides values of the named circuit; the text language has no statement for it.
+        return Err(Diagnostic::at(&k.span, "a study file with `set:` cannot be converted")
+            .label("the compact language has no `set` statement")
+            .help("write the values into the circuit file (or a copy of it) instead"));
+    }
+    let studies = expect_map(studies, "`studies`", "study names mapped to their definitions")?.to_vec();
+    let ast = match top.iter().find(|(k, _)| k.value == "circuit") {
+        Some((_, v)) => {
+            let rel = expect_scalar(v, "`circuit`")?;
+            let path = std::path::Path::new(&file.name).parent().unwrap_or(std::path::Path::new(".")).join(&rel.value);
+            let circuit = crate::read_source(&path).map_err(|d| {
+                Diagnostic::at(&rel.span, d.message).label("expected a path to a circuit file, relative to this study file")
+            })?;
+            let mut ast = parse_circuit_file(&circuit)?;
+            for (k, v) in top {
+                if k.value == "transforms" {
+                    ast.transforms.extend(crate::circuit::expect_list(v, "`transforms`")?.iter().cloned());
+                }
+            }
+            ast
+        }
+        None => circuit_from_tree(file, &tree, STUDY_KEYS)?,
+    };
+    Ok(Some((ast, studies)))
 }
 
 /// [`format_file`], checked to say the same as the original.
@@ -146,7 +226,16 @@ fn element_eq(a: &ElementAst, b: &ElementAst) -> bool {
 pub fn format_file(file: &Arc<SourceFile>) -> Result<String, Diagnostic> {
     match Format::of(&file.name) {
         Format::Cir => Ok(format_document(&dsl::parse_document(file)?)),
-        Format::Yaml => Ok(to_yaml(&parse_circuit_yaml(file)?)),
+        Format::Yaml => {
+            let tree = parse_yaml(file)?;
+            if let Tree::Map(top) = &tree.value {
+                if let Some((k, _)) = top.iter().find(|(k, _)| k.value == "studies") {
+                    return Err(Diagnostic::at(&k.span, "YAML study files cannot be formatted yet")
+                        .label("only circuit files (and `.cir` study files) are formatted"));
+                }
+            }
+            Ok(to_yaml(&parse_circuit_yaml(file)?))
+        }
     }
 }
 
@@ -386,6 +475,12 @@ fn pack(first: String, tokens: &[String], sep: &str, cont: &str) -> Vec<String> 
 
 /// The circuit as YAML, in the canonical layout, with the comments of its file.
 pub fn to_yaml(ast: &CircuitAst) -> String {
+    to_yaml_study(ast, &[])
+}
+
+/// A study file as YAML: the circuit embedded, then `studies:` (one block entry per study,
+/// its fields in flow style where they fit on a line).
+pub fn to_yaml_study(ast: &CircuitAst, studies: &[(Spanned<String>, Spanned<Tree>)]) -> String {
     let mut out = Out::new(&ast.file, true);
     if let Some(n) = &ast.name {
         let line = format!("name: {}", yaml_block_scalar(&n.value));
@@ -462,12 +557,39 @@ pub fn to_yaml(ast: &CircuitAst) -> String {
             out.item(Some(&t.span), "  ", &[line], false);
         }
     }
+    if let Some((k, _)) = studies.first() {
+        out.header("studies:", Some(&k.span));
+        for (i, (name, body)) in studies.iter().enumerate() {
+            let lines = yaml_block_lines(&yaml_scalar(&name.value), &body.value, 2);
+            out.item(Some(&join_span(&name.span, &body.span)), "  ", &lines, i > 0);
+        }
+    }
     let mut text = out.finish();
     if text.lines().all(|l| l.trim().is_empty() || l.trim_start().starts_with('#')) {
         // An empty file is refused as a mistake; an empty circuit is an empty mapping.
         text.push_str("{}\n");
     }
     text
+}
+
+/// `key: value` in block style, for a line indented by `indent` columns: a mapping that does
+/// not fit on the line in flow style gets one line per entry.
+fn yaml_block_lines(key: &str, value: &Tree, indent: usize) -> Vec<String> {
+    let flow = match value {
+        Tree::Scalar(s) => yaml_block_scalar(s),
+        other => yaml_flow(other),
+    };
+    let one = format!("{key}: {flow}");
+    match value {
+        Tree::Map(entries) if !entries.is_empty() && indent + one.chars().count() > LINE_WIDTH => {
+            let mut lines = vec![format!("{key}:")];
+            for (k, v) in entries {
+                lines.extend(yaml_block_lines(&yaml_scalar(&k.value), &v.value, indent + 2).into_iter().map(|l| format!("  {l}")));
+            }
+            lines
+        }
+        _ => vec![one],
+    }
 }
 
 /// `prefix` + items joined by `, ` + `close`, wrapped with continuation lines aligned after
@@ -715,6 +837,17 @@ pub fn to_cir(ast: &CircuitAst) -> String {
     write_statements(&ast.file, &statements, true)
 }
 
+/// A study file as `.cir` text: the circuit's statements, then one `study` statement per
+/// study. `None` when a study's body is not a mapping (the study reader refuses that anyway).
+pub fn to_cir_study(ast: &CircuitAst, studies: &[(Spanned<String>, Spanned<Tree>)]) -> Option<String> {
+    let mut statements = statements_of(ast);
+    for (name, body) in studies {
+        let st = StudyStmt::from_tree(name, body)?;
+        statements.push(Statement { span: join_span(&name.span, &body.span), kind: StatementKind::Study(st) });
+    }
+    Some(write_statements(&ast.file, &statements, true))
+}
+
 /// Whether `.cir` text stays within the reader's line limit (a name or value longer than that
 /// cannot be written as one line, and quoted text cannot be wrapped).
 pub fn cir_fits(text: &str) -> bool {
@@ -781,6 +914,7 @@ fn group(kind: &StatementKind) -> u8 {
         StatementKind::Simulation(_) | StatementKind::Metrics(_) => 4,
         StatementKind::Transform(_) => 5,
         StatementKind::Include(_) => 6,
+        StatementKind::Study(_) => 7,
     }
 }
 
@@ -796,7 +930,9 @@ fn write_statements(file: &Arc<SourceFile>, statements: &[Statement], groups: bo
         }),
     );
     for (i, st) in statements.iter().enumerate() {
-        let blank = groups && i > 0 && group(&st.kind) != group(&statements[i - 1].kind);
+        // Studies are long statements: a blank line between any two.
+        let study = matches!(st.kind, StatementKind::Study(_));
+        let blank = groups && i > 0 && (group(&st.kind) != group(&statements[i - 1].kind) || study);
         let lines = match &st.kind {
             StatementKind::Element(el) => element_lines(el, widths[i]),
             other => statement_lines(other),
@@ -880,8 +1016,60 @@ fn statement_lines(kind: &StatementKind) -> Vec<String> {
             other => vec![format!("transform {}", cir_item(other))],
         },
         StatementKind::Include(p) => vec![format!("include {}", cir_quoted(&p.value))],
+        StatementKind::Study(st) => study_lines(st),
         StatementKind::Element(el) => element_lines(el, 0),
     }
+}
+
+/// `study NAME "description"` and its settings, packed like an element's; a mapping or list
+/// too long for a line of its own is written one entry per line.
+fn study_lines(st: &StudyStmt) -> Vec<String> {
+    let mut lines = vec![format!("study {}", cir_name(&st.name.value))];
+    if let Some(d) = &st.description {
+        lines[0].push(' ');
+        lines[0].push_str(&cir_quoted(&d.value));
+    }
+    for f in &st.fields {
+        let one = cir_field(f);
+        let last = lines.last_mut().expect("a line");
+        if last.chars().count() + 2 + one.chars().count() <= LINE_WIDTH {
+            last.push_str("  ");
+            last.push_str(&one);
+        } else if CONT.len() + one.chars().count() <= LINE_WIDTH || !matches!(f.1.value, Tree::Map(_) | Tree::List(_)) {
+            lines.push(format!("{CONT}{one}"));
+        } else {
+            lines.extend(cir_block_lines(&format!("{CONT}{}=", cir_name(&f.0.value)), &f.1.value, CONT));
+        }
+    }
+    lines
+}
+
+/// A list or mapping over several lines: `prefix{` (or `[`), an entry per line indented
+/// under `indent`, then the closing bracket at `indent`. Entries that fit stay on one line.
+fn cir_block_lines(prefix: &str, t: &Tree, indent: &str) -> Vec<String> {
+    let inner = format!("{indent}    ");
+    let (open, close, items): (&str, &str, Vec<(String, &Tree)>) = match t {
+        Tree::Map(entries) => ("{", "}", entries.iter().map(|(k, v)| (format!("{}=", cir_key(&k.value)), &v.value)).collect()),
+        Tree::List(items) => ("[", "]", items.iter().map(|i| (String::new(), &i.value)).collect()),
+        other => return vec![format!("{prefix}{}", cir_item(other))],
+    };
+    let mut lines = vec![format!("{prefix}{open}")];
+    let n = items.len();
+    for (i, (key, v)) in items.into_iter().enumerate() {
+        let comma = if i + 1 < n { "," } else { "" };
+        let one = format!("{inner}{key}{}{comma}", cir_item(v));
+        if one.chars().count() <= LINE_WIDTH || !matches!(v, Tree::Map(_) | Tree::List(_)) {
+            lines.push(one);
+        } else {
+            let mut block = cir_block_lines(&format!("{inner}{key}"), v, &inner);
+            if let Some(l) = block.last_mut() {
+                l.push_str(comma);
+            }
+            lines.extend(block);
+        }
+    }
+    lines.push(format!("{indent}{close}"));
+    lines
 }
 
 fn pack_fields(head: &str, tokens: &[String]) -> Vec<String> {
@@ -967,8 +1155,17 @@ fn cir_item(t: &Tree) -> String {
         Tree::List(items) => format!("[{}]", items.iter().map(|i| cir_item(&i.value)).collect::<Vec<_>>().join(", ")),
         Tree::Map(entries) => format!(
             "{{{}}}",
-            entries.iter().map(|(k, v)| format!("{}={}", cir_name(&k.value), cir_item(&v.value))).collect::<Vec<_>>().join(", ")
+            entries.iter().map(|(k, v)| format!("{}={}", cir_key(&k.value), cir_item(&v.value))).collect::<Vec<_>>().join(", ")
         ),
+    }
+}
+
+/// A key inside braces: a parameter path (`RV.Emax`) may stay bare there.
+fn cir_key(s: &str) -> String {
+    if parses_whole(Rule::path_main, s) {
+        s.to_string()
+    } else {
+        cir_name(s)
     }
 }
 

@@ -472,3 +472,84 @@ fn nesting_is_limited_as_in_yaml() {
     assert!(d.message.contains("nesting deeper than 32 levels"), "{}", d.render());
     assert!(cir(&format!("r R a -> b  x={}\n", nested(29))).is_ok());
 }
+
+// ---- study statements ------------------------------------------------------------------------
+
+fn studies_of_yaml(text: &str) -> Vec<(circuitc_syntax::Spanned<String>, circuitc_syntax::Spanned<Tree>)> {
+    let tree = circuitc_syntax::parse_yaml(&SourceFile::new("s.yaml", text)).unwrap_or_else(|d| panic!("{}", d.render()));
+    let Tree::Map(top) = tree.value else { panic!("not a mapping") };
+    let (_, studies) = top.into_iter().find(|(k, _)| k.value == "studies").expect("studies");
+    match studies.value {
+        Tree::Map(m) => m,
+        other => panic!("studies is {other:?}"),
+    }
+}
+
+const STUDY_CIR: &str = "node a\n\
+study afterload \"Resection, 20 segments\" transforms=[{resect=pulmonary, segments=20}]\n    \
+sweep={pulmonary.alpha={from=0, to=0.5, step=0.05}}\n\
+study contractility sweep={RV.Emax={from=100 %, to=50 %, step=-1 %, relative=true}}\n\
+study quoted sweep={\"odd key\"={values=[1, 2]}}  local={parameters=[RV.Emax, T], step=1 %}\n";
+
+const STUDY_YAML: &str = "studies:\n  afterload:\n    description: Resection, 20 segments\n    \
+transforms: [{resect: pulmonary, segments: 20}]\n    sweep: {pulmonary.alpha: {from: 0, to: 0.5, step: 0.05}}\n  \
+contractility:\n    sweep: {RV.Emax: {from: 100 %, to: 50 %, step: -1 %, relative: true}}\n  \
+quoted:\n    sweep: {odd key: {values: [1, 2]}}\n    local: {parameters: [RV.Emax, T], step: 1 %}\n";
+
+#[test]
+fn study_statements_read_as_the_yaml_studies_mapping() {
+    let file = SourceFile::new("s.cir", STUDY_CIR);
+    let c = circuitc_syntax::parse_cir_file_with(&file, &mut no_files).unwrap_or_else(|d| panic!("{}", d.render()));
+    // Compared as trees (spans aside): the YAML reader is the independent source.
+    assert_eq!(c.studies, studies_of_yaml(STUDY_YAML));
+    // Spans point into the .cir file: the dotted key of the first sweep is on line 3.
+    let Tree::Map(body) = &c.studies[0].1.value else { panic!() };
+    let (_, sweep) = body.iter().find(|(k, _)| k.value == "sweep").unwrap();
+    let Tree::Map(sweep) = &sweep.value else { panic!() };
+    assert_eq!(sweep[0].0.span.line_col(), (3, 12));
+    assert_eq!(c.studies[1].0.span.line_col(), (4, 7));
+    // The circuit reader refuses a study file, pointing at its first study.
+    let d = cir(STUDY_CIR).unwrap_err();
+    assert!(d.message.contains("it is a study file, not a circuit"), "{}", d.render());
+    assert_eq!(d.span.unwrap().line_col(), (2, 7));
+}
+
+#[test]
+fn study_files_convert_both_ways_and_format_stably() {
+    // A scenarios mapping too long for one line is written one entry per line.
+    let scenarios: Vec<String> = (0..8).map(|i| format!("lobe_{i}_resected={{pulmonary.resection=lobe_{i}}}")).collect();
+    let text = format!("{STUDY_CIR}study anatomical transforms=[{{resect=pulmonary}}] scenarios={{{}}}\n", scenarios.join(", "));
+    let file = SourceFile::new("s.cir", text.as_str());
+    let c = circuitc_syntax::parse_cir_file_with(&file, &mut no_files).unwrap_or_else(|d| panic!("{}", d.render()));
+    let yaml = circuitc_syntax::write::write_study_checked(&c.circuit, &c.studies, circuitc_syntax::Format::Yaml, "s.yaml")
+        .unwrap_or_else(|d| panic!("{}", d.render()));
+    assert!(yaml.contains("studies:\n  afterload:\n    description: Resection, 20 segments\n"), "{yaml}");
+    let y = circuitc_syntax::parse_study_parts(&SourceFile::new("s.yaml", yaml.as_str())).unwrap().unwrap();
+    assert_eq!(y.1, c.studies);
+    let back = circuitc_syntax::write::write_study_checked(&y.0, &y.1, circuitc_syntax::Format::Cir, "back.cir")
+        .unwrap_or_else(|d| panic!("{}", d.render()));
+    assert!(back.lines().all(|l| l.chars().count() <= 100), "{back}");
+    assert!(back.contains("    scenarios={\n        lobe_0_resected={pulmonary.resection=lobe_0},\n"), "{back}");
+    // Formatting the written .cir changes nothing; formatting the hand-written one is stable.
+    let doc = parse_document(&SourceFile::new("back.cir", back.as_str())).unwrap();
+    assert_eq!(format_document(&doc), back);
+    let once = format_file(&file).unwrap();
+    assert_eq!(format_file(&SourceFile::new("s.cir", once.as_str())).unwrap(), once);
+}
+
+#[test]
+fn bad_study_lines_are_located() {
+    let d = err("node a\nstudy\n");
+    assert_eq!(d.span.as_ref().unwrap().line_col(), (2, 6));
+    assert!(d.render().contains("expected the study's name"), "{}", d.render());
+    let d = err("node a\nstudy s sweep={T: 1}\n");
+    assert_eq!(d.span.as_ref().unwrap().line_col(), (2, 17));
+    // A second quoted text is read as a key (keys may be quoted), which needs its `=`.
+    let d = err("node a\nstudy s \"x\" \"y\"\n");
+    assert_eq!(d.span.as_ref().unwrap().line_col(), (2, 16));
+    assert!(d.render().contains("expected `=`"), "{}", d.render());
+    // Dotted keys are for braces; a study field is a plain name.
+    let d = err("node a\nstudy s RV.Emax=1\n");
+    assert_eq!(d.span.as_ref().unwrap().line_col(), (2, 11));
+    assert!(d.render().contains("found `.`"), "{}", d.render());
+}

@@ -13,6 +13,7 @@ use circuitc_analysis::{RunOptions, SetupError, Simulator};
 use circuitc_model::Netlist;
 use circuitc_syntax::{circuit_eq, parse_circuit_cir_with, parse_circuit_yaml, to_cir, to_yaml, CircuitAst, SourceFile};
 use proptest::prelude::*;
+use proptest::strategy::ValueTree;
 
 #[derive(Clone, Debug)]
 enum Edge {
@@ -79,6 +80,8 @@ fn q(x: f64, internal: &str, units: bool) -> String {
         (true, "mmHg") => format!("{} kPa", x * 0.133322387415),
         (true, "ml") => format!("{} ml", x),
         (true, "s") => format!("{} ms", x * 1000.0),
+        // The period always has its unit: `t/T` must be dimensionless.
+        (false, "s") => format!("{x} s"),
         _ => format!("{x}"),
     }
 }
@@ -128,7 +131,8 @@ fn yaml(g: &Gen) -> String {
     }
     if g.closed {
         if let Some(amp) = g.drive {
-            els.push(format!("  Q: {{kind: flow_source, from: n0, to: n1, Q: \"{amp}*sin(2*pi*t/T) ml/s\"}}"));
+            let amp = if g.units { format!("({amp} ml/s)") } else { format!("{amp}") };
+            els.push(format!("  Q: {{kind: flow_source, from: n0, to: n1, Q: \"{amp}*sin(2*pi*t/T)\"}}"));
         }
     } else {
         els.push(format!("  Rout: {{kind: resistor, from: {}, to: ground, R: 1.0}}", node(n - 1)));
@@ -195,7 +199,7 @@ proptest! {
 #[test]
 fn most_generated_circuits_run() {
     // The property above compares failures as well as metrics; this keeps the generator honest:
-    // a generator whose circuits all fail would make that comparison vacuous.
+    // a generator whose circuits fail would make the metrics comparison vacuous.
     let mut runner = proptest::test_runner::TestRunner::deterministic();
     let (mut ok, mut total) = (0, 0);
     for _ in 0..12 {
@@ -206,10 +210,10 @@ fn most_generated_circuits_run() {
         match simulate(&ast) {
             Ok(m) => {
                 ok += 1;
-                assert!(!m.is_empty());
+                assert!(!m.is_empty() && m.iter().all(|(_, bits)| f64::from_bits(*bits).is_finite()), "{m:?}\n{text}");
             }
             Err(e) => eprintln!("did not run: {e:?}\n{text}"),
         }
     }
-    assert!(ok * 4 >= total * 3, "only {ok} of {total} generated circuits ran");
+    assert_eq!(ok, total, "only {ok} of {total} generated circuits ran");
 }

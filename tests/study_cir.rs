@@ -198,11 +198,11 @@ fn convert_carries_a_study_file_both_ways() {
         let (rc, _) = circuitc_compile::compile_netlist(&sf.netlist).unwrap();
         assert_eq!(format!("{:?}", ry.primitives), format!("{:?}", rc.primitives));
     }
-    // A converted .cir study file is formatted, and formatting keeps it.
+    // A converted .cir study file is formatted: formatting keeps it.
     let f = circuitc(&["fmt", "--check", p(&cir)]);
     assert_eq!(f.code, 0, "{}", f.stderr);
     let f = circuitc(&["fmt", "--check", p(&repo("models/lung_resection.cir"))]);
-    assert!(f.code == 0 || f.code == 2, "{}", f.stderr);
+    assert_eq!(f.code, 0, "{}", f.stderr);
 }
 
 fn expect_error(name: &str, text: &str, line_col: &str, needle: &str) {

@@ -1045,7 +1045,8 @@ fn study_lines(st: &StudyStmt) -> Vec<String> {
 }
 
 /// A list or mapping over several lines: `prefix{` (or `[`), an entry per line indented
-/// under `indent`, then the closing bracket at `indent`. Entries that fit stay on one line.
+/// under `indent`, then the closing bracket at `indent`. Entries that fit stay on one line; a
+/// collection of scalars is packed into as few lines as fit instead.
 fn cir_block_lines(prefix: &str, t: &Tree, indent: &str) -> Vec<String> {
     let inner = format!("{indent}    ");
     let (open, close, items): (&str, &str, Vec<(String, &Tree)>) = match t {
@@ -1053,8 +1054,15 @@ fn cir_block_lines(prefix: &str, t: &Tree, indent: &str) -> Vec<String> {
         Tree::List(items) => ("[", "]", items.iter().map(|i| (String::new(), &i.value)).collect()),
         other => return vec![format!("{prefix}{}", cir_item(other))],
     };
-    let mut lines = vec![format!("{prefix}{open}")];
     let n = items.len();
+    if items.iter().all(|(_, v)| !matches!(v, Tree::Map(_) | Tree::List(_))) {
+        // Scalars only (a cohort's observations): packed, continuation lines under `indent`.
+        let tokens: Vec<String> =
+            items.iter().enumerate().map(|(i, (key, v))| format!("{key}{}{}", cir_item(v), if i + 1 < n { "," } else { close })).collect();
+        let Some((first, rest)) = tokens.split_first() else { return vec![format!("{prefix}{open}{close}")] };
+        return pack(format!("{prefix}{open}{first}"), rest, " ", &inner);
+    }
+    let mut lines = vec![format!("{prefix}{open}")];
     for (i, (key, v)) in items.into_iter().enumerate() {
         let comma = if i + 1 < n { "," } else { "" };
         let one = format!("{inner}{key}{}{comma}", cir_item(v));

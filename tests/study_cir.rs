@@ -237,3 +237,25 @@ fn a_cir_study_file_is_not_a_circuit() {
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(o.stderr.contains("declares studies") && o.stderr.contains("lung_resection.cir:"), "{}", o.stderr);
 }
+
+#[test]
+fn a_batch_study_of_a_cir_file_resumes() {
+    // The batch fingerprint of a .cir study file must be the same from run to run, ignore the
+    // other studies, and see a change to the study itself.
+    let dir = tmp("resume");
+    std::fs::copy(repo("models/heart_lung.cir"), dir.join("heart_lung.cir")).unwrap();
+    let text = std::fs::read_to_string(repo("models/lung_resection.cir")).unwrap();
+    let study = dir.join("s.cir");
+    let out = dir.join("out");
+    std::fs::write(&study, &text).unwrap();
+    let run = |extra: &[&str]| circuitc(&[&["run", p(&study), "--study", "local", "--out", p(&out), "--json"], extra].concat());
+    assert_eq!(run(&[]).code, 0);
+    std::fs::write(&study, text.replacen("step=0.05}}", "step=0.1}}", 1)).unwrap();
+    let again = run(&["--resume"]);
+    assert_eq!(again.code, 0, "{}", again.stderr);
+    assert!(again.stderr.contains("0 run now"), "{}", again.stderr);
+    std::fs::write(&study, text.replacen("step=1 %", "step=2 %", 1)).unwrap();
+    let changed = run(&["--resume"]);
+    assert_eq!(changed.code, 2, "{}", changed.stderr);
+    assert!(changed.stderr.contains("different batch"), "{}", changed.stderr);
+}

@@ -739,14 +739,27 @@ fn model_fingerprint(sf: &StudyFile, study: &Study, args: &BatchArgs, settings: 
         parts.push(std::fs::read_to_string(p).unwrap_or_else(|e| format!("unreadable circuit {}: {e}", p.display())));
     }
     if circuitc_syntax::Format::of(&sf.file.name) == circuitc_syntax::Format::Cir {
-        // A `.cir` study file: the circuit as read (its included files' values too) and this
-        // study's transforms, not the file's text, so that editing another study changes nothing.
-        let n = &sf.netlist;
-        parts.push(format!(
-            "netlist {:?} {:?} {:?} {:?} {:?} {:?} {:?}",
-            n.globals, n.nodes, n.elements, n.simulation, n.pressure_metrics, n.cardiac_output, n.transforms
-        ));
-        parts.push(format!("study.transforms={:?}", study.transforms));
+        // A `.cir` study file: its circuit in canonical text (included files spliced in, no
+        // comments: detached from the file, the writer finds none) and this study's own
+        // non-batch fields, so that editing another study changes nothing. (Not the netlist's
+        // Debug text: element kinds hold function pointers, which differ from run to run.)
+        match circuitc_syntax::parse_cir_file(&sf.file) {
+            Ok(cir) => {
+                let mut circuit = cir.circuit.clone();
+                circuit.file = circuitc_syntax::SourceFile::new("", "");
+                parts.push(circuitc_syntax::to_cir(&circuit));
+                for (name, body) in &cir.studies {
+                    if let (true, Tree::Map(fs)) = (name.value == study.name.value, &body.value) {
+                        for (fk, fv) in fs {
+                            if !["description", "search", "local", "sobol"].contains(&fk.value.as_str()) {
+                                parts.push(format!("study.{}={}", fk.value, fv.span.text()));
+                            }
+                        }
+                    }
+                }
+            }
+            Err(d) => parts.push(format!("unreadable study file: {}", d.message)),
+        }
     } else if let Ok(tree) = circuitc_syntax::parse_yaml(&sf.file) {
         if let Tree::Map(top) = &tree.value {
             for (k, v) in top {

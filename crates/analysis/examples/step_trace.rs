@@ -18,7 +18,15 @@ fn main() {
     let (resolved, system) = compile_netlist(&netlist).unwrap_or_else(|d| panic!("{d}"));
     let period = resolved.simulation.period;
     let y0 = system.y0.clone();
+    let xi_atol: Option<f64> = std::env::var("ATOL_XI").ok().and_then(|v| v.parse().ok());
+    let q_atol: Option<f64> = std::env::var("ATOL_Q").ok().and_then(|v| v.parse().ok());
+    let atols: Vec<f64> = system
+        .state_names
+        .iter()
+        .map(|s| if s.ends_with(".xi") { xi_atol.unwrap_or(atol) } else if s.ends_with(".q") { q_atol.unwrap_or(atol) } else { atol })
+        .collect();
     let mut cv = Cvode::new(system, 0.0, &y0, &SolverOptions { rtol, atol, ..Default::default() }).expect("cvode");
+    cv.set_tolerances_per_state(rtol, &atols).expect("tolerances");
     let cycles = 12;
     let mut per_cycle = Vec::new();
     for k in 1..=cycles {
@@ -30,6 +38,7 @@ fn main() {
     let bins = (period / 0.01).round() as usize;
     let mut count = vec![0u32; bins];
     let mut hmin = vec![f64::INFINITY; bins];
+    let mut limiting = std::collections::BTreeMap::new();
     let t_end = period * (cycles + 1) as f64;
     let t_start = cv.t();
     let s0 = cv.stats();
@@ -37,6 +46,9 @@ fn main() {
         let t = cv.step(t_end).expect("step");
         let b = (((t - t_start) / 0.01) as usize).min(bins - 1);
         count[b] += 1;
+        let errs = cv.weighted_local_errors().expect("local errors");
+        let worst = (0..errs.len()).max_by(|&i, &j| errs[i].total_cmp(&errs[j])).unwrap_or(0);
+        *limiting.entry((b, worst)).or_insert(0u32) += 1;
         if std::env::var("STEPS").is_ok() && t - t_start < 0.06 {
             let y = cv.state();
             let mut p = vec![0.0; 8];
@@ -59,7 +71,17 @@ fn main() {
         s1.error_test_failures - s0.error_test_failures,
         s1.nonlinear_convergence_failures - s0.nonlinear_convergence_failures
     );
+    let names = cv.system().state_names.clone();
+    let mut by_state = vec![0u32; names.len()];
+    for (&(_, s), &c) in &limiting {
+        by_state[s] += c;
+    }
+    println!("steps by the state with the largest weighted local error:");
+    for (s, c) in by_state.iter().enumerate() {
+        println!("  {:14} {c}", names[s]);
+    }
     for b in 0..bins {
-        println!("{:5.0} ms {:5} steps  hmin {:.2e}  {}", b as f64 * 10.0, count[b], hmin[b], "#".repeat((count[b] / 4) as usize));
+        let top: Vec<String> = limiting.iter().filter(|((bb, _), _)| *bb == b).map(|((_, st), c)| format!("{}:{c}", names[*st])).collect();
+        println!("{:5.0} ms {:5} steps  hmin {:.2e}  {:24} {}", b as f64 * 10.0, count[b], hmin[b], "#".repeat((count[b] / 4) as usize), top.join(" "));
     }
 }

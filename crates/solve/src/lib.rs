@@ -301,6 +301,52 @@ impl<S: OdeSystem> Cvode<S> {
         Ok(())
     }
 
+    /// Set the relative tolerance and one absolute tolerance per state (CVodeSVtolerances;
+    /// takes effect at the next step).
+    pub fn set_tolerances_per_state(&mut self, rtol: f64, atol: &[f64]) -> Result<(), SolveError> {
+        if atol.len() != self.n {
+            return Err(ill_input(self.t, format!("{} absolute tolerances for {} states", atol.len(), self.n)));
+        }
+        // SAFETY: `ctx` is valid; the vector has `n` entries (checked) and is destroyed after
+        // CVODE has copied it (CVodeSVtolerances keeps its own clone).
+        unsafe {
+            let v = sys::N_VNew_Serial(self.n as _, self.ctx);
+            if v.is_null() {
+                return Err(mem_fail(self.t, "N_VNew_Serial failed"));
+            }
+            ptr::copy_nonoverlapping(atol.as_ptr(), sys::N_VGetArrayPointer(v), self.n);
+            let ret = sys::CVodeSVtolerances(self.mem, rtol, v);
+            sys::N_VDestroy(v);
+            self.check(ret, Flags::Cvode)
+        }
+    }
+
+    /// The last step's estimated local error of each state times its error weight
+    /// (1 / (rtol |y| + atol)): the states whose accuracy limits the step size are near 1.
+    pub fn weighted_local_errors(&self) -> Result<Vec<f64>, SolveError> {
+        let mut out = vec![0.0; self.n];
+        // SAFETY: `ctx` and `mem` are valid; both vectors have `n` entries and are destroyed
+        // before returning.
+        unsafe {
+            let err = sys::N_VNew_Serial(self.n as _, self.ctx);
+            let w = sys::N_VNew_Serial(self.n as _, self.ctx);
+            if err.is_null() || w.is_null() {
+                return Err(mem_fail(self.t, "N_VNew_Serial failed"));
+            }
+            let r1 = sys::CVodeGetEstLocalErrors(self.mem, err);
+            let r2 = sys::CVodeGetErrWeights(self.mem, w);
+            let (e, wv) = (sys::N_VGetArrayPointer(err), sys::N_VGetArrayPointer(w));
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = (*e.add(i) * *wv.add(i)).abs();
+            }
+            sys::N_VDestroy(err);
+            sys::N_VDestroy(w);
+            self.check(r1, Flags::Cvode)?;
+            self.check(r2, Flags::Cvode)?;
+        }
+        Ok(out)
+    }
+
     /// Set the scalar relative and absolute tolerances (takes effect at the next step).
     pub fn set_tolerances(&mut self, rtol: f64, atol: f64) -> Result<(), SolveError> {
         // SAFETY: `mem` is a valid CVODE memory block for the lifetime of `self`.

@@ -191,3 +191,20 @@ fn no_steady_state_exits_1() {
     assert_eq!(run.code, 1, "{}", run.stderr);
     assert!(run.stderr.contains("no periodic steady state after 2 cycles"), "{}", run.stderr);
 }
+
+#[test]
+fn set_reaches_simulation_settings() {
+    let path = dir().join("set_simulation.yaml");
+    std::fs::write(&path, GOOD.replace("simulation: {duration: 1 s}", "simulation: {period: 1 s}")).unwrap();
+    let file = path.to_str().unwrap();
+    // Adding two settings the file does not have makes the steady state unreachable.
+    let run = circuitc(&["run", file, "--set", "simulation.max_cycles=2", "--set", "simulation.steady_tol=1e-12"]);
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert!(run.stderr.contains("no periodic steady state after 2 cycles"), "{}", run.stderr);
+    let run = circuitc(&["run", file, "--set", "simulation.rtoll=1e-3"]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(run.stderr.contains("unknown simulation setting `rtoll`") && run.stderr.contains("did you mean `rtol`?"), "{}", run.stderr);
+    let run = circuitc(&["run", file, "--set", "simulation.rtol=-1"]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(run.stderr.contains("<--set>:1:17"), "the value is pointed at: {}", run.stderr);
+}

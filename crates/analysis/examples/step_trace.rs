@@ -23,7 +23,15 @@ fn main() {
     let atols: Vec<f64> = system
         .state_names
         .iter()
-        .map(|s| if s.ends_with(".xi") { xi_atol.unwrap_or(atol) } else if s.ends_with(".q") { q_atol.unwrap_or(atol) } else { atol })
+        .map(|s| {
+            if s.ends_with(".xi") {
+                xi_atol.unwrap_or(atol)
+            } else if s.ends_with(".q") {
+                q_atol.unwrap_or(atol)
+            } else {
+                atol
+            }
+        })
         .collect();
     let mut cv = Cvode::new(system, 0.0, &y0, &SolverOptions { rtol, atol, ..Default::default() }).expect("cvode");
     cv.set_tolerances_per_state(rtol, &atols).expect("tolerances");
@@ -82,6 +90,13 @@ fn main() {
     }
     for b in 0..bins {
         let top: Vec<String> = limiting.iter().filter(|((bb, _), _)| *bb == b).map(|((_, st), c)| format!("{}:{c}", names[*st])).collect();
-        println!("{:5.0} ms {:5} steps  hmin {:.2e}  {:24} {}", b as f64 * 10.0, count[b], hmin[b], "#".repeat((count[b] / 4) as usize), top.join(" "));
+        println!(
+            "{:5.0} ms {:5} steps  hmin {:.2e}  {:24} {}",
+            b as f64 * 10.0,
+            count[b],
+            hmin[b],
+            "#".repeat((count[b] / 4) as usize),
+            top.join(" ")
+        );
     }
 }

@@ -227,9 +227,7 @@ impl System {
                     lin = lin.add(&Lin::var(Var::U(ns + nb + nfs + psi - 1)), -1.0);
                 }
                 PrimitiveKind::FlowControlledPressure { gain, control, .. } => {
-                    let Some(ck) = prims.iter().position(|q| {
-                        &q.element == control && flow_of_prim[prims.iter().position(|r| std::ptr::eq(r, q)).unwrap_or(0)] != usize::MAX
-                    }) else {
+                    let Some(ck) = (0..prims.len()).find(|&q| &prims[q].element == control && flow_of_prim[q] != usize::MAX) else {
                         return Err(Diagnostic::at(
                             &span_of(netlist, &prims[k].element),
                             format!("`{control}` carries no flow that could control `{}`", prims[k].element),

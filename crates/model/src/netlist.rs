@@ -299,6 +299,21 @@ impl Netlist {
     /// Replace a parameter's value. `span` is where the new value came from (a `--set`
     /// argument, a study file's sweep); an unknown path is reported there.
     pub fn set(&mut self, path: &str, value: Value, span: &Span) -> Result<(), Diagnostic> {
+        // `simulation.rtol` and friends: set (or add) a `simulation:` setting, unless an
+        // element is itself called `simulation`.
+        if let Some(key) = path.strip_prefix("simulation.").filter(|_| self.element("simulation").is_none()) {
+            if !SIMULATION_KEYS.iter().any(|(k, _, _)| *k == key) {
+                return Err(Diagnostic::at(span, format!("unknown simulation setting `{key}`"))
+                    .label(format!("expected one of {}", SIMULATION_KEYS.iter().map(|(k, _, _)| *k).collect::<Vec<_>>().join(", ")))
+                    .suggest(key, SIMULATION_KEYS.iter().map(|(k, _, _)| *k)));
+            }
+            let setting = Setting { value, span: span.clone() };
+            match self.simulation.iter_mut().find(|(k, _)| k.value == key) {
+                Some((_, s)) => *s = setting,
+                None => self.simulation.push((Spanned::new(key.to_string(), span.clone()), setting)),
+            }
+            return Ok(());
+        }
         let candidates = self.parameter_paths();
         match self.setting_mut(path) {
             Some(s) => {
@@ -306,7 +321,7 @@ impl Netlist {
                 Ok(())
             }
             None => Err(Diagnostic::at(span, format!("unknown parameter `{path}`"))
-                .label("expected a global parameter (`T`) or an element parameter (`RV.Emax`)")
+                .label("expected a global parameter (`T`), an element parameter (`RV.Emax`) or a simulation setting (`simulation.rtol`)")
                 .suggest(path, candidates.iter().map(String::as_str))),
         }
     }
@@ -321,9 +336,15 @@ impl Netlist {
         let path_span = Span::new(&file, 0, path.len());
         let value_span = Span::new(&file, path.len() + 1, arg.len());
         let expr = circuitc_expr::parse(value).map_err(|e| expr_diagnostic(&value_span, &e))?;
-        self.set(path.trim(), Value::Expr(expr), &path_span)?;
+        let path = path.trim();
+        self.set(path, Value::Expr(expr), &path_span)?;
         // Point later errors (wrong unit, negative value) at the value, not the path.
-        if let Some(s) = self.setting_mut(path.trim()) {
+        if let Some(key) = path.strip_prefix("simulation.") {
+            if let Some((_, s)) = self.simulation.iter_mut().find(|(k, _)| k.value == key) {
+                s.span = value_span.clone();
+            }
+        }
+        if let Some(s) = self.setting_mut(path) {
             s.span = value_span;
         }
         Ok(())

@@ -78,12 +78,17 @@ studies:
   # starts from the baseline's steady state instead; on the Sobol design that saves no cycles).
   #
   # Solver tolerances of the search and the Sobol study (the circuit's are rtol 1e-6,
-  # atol 1e-8, steady_tol 1e-5), from a convergence study against rtol 1e-9, steady_tol 1e-8
-  # on the Sobol design: metrics move by at most 2e-4 (relative; median 1e-5) on 224 runs,
-  # and at N = 256 (1,792 runs) the indices move by at most 9e-5, 0.4 % of their confidence
-  # interval and under 0.2 of the interval scaled to N = 2^19; 2.1x fewer solver steps.
-  # rtol 1e-4 with the circuit's steady_tol 1e-5 fails: the cycle-to-cycle change never drops
-  # below the integration error. (The search's wider box is not covered by that study.)
+  # atol 1e-8, steady_tol 1e-5), from a convergence study against rtol 1e-9, atol 1e-11,
+  # steady_tol 1e-8, with the default Anderson acceleration of the steady state:
+  # - Sobol design, N = 256 (1,792 runs): metrics move by a median 1.1e-5 (relative; at
+  #   most 7e-4); indices by at most 7.6e-5, 0.15 of their confidence interval scaled to
+  #   N = 2^19 (plain cycles: 0.16). atol 1e-3 instead moves one by 2.2 intervals.
+  # - Search box, N = 64 (512 runs): metrics move by a median 2.7e-5 (99 % under 8e-4, at
+  #   most 1.9e-3; plain cycles: median 9.7e-5, at most 2.4e-3), far below the gaps
+  #   between the best samples' objectives.
+  # rtol 1e-4 with the circuit's steady_tol 1e-5 fails on plain cycles (the cycle-to-cycle
+  # change never drops below the integration error); rtol 1e-5 with steady_tol 1e-5 works
+  # and gives 10x smaller errors for 1.7x the time.
 
   search:
     description: >-

@@ -30,6 +30,7 @@ mod bitmap;
 mod data;
 mod figures;
 mod fonts;
+mod layer;
 mod panel;
 mod render;
 mod report;

@@ -7,10 +7,11 @@
 //! `<use>` references to glyph paths collected once in `<defs>`.
 
 use crate::fonts;
+use crate::layer::{Drawn, Layer, Layered};
 use ab_glyph::{Font, ScaleFont};
 use plotters::prelude::SVGBackend;
 use plotters_backend::text_anchor::{HPos, VPos};
-use plotters_backend::{BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingBackend, DrawingErrorKind, FontTransform};
+use plotters_backend::{BackendColor, BackendCoord, BackendTextStyle, DrawingBackend, DrawingErrorKind, FontTransform};
 use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -25,14 +26,14 @@ pub(crate) struct TextSink {
 const MARK_OPEN: char = '\u{E000}';
 const MARK_CLOSE: char = '\u{E001}';
 
+/// The layer over plotters' SVG backend.
 pub(crate) struct OutlineSvg<'a> {
-    inner: SVGBackend<'a>,
     sink: &'a RefCell<TextSink>,
 }
 
 impl<'a> OutlineSvg<'a> {
-    pub(crate) fn new(buf: &'a mut String, size: (u32, u32), sink: &'a RefCell<TextSink>) -> Self {
-        OutlineSvg { inner: SVGBackend::with_string(buf, size), sink }
+    pub(crate) fn new(buf: &'a mut String, size: (u32, u32), sink: &'a RefCell<TextSink>) -> Layered<SVGBackend<'a>, OutlineSvg<'a>> {
+        Layered::new(SVGBackend::with_string(buf, size), OutlineSvg { sink })
     }
 }
 
@@ -48,68 +49,14 @@ fn hex(c: BackendColor) -> String {
     format!("#{:02x}{:02x}{:02x}", c.rgb.0, c.rgb.1, c.rgb.2)
 }
 
-impl<'a> DrawingBackend for OutlineSvg<'a> {
-    type ErrorType = <SVGBackend<'a> as DrawingBackend>::ErrorType;
-
-    fn get_size(&self) -> (u32, u32) {
-        self.inner.get_size()
-    }
-    fn ensure_prepared(&mut self) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.ensure_prepared()
-    }
-    fn present(&mut self) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.present()
-    }
-    fn draw_pixel(&mut self, point: BackendCoord, color: BackendColor) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.draw_pixel(point, color)
-    }
-    fn draw_line<S: BackendStyle>(
-        &mut self,
-        from: BackendCoord,
-        to: BackendCoord,
-        style: &S,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.draw_line(from, to, style)
-    }
-    fn draw_rect<S: BackendStyle>(
-        &mut self,
-        upper_left: BackendCoord,
-        bottom_right: BackendCoord,
-        style: &S,
-        fill: bool,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.draw_rect(upper_left, bottom_right, style, fill)
-    }
-    fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
-        &mut self,
-        path: I,
-        style: &S,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.draw_path(path, style)
-    }
-    fn draw_circle<S: BackendStyle>(
-        &mut self,
-        center: BackendCoord,
-        radius: u32,
-        style: &S,
-        fill: bool,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.draw_circle(center, radius, style, fill)
-    }
-    fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
-        &mut self,
-        vert: I,
-        style: &S,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.fill_polygon(vert, style)
-    }
-
+impl<'a, 'b> Layer<SVGBackend<'b>> for OutlineSvg<'a> {
     fn draw_text<TStyle: BackendTextStyle>(
         &mut self,
+        inner: &mut SVGBackend<'b>,
         text: &str,
         style: &TStyle,
         pos: BackendCoord,
-    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+    ) -> Drawn<SVGBackend<'b>> {
         let color = style.color();
         if color.alpha == 0.0 || text.is_empty() {
             return Ok(());
@@ -187,7 +134,7 @@ impl<'a> DrawingBackend for OutlineSvg<'a> {
         sink.runs.push(run);
         drop(sink);
         let marker = format!("{MARK_OPEN}{index}{MARK_CLOSE}");
-        self.inner.draw_text(&marker, style, pos)
+        inner.draw_text(&marker, style, pos)
     }
 }
 

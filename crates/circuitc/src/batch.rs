@@ -217,6 +217,29 @@ enum Settings {
     },
 }
 
+impl Settings {
+    /// How many simulations the study runs (a Saltelli design: N (D + 2), N (2D + 2) with
+    /// second order; a local study: 1 + D, 1 + 2D central).
+    fn rows(&self) -> u64 {
+        let saltelli = |n: u64, d: usize, second_order: bool| n * if second_order { 2 * d as u64 + 2 } else { d as u64 + 2 };
+        match self {
+            Settings::Sobol { params, opts, .. } => saltelli(opts.base_samples, params.len(), opts.second_order),
+            Settings::Search { params, opts, .. } => match opts.sampler {
+                Sampler::Saltelli { second_order, .. } => saltelli(opts.samples, params.len(), second_order),
+                _ => opts.samples,
+            },
+            Settings::Local { params, opts, .. } => {
+                let d = params.len() as u64;
+                if opts.central {
+                    1 + 2 * d
+                } else {
+                    1 + d
+                }
+            }
+        }
+    }
+}
+
 const SOBOL_KEYS: &[&str] = &[
     "samples",
     "parameters",
@@ -910,26 +933,22 @@ pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failur
         eprintln!("{name}: {rows} simulations{shard} on {threads} thread(s) into {}", dir.display());
     };
     let started = std::time::Instant::now();
+    let rows = settings.rows();
+    let bounds = |params: &[Ranged]| -> Vec<(String, Bounds)> { params.iter().map(|r| (r.param.path.value.clone(), r.bounds)).collect() };
     match settings {
         Settings::Sobol { params, opts, .. } => {
-            let ps: Vec<(String, Bounds)> = params.iter().map(|r| (r.param.path.value.clone(), r.bounds)).collect();
-            let d = ps.len() as u64;
-            rows_note(opts.base_samples * if opts.second_order { 2 * d + 2 } else { d + 2 });
+            let ps = bounds(&params);
+            rows_note(rows);
             let run = sobol_study(name, &model_fp, &ps, &opts, &make, &cfg).map_err(batch_failure)?;
             report_warnings(&run);
             if let Some(r) = &run.result {
-                write_plot_sobol(&dir, r).map_err(|e| Failure::Run(format!("cannot write {}: {e}", dir.join("indices.json").display())))?;
-                draw(&root, name, args);
+                write_for_plot(&root, &dir, "indices.json", &plot_sobol(r), name, args)?;
             }
             print_sobol(name, &run, &ps, args.json, started.elapsed());
         }
         Settings::Search { params, opts, .. } => {
-            let ps: Vec<(String, Bounds)> = params.iter().map(|r| (r.param.path.value.clone(), r.bounds)).collect();
-            let d = ps.len() as u64;
-            rows_note(match opts.sampler {
-                Sampler::Saltelli { second_order, .. } => opts.samples * if second_order { 2 * d + 2 } else { d + 2 },
-                _ => opts.samples,
-            });
+            let ps = bounds(&params);
+            rows_note(rows);
             let run = search_study(name, &model_fp, &ps, &opts, &make, &cfg).map_err(batch_failure)?;
             report_warnings(&run);
             print_search(name, &run, args.json, started.elapsed());
@@ -956,13 +975,12 @@ pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failur
                 }
                 ps.push((p.path.value.clone(), v));
             }
-            rows_note(if opts.central { 1 + 2 * ps.len() as u64 } else { 1 + ps.len() as u64 });
+            rows_note(rows);
             let run = local_study(name, &model_fp, &ps, &opts, &make, &cfg).map_err(batch_failure)?;
             report_warnings(&run);
             if let Some(r) = &run.result {
-                write_plot_local(&dir, r)
-                    .map_err(|e| Failure::Run(format!("cannot write {}: {e}", dir.join("sensitivity.json").display())))?;
-                draw(&root, name, args);
+                // `sensitivity.json` as crates/plot reads it (`{"sigma": .., "top": [..]}`): the local result.
+                write_for_plot(&root, &dir, "sensitivity.json", r, name, args)?;
             }
             print_local(name, &run, args.json, started.elapsed());
         }
@@ -1027,7 +1045,7 @@ fn report_warnings<R>(run: &StudyRun<R>) {
 
 /// `indices.json` as crates/plot reads it: the indices, and the convergence table as a list
 /// of steps (`{"base_samples": n, "indices": {metric: {parameter: ..}}}`).
-fn write_plot_sobol(dir: &Path, r: &SobolResult) -> std::io::Result<()> {
+fn plot_sobol(r: &SobolResult) -> serde_json::Value {
     let steps = r.convergence.0.first().map_or(0, |(_, s)| s.len());
     let convergence: Vec<serde_json::Value> = (0..steps)
         .map(|i| {
@@ -1040,13 +1058,16 @@ fn write_plot_sobol(dir: &Path, r: &SobolResult) -> std::io::Result<()> {
             serde_json::json!({"base_samples": n, "indices": ix})
         })
         .collect();
-    let doc = serde_json::json!({"indices": r.indices, "convergence": convergence, "base_samples": r.base_samples, "failed": r.failed});
-    std::fs::write(dir.join("indices.json"), serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n")
+    serde_json::json!({"indices": r.indices, "convergence": convergence, "base_samples": r.base_samples, "failed": r.failed})
 }
 
-/// `sensitivity.json` as crates/plot reads it (`{"sigma": .., "top": [..]}`): the local result.
-fn write_plot_local(dir: &Path, r: &LocalResult) -> std::io::Result<()> {
-    std::fs::write(dir.join("sensitivity.json"), serde_json::to_string_pretty(r).unwrap_or_default() + "\n")
+/// Writes `dir/file`, a results file crates/plot reads, and draws the figures of `root`.
+fn write_for_plot(root: &Path, dir: &Path, file: &str, doc: &impl serde::Serialize, name: &str, args: &BatchArgs) -> Result<(), Failure> {
+    let path = dir.join(file);
+    std::fs::write(&path, serde_json::to_string_pretty(doc).unwrap_or_default() + "\n")
+        .map_err(|e| Failure::Run(format!("cannot write {}: {e}", path.display())))?;
+    draw(root, name, args);
+    Ok(())
 }
 
 /// Draws the heatmaps of `root`, for a study named `sobol` or `local` (where the plot crate
@@ -1090,15 +1111,23 @@ fn print_incomplete(name: &str, s: &BatchSummary, json: bool) {
     }
 }
 
-fn print_sobol(name: &str, run: &StudyRun<SobolResult>, params: &[(String, Bounds)], json: bool, elapsed: std::time::Duration) {
+/// Prints a batch study's summary line and, for an incomplete study or with `--json`, all
+/// there is to print; otherwise returns the result for the study kind's own table.
+fn print_head<'r, R: serde::Serialize>(name: &str, run: &'r StudyRun<R>, json: bool, elapsed: std::time::Duration) -> Option<&'r R> {
     eprintln!("{}", summary_line(name, &run.summary, elapsed));
     let Some(r) = &run.result else {
-        return print_incomplete(name, &run.summary, json);
+        print_incomplete(name, &run.summary, json);
+        return None;
     };
     if json {
         println!("{}", serde_json::to_string_pretty(r).unwrap_or_default());
-        return;
+        return None;
     }
+    Some(r)
+}
+
+fn print_sobol(name: &str, run: &StudyRun<SobolResult>, params: &[(String, Bounds)], json: bool, elapsed: std::time::Duration) {
+    let Some(r) = print_head(name, run, json, elapsed) else { return };
     let mut o = std::io::stdout().lock();
     let _ = writeln!(
         o,
@@ -1123,14 +1152,7 @@ fn print_sobol(name: &str, run: &StudyRun<SobolResult>, params: &[(String, Bound
 }
 
 fn print_search(name: &str, run: &StudyRun<SearchResult>, json: bool, elapsed: std::time::Duration) {
-    eprintln!("{}", summary_line(name, &run.summary, elapsed));
-    let Some(r) = &run.result else {
-        return print_incomplete(name, &run.summary, json);
-    };
-    if json {
-        println!("{}", serde_json::to_string_pretty(r).unwrap_or_default());
-        return;
-    }
+    let Some(r) = print_head(name, run, json, elapsed) else { return };
     let mut o = std::io::stdout().lock();
     let _ =
         writeln!(o, "{name}: best {} of {} rows ({} scored, {} failed); all in search_top.csv", r.top.len(), r.rows, r.scored, r.failed);
@@ -1184,14 +1206,7 @@ fn print_search(name: &str, run: &StudyRun<SearchResult>, json: bool, elapsed: s
 }
 
 fn print_local(name: &str, run: &StudyRun<LocalResult>, json: bool, elapsed: std::time::Duration) {
-    eprintln!("{}", summary_line(name, &run.summary, elapsed));
-    let Some(r) = &run.result else {
-        return print_incomplete(name, &run.summary, json);
-    };
-    if json {
-        println!("{}", serde_json::to_string_pretty(r).unwrap_or_default());
-        return;
-    }
+    let Some(r) = print_head(name, run, json, elapsed) else { return };
     let mut o = std::io::stdout().lock();
     let _ = writeln!(
         o,
@@ -1256,25 +1271,15 @@ pub fn describe(sf: &StudyFile, study: &Study) -> Result<String, Failure> {
     };
     let (settings, _) = parse_settings(&sf.netlist, study, kind, settings)?;
     let names = |p: &[Ranged]| p.iter().map(|r| r.param.path.value.as_str()).collect::<Vec<_>>().join(", ");
-    Ok(match settings {
+    let rows = settings.rows();
+    Ok(match &settings {
         Settings::Sobol { params, opts, .. } => {
-            let d = params.len() as u64;
-            let rows = opts.base_samples * if opts.second_order { 2 * d + 2 } else { d + 2 };
-            format!("sobol over {}: N = {} base samples, {rows} runs", names(&params), opts.base_samples)
+            format!("sobol over {}: N = {} base samples, {rows} runs", names(params), opts.base_samples)
         }
-        Settings::Search { params, opts, .. } => {
-            let d = params.len() as u64;
-            let rows = match opts.sampler {
-                Sampler::Saltelli { second_order, .. } => opts.samples * if second_order { 2 * d + 2 } else { d + 2 },
-                _ => opts.samples,
-            };
-            format!("search over {}: {rows} runs, {} targets", names(&params), opts.targets.len())
+        Settings::Search { params, opts, .. } => format!("search over {}: {rows} runs, {} targets", names(params), opts.targets.len()),
+        Settings::Local { params, .. } => {
+            format!("local sensitivity of {}: {rows} runs", params.iter().map(|p| p.path.value.as_str()).collect::<Vec<_>>().join(", "))
         }
-        Settings::Local { params, opts, .. } => format!(
-            "local sensitivity of {}: {} runs",
-            params.iter().map(|p| p.path.value.as_str()).collect::<Vec<_>>().join(", "),
-            if opts.central { 1 + 2 * params.len() } else { 1 + params.len() }
-        ),
     })
 }
 

@@ -722,6 +722,13 @@ fn yaml_plain_ok(s: &str) -> bool {
 }
 
 fn yaml_quoted(s: &str) -> String {
+    quoted(s, |n| if n <= 0xFFFF { format!("\\u{n:04X}") } else { format!("\\U{n:08X}") })
+}
+
+/// `s` in double quotes, with `"`, `\`, newline, tab and carriage return backslash-escaped
+/// and every other character of [`needs_escape`] written as `code(its code point)` (YAML and
+/// `.cir` spell a code point differently).
+fn quoted(s: &str, code: fn(u32) -> String) -> String {
     let mut out = String::with_capacity(s.len() + 2);
     out.push('"');
     for c in s.chars() {
@@ -731,14 +738,7 @@ fn yaml_quoted(s: &str) -> String {
             '\n' => out.push_str("\\n"),
             '\t' => out.push_str("\\t"),
             '\r' => out.push_str("\\r"),
-            c if needs_escape(c) => {
-                let n = c as u32;
-                if n <= 0xFFFF {
-                    out.push_str(&format!("\\u{n:04X}"));
-                } else {
-                    out.push_str(&format!("\\U{n:08X}"));
-                }
-            }
+            c if needs_escape(c) => out.push_str(&code(c as u32)),
             c => out.push(c),
         }
     }
@@ -1178,19 +1178,5 @@ fn cir_key(s: &str) -> String {
 }
 
 fn cir_quoted(s: &str) -> String {
-    let mut out = String::with_capacity(s.len() + 2);
-    out.push('"');
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\t' => out.push_str("\\t"),
-            '\r' => out.push_str("\\r"),
-            c if needs_escape(c) => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
+    quoted(s, |n| format!("\\u{{{n:x}}}"))
 }

@@ -27,6 +27,23 @@ pub struct CircuitAst {
     pub transforms: Vec<Spanned<Tree>>,
 }
 
+impl CircuitAst {
+    /// A circuit of `file` with nothing in it yet, for a reader to fill in.
+    pub(crate) fn empty(file: &Arc<SourceFile>) -> Self {
+        CircuitAst {
+            file: file.clone(),
+            name: None,
+            description: None,
+            parameters: Vec::new(),
+            nodes: Vec::new(),
+            elements: Vec::new(),
+            simulation: Vec::new(),
+            metrics: Vec::new(),
+            transforms: Vec::new(),
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct ElementAst {
     pub name: Spanned<String>,
@@ -59,17 +76,7 @@ pub fn parse_circuit_yaml(file: &Arc<SourceFile>) -> Result<CircuitAst, Diagnost
 /// itself (a study file embeds a circuit next to its `studies`).
 pub fn circuit_from_tree(file: &Arc<SourceFile>, tree: &Spanned<Tree>, extra_keys: &[&str]) -> Result<CircuitAst, Diagnostic> {
     let top = expect_map(tree, "the circuit file", "a mapping with `parameters`, `nodes`, `elements`, `simulation`")?;
-    let mut ast = CircuitAst {
-        file: file.clone(),
-        name: None,
-        description: None,
-        parameters: Vec::new(),
-        nodes: Vec::new(),
-        elements: Vec::new(),
-        simulation: Vec::new(),
-        metrics: Vec::new(),
-        transforms: Vec::new(),
-    };
+    let mut ast = CircuitAst::empty(file);
     check_unique_keys(top, "top-level key")?;
     for (key, value) in top {
         match key.value.as_str() {

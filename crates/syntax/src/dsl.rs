@@ -909,17 +909,7 @@ pub fn parse_cir_file_with(file: &Arc<SourceFile>, load: &mut dyn FnMut(&Path) -
         return Err(Diagnostic::at(&Span::new(file, 0, file.text.len()), "the file is empty")
             .label("expected a circuit: `param`, `node`, element lines (`KIND NAME node ...`), `simulation`"));
     }
-    let mut ast = CircuitAst {
-        file: file.clone(),
-        name: None,
-        description: None,
-        parameters: Vec::new(),
-        nodes: Vec::new(),
-        elements: Vec::new(),
-        simulation: Vec::new(),
-        metrics: Vec::new(),
-        transforms: Vec::new(),
-    };
+    let mut ast = CircuitAst::empty(file);
     let key = path_key(Path::new(&file.name));
     let mut ctx = Includes {
         load,

@@ -6,7 +6,7 @@
 //! element kind means adding one file and one line to [`KINDS`].
 
 use crate::elements;
-use crate::primitive::Primitive;
+use crate::primitive::{Primitive, PrimitiveKind};
 use circuitc_expr::Dim;
 
 #[derive(Debug)]
@@ -162,5 +162,9 @@ impl Expansion<'_> {
     }
     pub fn label(&self, suffix: &str) -> String {
         format!("{}.{}", self.name, suffix)
+    }
+    /// The whole element as one primitive under its own name (errors and `--set` paths name it).
+    pub fn single(&self, kind: PrimitiveKind) -> Vec<Primitive> {
+        vec![Primitive { label: self.name.to_string(), element: self.name.to_string(), kind }]
     }
 }

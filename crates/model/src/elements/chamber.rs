@@ -188,17 +188,13 @@ fn expand(e: &Expansion) -> Vec<Primitive> {
         e.value("T"),
         e.value("table_step"),
     );
-    vec![Primitive {
-        label: e.name.to_string(),
-        element: e.name.to_string(),
-        kind: PrimitiveKind::Chamber {
-            node: e.port(0),
-            elastance: Arc::new(curve),
-            v0: e.value("V0"),
-            state: e.label("V"),
-            volume0: e.init("V"),
-        },
-    }]
+    e.single(PrimitiveKind::Chamber {
+        node: e.port(0),
+        elastance: Arc::new(curve),
+        v0: e.value("V0"),
+        state: e.label("V"),
+        volume0: e.init("V"),
+    })
 }
 
 #[cfg(test)]

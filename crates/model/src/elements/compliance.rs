@@ -24,9 +24,5 @@ pub static KIND: ElementKind = ElementKind {
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
-    vec![Primitive {
-        label: e.name.to_string(),
-        element: e.name.to_string(),
-        kind: PrimitiveKind::Compliance { node: e.port(0), c: e.value("C"), state: e.label("P"), p0: e.init("P") },
-    }]
+    e.single(PrimitiveKind::Compliance { node: e.port(0), c: e.value("C"), state: e.label("P"), p0: e.init("P") })
 }

@@ -26,9 +26,5 @@ pub static KIND: ElementKind = ElementKind {
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
-    vec![Primitive {
-        label: e.name.to_string(),
-        element: e.name.to_string(),
-        kind: PrimitiveKind::FlowControlledPressure { from: e.port(0), to: e.port(1), gain: e.value("gain"), control: e.refs[0].clone() },
-    }]
+    e.single(PrimitiveKind::FlowControlledPressure { from: e.port(0), to: e.port(1), gain: e.value("gain"), control: e.refs[0].clone() })
 }

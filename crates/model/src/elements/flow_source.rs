@@ -24,9 +24,5 @@ pub static KIND: ElementKind = ElementKind {
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
-    vec![Primitive {
-        label: e.name.to_string(),
-        element: e.name.to_string(),
-        kind: PrimitiveKind::FlowSource { from: e.port(0), to: e.port(1), q: e.waveform("Q") },
-    }]
+    e.single(PrimitiveKind::FlowSource { from: e.port(0), to: e.port(1), q: e.waveform("Q") })
 }

@@ -45,15 +45,11 @@ impl FlowLaw for Inertance {
 }
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
-    vec![Primitive {
-        label: e.name.to_string(),
-        element: e.name.to_string(),
-        kind: PrimitiveKind::Flow {
-            from: e.port(0),
-            to: e.port(1),
-            law: Arc::new(Inertance { inv_l: 1.0 / e.value("L") }),
-            states: vec![e.label("q")],
-            init: vec![e.init("q")],
-        },
-    }]
+    e.single(PrimitiveKind::Flow {
+        from: e.port(0),
+        to: e.port(1),
+        law: Arc::new(Inertance { inv_l: 1.0 / e.value("L") }),
+        states: vec![e.label("q")],
+        init: vec![e.init("q")],
+    })
 }

@@ -24,9 +24,5 @@ pub static KIND: ElementKind = ElementKind {
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {
-    vec![Primitive {
-        label: e.name.to_string(),
-        element: e.name.to_string(),
-        kind: PrimitiveKind::PressureSource { node: e.port(0), p: e.waveform("P") },
-    }]
+    e.single(PrimitiveKind::PressureSource { node: e.port(0), p: e.waveform("P") })
 }

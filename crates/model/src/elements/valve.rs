@@ -142,15 +142,11 @@ fn expand(e: &Expansion) -> Vec<Primitive> {
         kvo: e.value("Kvo"),
         kvc: e.value("Kvc"),
     };
-    vec![Primitive {
-        label: e.name.to_string(),
-        element: e.name.to_string(),
-        kind: PrimitiveKind::Flow {
-            from: e.port(0),
-            to: e.port(1),
-            law: Arc::new(law),
-            states: vec![e.label("q"), e.label("xi")],
-            init: vec![e.init("q"), e.init("xi")],
-        },
-    }]
+    e.single(PrimitiveKind::Flow {
+        from: e.port(0),
+        to: e.port(1),
+        law: Arc::new(law),
+        states: vec![e.label("q"), e.label("xi")],
+        init: vec![e.init("q"), e.init("xi")],
+    })
 }

@@ -321,6 +321,15 @@ fn count(tree: &Spanned<Tree>, what: &str, min: u64) -> Result<u64, Diagnostic> 
     Ok(n)
 }
 
+/// A number strictly between 0 and 1 (`0.95`, `1 %`); `noun` names it in the error.
+fn fraction(tree: &Spanned<Tree>, what: &str, noun: &str, expected: &str) -> Result<f64, Diagnostic> {
+    let x = number(tree, what)?;
+    if !(x > 0.0 && x < 1.0) {
+        return Err(Diagnostic::at(&tree.span, format!("{noun} must be between 0 and 1, not {x}")).label(expected));
+    }
+    Ok(x)
+}
+
 fn boolean(tree: &Spanned<Tree>, what: &str) -> Result<bool, Diagnostic> {
     let text = expect_scalar(tree, what)?;
     match text.value.as_str() {
@@ -512,12 +521,7 @@ fn parse_kind(netlist: &Netlist, study: &Study, kind: &str, tree: &Spanned<Tree>
                 opts.num_resamples = count(v, "`resamples`", 2)? as usize;
             }
             if let Some(v) = get(f, "confidence") {
-                let c = number(v, "`confidence`")?;
-                if !(c > 0.0 && c < 1.0) {
-                    return Err(Diagnostic::at(&v.span, format!("the confidence level must be between 0 and 1, not {c}"))
-                        .label("expected e.g. 0.95 or 95 %"));
-                }
-                opts.conf_level = c;
+                opts.conf_level = fraction(v, "`confidence`", "the confidence level", "expected e.g. 0.95 or 95 %")?;
             }
             if let Some(v) = get(f, "bootstrap_seed") {
                 opts.bootstrap_seed = count(v, "`bootstrap_seed`", 0)?;
@@ -627,12 +631,7 @@ fn parse_kind(netlist: &Netlist, study: &Study, kind: &str, tree: &Spanned<Tree>
             }
             let mut opts = LocalOptions::default();
             if let Some(v) = get(f, "step") {
-                let h = number(v, "`step`")?;
-                if !(h > 0.0 && h < 1.0) {
-                    return Err(Diagnostic::at(&v.span, format!("the relative step must be between 0 and 1, not {h}"))
-                        .label("expected a relative step such as `1 %` or 0.01"));
-                }
-                opts.rel_step = h;
+                opts.rel_step = fraction(v, "`step`", "the relative step", "expected a relative step such as `1 %` or 0.01")?;
             }
             if let Some(v) = get(f, "central") {
                 opts.central = boolean(v, "`central`")?;

@@ -151,15 +151,19 @@ fn check_in_chromium(bin: &Path, fixture_name: &str, figures: usize) {
         bin,
         &profile,
         &format!("file://{}", report.display()),
-        &["--virtual-time-budget=20000".into(), "--window-size=1280,2400".into(), format!("--screenshot={}", shot.display())],
+        &["--virtual-time-budget=20000".into(), "--window-size=1280,4800".into(), format!("--screenshot={}", shot.display())],
     );
     let logged = console_lines(&out.stderr);
     assert!(logged.is_empty(), "console messages from the report: {logged:#?}");
     let img =
         decode_png(&std::fs::read(&shot).unwrap_or_else(|e| panic!("no screenshot {} ({e}); stderr:\n{}", shot.display(), out.stderr)));
-    assert_eq!((img.width, img.height), (1280, 2400));
+    assert_eq!((img.width, img.height), (1280, 4800));
     assert!(img.distinct_colours() > 200, "screenshot looks blank");
-    assert!(img.colour_fraction() > 0.002, "screenshot shows no figure");
+    // Tall enough to reach past the tables into several figures: at 2400 px the first figure's
+    // top was all of colour a study report showed, and the fraction sat near the threshold.
+    let colour = img.colour_fraction();
+    assert!(colour > 0.002, "screenshot shows no figure (coloured fraction {colour:.4})");
+    println!("coloured fraction of the {fixture_name} report screenshot: {colour:.4}");
     println!("screenshot of the {fixture_name} report: {}", shot.display());
 }
 

@@ -176,10 +176,8 @@ pub fn run_periodic<S: OdeSystem>(
     sample_range(cv, t_end, opts.output_step, sample).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
     cycle += 1;
     let last = cycle_change(cv.state(), &previous, &opts.compare);
-    if opts.fixed_cycles.is_some() {
-        residual = last;
-        converged = last < opts.tol;
-    } else if !converged {
+    // A fixed count, or a run that never converged before the last cycle: judge by that cycle.
+    if opts.fixed_cycles.is_some() || !converged {
         residual = last;
         converged = last < opts.tol;
     }

@@ -6,9 +6,10 @@
 //! chambers: plain iteration shrinks the error by a fixed factor per cycle (0.4 on the seed
 //! circuit, 0.9 at the edges of the paper's search box). Anderson acceleration combines the
 //! last few cycles to cancel those modes, like a secant method on P(x) - x: 12 -> 8 cycles on
-//! the seed, 35 -> 14 on average over the search box, 450 -> 7 on the linear test problem
-//! (tests/periodic.rs). Only the compared (slow) states are extrapolated; the valves' fast
-//! states are taken from the end of the cycle, which they are slaved to.
+//! the seed, 35 -> 14 on average over the search box, 11 -> 8 over the Sobol box, 400 -> 7 on
+//! the linear test problem (tests/periodic.rs). Only the compared (slow) states are
+//! extrapolated; the valves' fast states are taken from the end of the cycle, which they are
+//! slaved to.
 
 use crate::{Cvode, OdeSystem, SolveError};
 

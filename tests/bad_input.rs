@@ -1,8 +1,10 @@
 //! Every kind of bad input gets a located message (file, line, column, snippet, what was
 //! expected) and exit code 2, never a panic; a failed or unconverged run exits 1.
 
+mod common;
+
+use common::circuitc;
 use std::path::PathBuf;
-use std::process::Command;
 
 const GOOD: &str = "nodes: [a, b]
 elements:
@@ -16,16 +18,6 @@ fn dir() -> PathBuf {
     let d = std::env::temp_dir().join(format!("circuitc-bad-input-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-struct Run {
-    code: i32,
-    stderr: String,
-}
-
-fn circuitc(args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_circuitc")).args(args).output().expect("run circuitc");
-    Run { code: out.status.code().unwrap_or(-1), stderr: String::from_utf8_lossy(&out.stderr).into_owned() }
 }
 
 /// Write `text` as NAME.yaml, run `circuitc run` on it, and check exit code 2 and a message

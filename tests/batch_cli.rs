@@ -2,15 +2,17 @@
 //! `--samples`, `--shard`, `--resume`, `--json`, and `circuitc merge`. Tiny designs on the
 //! seed model, so the tests stay fast in a debug build.
 
+mod common;
+
+use common::{circuitc, json, repo_path};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 /// A fresh directory for one test, holding the seed circuit and a study file.
 fn setup(test: &str, studies: &str) -> (PathBuf, PathBuf) {
     let d = std::env::temp_dir().join(format!("circuitc-batch-cli-{}-{test}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    let circuit = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/heart_lung.yaml");
+    let circuit = repo_path("models/heart_lung.yaml");
     std::fs::copy(circuit, d.join("heart_lung.yaml")).unwrap();
     let study = d.join(format!("{test}.yaml"));
     std::fs::write(&study, format!("circuit: heart_lung.yaml\nstudies:\n{studies}")).unwrap();
@@ -27,30 +29,8 @@ fn sobol_study() -> String {
     )
 }
 
-struct Out {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn circuitc(args: &[&str]) -> Out {
-    let out = Command::new(env!("CARGO_BIN_EXE_circuitc")).args(args).output().unwrap();
-    let r = Out {
-        code: out.status.code().unwrap_or(-1),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    };
-    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
-    r
-}
-
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
-}
-
-fn json(o: &Out) -> serde_json::Value {
-    assert_eq!(o.code, 0, "stderr:\n{}", o.stderr);
-    serde_json::from_str(&o.stdout).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", o.stdout))
 }
 
 fn chunk_files(dir: &Path) -> Vec<(String, Vec<u8>)> {

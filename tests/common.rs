@@ -4,9 +4,35 @@
 use circuitc_compile::System;
 use circuitc_model::Netlist;
 use std::path::PathBuf;
+use std::process::Command;
 
 pub fn repo_path(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(rel)
+}
+
+/// What one run of the `circuitc` binary printed, and its exit code.
+pub struct Cli {
+    pub code: i32,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+/// Run the `circuitc` binary; whatever the input, it must not panic.
+pub fn circuitc(args: &[&str]) -> Cli {
+    let out = Command::new(env!("CARGO_BIN_EXE_circuitc")).args(args).output().expect("run circuitc");
+    let r = Cli {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    };
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    r
+}
+
+/// The JSON document a successful run printed.
+pub fn json(o: &Cli) -> serde_json::Value {
+    assert_eq!(o.code, 0, "stderr:\n{}", o.stderr);
+    serde_json::from_str(&o.stdout).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", o.stdout))
 }
 
 pub fn load(rel: &str) -> Netlist {

@@ -6,12 +6,10 @@
 use circuitc_analysis::study::{Study, StudyFile, StudyKind};
 use circuitc_model::Netlist;
 use circuitc_syntax::{parse_cir_file, parse_yaml, read_source};
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn repo(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(rel)
-}
+use common::{circuitc, json, repo_path as repo};
+use std::path::{Path, PathBuf};
 
 fn load_circuit(path: &Path) -> Netlist {
     let file = read_source(path).unwrap_or_else(|d| panic!("{d}"));
@@ -121,28 +119,6 @@ fn tmp(test: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-struct Out {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn circuitc(args: &[&str]) -> Out {
-    let out = Command::new(env!("CARGO_BIN_EXE_circuitc")).args(args).output().unwrap();
-    let r = Out {
-        code: out.status.code().unwrap_or(-1),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    };
-    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
-    r
-}
-
-fn json(o: &Out) -> serde_json::Value {
-    assert_eq!(o.code, 0, "stderr:\n{}", o.stderr);
-    serde_json::from_str(&o.stdout).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", o.stdout))
 }
 
 fn p(p: &Path) -> &str {

@@ -15,20 +15,9 @@ fn no_files(_: &Path) -> std::io::Result<String> {
     Err(std::io::Error::new(std::io::ErrorKind::NotFound, "includes are not followed while fuzzing"))
 }
 
-fn is_empty(a: &CircuitAst) -> bool {
-    a.name.is_none()
-        && a.description.is_none()
-        && a.parameters.is_empty()
-        && a.nodes.is_empty()
-        && a.elements.is_empty()
-        && a.simulation.is_empty()
-        && a.metrics.is_empty()
-        && a.transforms.is_empty()
-}
-
 /// A circuit written as `.cir` and read back is the same circuit.
 fn check_cir_roundtrip(ast: &CircuitAst) {
-    if is_empty(ast) {
+    if ast.is_empty() {
         return; // an empty file is refused, so an empty circuit has no `.cir` form
     }
     let text = to_cir(ast);

@@ -42,6 +42,19 @@ impl CircuitAst {
             transforms: Vec::new(),
         }
     }
+
+    /// Nothing declared at all: neither format can write such a circuit (an empty file is
+    /// refused as a mistake).
+    pub fn is_empty(&self) -> bool {
+        self.name.is_none()
+            && self.description.is_none()
+            && self.parameters.is_empty()
+            && self.nodes.is_empty()
+            && self.elements.is_empty()
+            && self.simulation.is_empty()
+            && self.metrics.is_empty()
+            && self.transforms.is_empty()
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -288,18 +288,6 @@ fn token_soup() -> impl Strategy<Value = String> {
     prop::collection::vec(token, 0..60).prop_map(|v| v.concat())
 }
 
-/// A circuit with nothing in it, which the text format cannot write (an empty file is refused).
-fn is_empty(a: &CircuitAst) -> bool {
-    a.name.is_none()
-        && a.description.is_none()
-        && a.parameters.is_empty()
-        && a.nodes.is_empty()
-        && a.elements.is_empty()
-        && a.simulation.is_empty()
-        && a.metrics.is_empty()
-        && a.transforms.is_empty()
-}
-
 /// On a thread with a main thread's stack (8 MiB), where the command line parses: test
 /// threads get only 2 MiB, which the YAML reader's recursion can exhaust below its depth limit.
 fn check_no_panic(text: &str) {
@@ -346,7 +334,7 @@ fn check_no_panic_here(text: &str) {
         Ok(ast) => {
             let again = read_yaml(&to_yaml(&ast));
             assert!(circuit_eq(&ast, &again), "{text:?}");
-            if !is_empty(&ast) {
+            if !ast.is_empty() {
                 cir_roundtrip(&ast);
             }
         }

@@ -1,6 +1,6 @@
 //! Where CVODE spends its steps in one cycle of a circuit after 12 cycles: steps per 10 ms
-//! bin and the smallest step in each. With `STEPS=1`, also every step of the first 60 ms with
-//! the seed circuit's valve pressure drops, openings and flows (state order of heart_lung.yaml).
+//! bin, the smallest step in each, and which state's weighted local error limited each step.
+//! `ATOL_Q` and `ATOL_XI` set separate absolute tolerances for valve flows and openings.
 //!
 //!     cargo run --release -p circuitc-analysis --example step_trace -- models/heart_lung.yaml [rtol] [atol]
 
@@ -57,16 +57,6 @@ fn main() {
         let errs = cv.weighted_local_errors().expect("local errors");
         let worst = (0..errs.len()).max_by(|&i, &j| errs[i].total_cmp(&errs[j])).unwrap_or(0);
         *limiting.entry((b, worst)).or_insert(0u32) += 1;
-        if std::env::var("STEPS").is_ok() && t - t_start < 0.06 {
-            let y = cv.state();
-            let mut p = vec![0.0; 8];
-            let ys = y.to_vec();
-            cv.system_mut().node_pressures(t, &ys, &mut p);
-            println!(
-                "t {:.6} h {:.2e}  dP MV {:8.3} AV {:8.3} TV {:8.3} PV {:8.3}  xi {:.2e} {:.2e} {:.2e} {:.2e} q {:8.2} {:8.2} {:8.2} {:8.2}",
-                t - t_start, cv.last_step(), p[0] - p[1], p[1] - p[2], p[3] - p[4], p[4] - p[5], ys[5], ys[7], ys[9], ys[11], ys[4], ys[6], ys[8], ys[10]
-            );
-        }
         hmin[b] = hmin[b].min(cv.last_step());
     }
     let s1 = cv.stats();

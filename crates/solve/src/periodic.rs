@@ -5,13 +5,14 @@
 //! a circuit has a slow mode, such as blood redistributing between a large compliance and the
 //! chambers: plain iteration shrinks the error by a fixed factor per cycle (0.4 on the seed
 //! circuit, 0.9 at the edges of the paper's search box). Anderson acceleration combines the
-//! last few cycles to cancel those modes, like a secant method on P(x) - x: 12 -> 8 cycles on
+//! last few cycles to cancel those modes, like a secant method on P(x) - x: 12 -> 7 cycles on
 //! the seed, 35 -> 14 on average over the search box, 11 -> 8 over the Sobol box, 400 -> 7 on
 //! the linear test problem (tests/periodic.rs). Only the compared (slow) states are
 //! extrapolated; the valves' fast states are taken from the end of the cycle, which they are
 //! slaved to.
 
 use crate::{Cvode, OdeSystem, SolveError};
+use nalgebra::{DMatrix, DVector};
 
 #[derive(Clone, Debug)]
 pub struct PeriodicOptions {
@@ -139,7 +140,7 @@ pub fn run_periodic<S: OdeSystem>(
     let target = opts.fixed_cycles.unwrap_or(opts.max_cycles).max(1);
     let accelerate = opts.anderson > 0 && opts.fixed_cycles.is_none() && !opts.sample_all;
     let slow: Vec<usize> = if opts.compare.is_empty() { (0..previous.len()).collect() } else { opts.compare.clone() };
-    let mut anderson = Anderson::new(opts.anderson, slow.len());
+    let mut anderson = Anderson::new(opts.anderson);
     let mut g = vec![0.0; slow.len()];
     let mut start = vec![0.0; slow.len()];
     // Integrate whole cycles, leaving the last one to be sampled.
@@ -196,12 +197,11 @@ struct Anderson {
     g: Vec<Vec<f64>>,
     /// Residual norm of the last update (a growing residual restarts the history).
     last_norm: f64,
-    n: usize,
 }
 
 impl Anderson {
-    fn new(depth: usize, n: usize) -> Anderson {
-        Anderson { depth, f: Vec::new(), g: Vec::new(), last_norm: f64::INFINITY, n }
+    fn new(depth: usize) -> Anderson {
+        Anderson { depth, f: Vec::new(), g: Vec::new(), last_norm: f64::INFINITY }
     }
 
     /// Record x_k and g(x_k); return the accelerated next iterate, or None to take g(x_k).
@@ -210,7 +210,7 @@ impl Anderson {
         // weights applied to the whole history: differences of residuals weighted
         // differently would not be differences of one map.
         let w: Vec<f64> = gx.iter().map(|v| 1.0 / (v.abs() + 1.0)).collect();
-        let f: Vec<f64> = (0..self.n).map(|i| gx[i] - x[i]).collect();
+        let f: Vec<f64> = gx.iter().zip(x).map(|(g, x)| g - x).collect();
         let norm = f.iter().zip(&w).map(|(v, w)| (v * w) * (v * w)).sum::<f64>().sqrt();
         if !norm.is_finite() || norm > self.last_norm {
             self.f.clear();
@@ -227,24 +227,14 @@ impl Anderson {
         if m == 0 {
             return None;
         }
-        let fk = &self.f[m];
-        // Columns dF_j = f_{j+1} - f_j; least squares min |fk - dF gamma| by normal equations
-        // with a small ridge (m <= depth is tiny; a near-dependent column only gets damped).
-        let df: Vec<Vec<f64>> = (0..m).map(|j| (0..self.n).map(|i| (self.f[j + 1][i] - self.f[j][i]) * w[i]).collect()).collect();
-        let fk: Vec<f64> = fk.iter().zip(&w).map(|(v, w)| v * w).collect();
-        let mut a = vec![vec![0.0; m]; m];
-        let mut b = vec![0.0; m];
-        for p in 0..m {
-            for q in 0..m {
-                a[p][q] = dot(&df[p], &df[q]);
-            }
-            b[p] = dot(&df[p], &fk);
-        }
-        let ridge = 1e-12 * (0..m).map(|p| a[p][p]).fold(0.0, f64::max);
-        for (p, row) in a.iter_mut().enumerate() {
-            row[p] += ridge;
-        }
-        let gamma = solve_small(a, b)?;
+        // gamma = argmin |f_k - dF gamma| with columns dF_j = f_{j+1} - f_j, by SVD so that a
+        // nearly dependent column (a mode already cancelled) is dropped rather than amplified.
+        let n = x.len();
+        let df = DMatrix::from_fn(n, m, |i, j| (self.f[j + 1][i] - self.f[j][i]) * w[i]);
+        let fk = DVector::from_fn(n, |i, _| self.f[m][i] * w[i]);
+        let svd = df.svd(true, true);
+        let cutoff = 1e-10 * svd.singular_values.max();
+        let gamma = svd.solve(&fk, cutoff).ok()?;
         let mut next = self.g[m].clone();
         for (j, gj) in gamma.iter().enumerate() {
             for (i, v) in next.iter_mut().enumerate() {
@@ -253,34 +243,4 @@ impl Anderson {
         }
         next.iter().all(|v| v.is_finite()).then_some(next)
     }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// Gaussian elimination with partial pivoting for the small Anderson system.
-fn solve_small(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
-    let m = b.len();
-    for c in 0..m {
-        let p = (c..m).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
-        if a[p][c].abs() < 1e-300 {
-            return None;
-        }
-        a.swap(c, p);
-        b.swap(c, p);
-        for r in c + 1..m {
-            let factor = a[r][c] / a[c][c];
-            for k in c..m {
-                a[r][k] -= factor * a[c][k];
-            }
-            b[r] -= factor * b[c];
-        }
-    }
-    let mut x = vec![0.0; m];
-    for c in (0..m).rev() {
-        let s: f64 = (c + 1..m).map(|k| a[c][k] * x[k]).sum();
-        x[c] = (b[c] - s) / a[c][c];
-    }
-    Some(x)
 }

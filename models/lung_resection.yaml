@@ -81,7 +81,7 @@ studies:
   # atol 1e-8, steady_tol 1e-5), from a convergence study against rtol 1e-9, atol 1e-11,
   # steady_tol 1e-8, with the default Anderson acceleration of the steady state:
   # - Sobol design, N = 256 (1,792 runs): metrics move by a median 1.1e-5 (relative; at
-  #   most 7e-4); indices by at most 7.6e-5, 0.15 of their confidence interval scaled to
+  #   most 7e-4); indices by at most 9.2e-5, 0.22 of their confidence interval scaled to
   #   N = 2^19 (plain cycles: 0.16). atol 1e-3 instead moves one by 2.2 intervals.
   # - Search box, N = 64 (512 runs): metrics move by a median 2.7e-5 (99 % under 8e-4, at
   #   most 1.9e-3; plain cycles: median 9.7e-5, at most 2.4e-3), far below the gaps

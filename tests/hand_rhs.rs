@@ -125,7 +125,7 @@ fn compiled_rhs_equals_the_hand_written_one() {
     for _ in 0..1000 {
         let y = random_seed_state(&system, &mut rng);
         let t = rng.range(0.0, 10.0 * T);
-        system.rhs(t, &y, &mut dy);
+        system.rhs(t, &y, &mut dy).unwrap();
         let names = system.state_names.clone();
         let state = |n: &str| y[names.iter().position(|m| m == n).unwrap_or_else(|| panic!("no state {n}"))];
         let expected = hand_rhs(t, &state);

@@ -13,7 +13,7 @@ fn check(rel: &str) {
         let y = random_seed_state(&system, &mut rng);
         let t = rng.range(0.0, 8.0);
         let mut jac = vec![0.0; n * n];
-        system.jacobian(t, &y, &mut jac);
+        system.jacobian(t, &y, &mut jac).unwrap();
         for j in 0..n {
             // Central differences with Richardson extrapolation (error O(h^4)): h is big
             // enough that round-off in f (up to ~1e5) stays far below the 1e-6 check.
@@ -22,8 +22,8 @@ fn check(rel: &str) {
                 let (mut yp, mut ym) = (y.clone(), y.clone());
                 yp[j] += h;
                 ym[j] -= h;
-                system.rhs(t, &yp, &mut fp);
-                system.rhs(t, &ym, &mut fm);
+                system.rhs(t, &yp, &mut fp).unwrap();
+                system.rhs(t, &ym, &mut fm).unwrap();
                 (0..n).map(|i| (fp[i] - fm[i]) / (2.0 * h)).collect()
             };
             let (d1, d2) = (central(h), central(h / 2.0));

@@ -212,7 +212,11 @@ impl Simulator {
             Waveforms { columns, rows: Vec::new() }
         });
         let mut sample = |sys: &mut System, t: f64, y: &[f64]| {
-            sys.node_pressures(t, y, &mut pressures);
+            // Dense output between accepted steps can, rarely, defeat the nonlinear branch
+            // solve: that sample shows as NaN instead of a stale pressure.
+            if sys.node_pressures(t, y, &mut pressures).is_err() {
+                pressures.fill(f64::NAN);
+            }
             if let Some(w) = waves.as_mut() {
                 let mut row = Vec::with_capacity(1 + pressures.len() + y.len());
                 row.push(t);

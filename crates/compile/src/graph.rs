@@ -159,7 +159,11 @@ impl CircuitGraph {
         let mut fixed = UnionFind::<usize>::new(names.len());
         for p in prims {
             match &p.kind {
-                PrimitiveKind::Resistor { from, to, .. } | PrimitiveKind::FlowControlledPressure { from, to, .. } => {
+                PrimitiveKind::Resistor { from, to, .. }
+                | PrimitiveKind::NonlinearResistor { from, to, .. }
+                | PrimitiveKind::FlowControlledPressure { from, to, .. }
+                | PrimitiveKind::PressureControlledPressure { from, to, .. }
+                | PrimitiveKind::Capacitor { from, to, .. } => {
                     fixed.union(index[from.as_str()], index[to.as_str()]);
                 }
                 PrimitiveKind::PressureSource { node, .. } => {
@@ -183,7 +187,9 @@ impl CircuitGraph {
         // A pressure source across two known pressures over-determines them.
         for p in prims {
             let (a, b) = match &p.kind {
-                PrimitiveKind::FlowControlledPressure { from, to, .. } => (index[from.as_str()], index[to.as_str()]),
+                PrimitiveKind::FlowControlledPressure { from, to, .. }
+                | PrimitiveKind::PressureControlledPressure { from, to, .. }
+                | PrimitiveKind::Capacitor { from, to, .. } => (index[from.as_str()], index[to.as_str()]),
                 PrimitiveKind::PressureSource { node, .. } => (index[node.as_str()], GROUND_INDEX),
                 _ => continue,
             };
@@ -231,6 +237,11 @@ pub fn to_dot(name: &str, prims: &[Primitive]) -> String {
             PrimitiveKind::PressureSource { node, .. } => {
                 format!("  ground -> \"{node}\" [label=\"{} (pressure source)\", style=dashed];\n", p.label)
             }
+            PrimitiveKind::NonlinearResistor { from, to, .. } => format!("  \"{from}\" -> \"{to}\" [label=\"{}\"];\n", p.label),
+            PrimitiveKind::PressureControlledPressure { from, to, gain, ctrl_from, ctrl_to } => {
+                format!("  \"{from}\" -> \"{to}\" [label=\"{}\\n{gain:.4} x (P[{ctrl_from}] - P[{ctrl_to}])\", style=dotted];\n", p.label)
+            }
+            PrimitiveKind::Capacitor { from, to, c, .. } => format!("  \"{from}\" -> \"{to}\" [label=\"{}\\nC={c:.4}\", arrowhead=tee];\n", p.label),
             PrimitiveKind::Compliance { node, c, .. } => {
                 format!("  \"{node}\" [style=filled, fillcolor=lightblue, xlabel=\"{} C={c:.4}\"];\n", p.label)
             }

@@ -1,14 +1,22 @@
 //! The compiled system: state vector, right-hand side and exact Jacobian.
 //!
 //! Known quantities at any instant form a vector u = [storage pressures, state flows,
-//! source flows, source pressures]. Everything else (pressures of nodes without storage,
-//! flows through pressure sources) is a linear function of u given by flow balance, so it is
-//! solved once per parameter set as a matrix M (x = M u) and never per step. The only
-//! nonlinear parts are the elastance E(t) of chambers and the branch laws (valves).
+//! capacitor pressure differences, source flows, source pressures, nonlinear corrections].
+//! Everything else (pressures of nodes without storage, flows through pressure-type sources
+//! and capacitors) is a linear function of u given by flow balance, solved once per parameter
+//! set as a matrix M (x = M u) and never per step.
+//!
+//! Nonlinear stateless branches (piecewise and tanh valves, stenoses) enter the linear solve as
+//! a conductance G0 in parallel with a correction flow h = g(dp) - G0 dp, which is one more
+//! entry of u. Only the corrections are solved per right-hand side, by Newton's method on
+//! h = g(D u) - G0 D u (D u: the drops across the branches, linear in u through M); where no
+//! drop depends on a correction (each branch between nodes of known pressure) one evaluation
+//! is exact. Derivatives through the corrections follow from the implicit function theorem,
+//! so the Jacobian stays exact. A linear circuit has no corrections and pays nothing.
 
 use crate::graph::{CircuitGraph, NodeRole, GROUND_INDEX};
 use circuitc_expr::TimeFn;
-use circuitc_model::{Elastance, FlowLaw, Netlist, PrimitiveKind, Resolved};
+use circuitc_model::{ChamberLaw, FlowLaw, Netlist, PrimitiveKind, Resolved, ResistiveLaw};
 use circuitc_syntax::{Diagnostic, Diagnostics, Span};
 use nalgebra::DMatrix;
 use std::sync::Arc;
@@ -17,8 +25,8 @@ use std::sync::Arc;
 enum StorageLaw {
     /// State is the pressure; dP/dt = inflow / C.
     Compliance { c: f64 },
-    /// State is the volume; P = E(t) (V - V0).
-    Chamber { elastance: Arc<dyn Elastance>, v0: f64 },
+    /// State is the volume; P = law(t, V).
+    Chamber { law: Arc<dyn ChamberLaw> },
 }
 
 #[derive(Clone, Debug)]
@@ -31,6 +39,51 @@ struct Storage {
 struct Branch {
     state: usize,
     law: Arc<dyn FlowLaw>,
+}
+
+/// A two-terminal compliance: state dP = P_from - P_to, C d(dP)/dt = its current.
+#[derive(Clone, Debug)]
+struct Capacitor {
+    state: usize,
+    c: f64,
+}
+
+#[derive(Clone, Debug)]
+struct Nonlinear {
+    law: Arc<dyn ResistiveLaw>,
+    g0: f64,
+}
+
+/// Where each group of knowns starts in u.
+#[derive(Clone, Copy, Debug, Default)]
+struct Layout {
+    ns: usize,
+    nb: usize,
+    nc: usize,
+    nfs: usize,
+    nps: usize,
+    nh: usize,
+}
+
+impl Layout {
+    fn branch(&self, i: usize) -> usize {
+        self.ns + i
+    }
+    fn capacitor(&self, i: usize) -> usize {
+        self.ns + self.nb + i
+    }
+    fn flow_source(&self, i: usize) -> usize {
+        self.ns + self.nb + self.nc + i
+    }
+    fn pressure_source(&self, i: usize) -> usize {
+        self.ns + self.nb + self.nc + self.nfs + i
+    }
+    fn correction(&self, i: usize) -> usize {
+        self.ns + self.nb + self.nc + self.nfs + self.nps + i
+    }
+    fn nu(&self) -> usize {
+        self.correction(self.nh)
+    }
 }
 
 /// A compiled circuit, ready for CVODE.
@@ -47,29 +100,44 @@ pub struct System {
     pub closed: bool,
     storages: Vec<Storage>,
     branches: Vec<Branch>,
+    capacitors: Vec<Capacitor>,
     flow_sources: Vec<TimeFn>,
     pressure_sources: Vec<TimeFn>,
-    /// Which state each entry of u follows (None for sources).
+    nonlinear: Vec<Nonlinear>,
+    layout: Layout,
+    /// Which state each entry of u follows (None for sources and corrections).
     u_state: Vec<Option<usize>>,
     nu: usize,
     /// Row-major (nodes x nu): P_node = node_p[node] . u.
     node_p: Vec<f64>,
     /// Row-major (storages x nu): net inflow into each storage node.
     storage_in: Vec<f64>,
+    /// Row-major (capacitors x nu): current through each capacitor, from -> to.
+    capacitor_in: Vec<f64>,
     /// Row-major (branches x nu): P_from - P_to across each state-flow branch.
     branch_dp: Vec<f64>,
+    /// Row-major (nonlinear x nu): P_from - P_to across each nonlinear branch.
+    nonlinear_dp: Vec<f64>,
+    /// Whether some nonlinear drop depends on a correction (Newton needed).
+    coupled: bool,
     /// Row-major (flows x nu): flow through each flow-carrying primitive.
     flow_matrix: Vec<f64>,
     u: Vec<f64>,
     scratch_dy: Vec<f64>,
     scratch_dp: Vec<f64>,
-    /// E(t) of each storage (1 for a compliance) at time `elastance_t`: CVODE's Newton
-    /// iterations and Jacobian evaluations within one step all ask at the same t, and the
-    /// elastance curves' powers are the dearest part of the right-hand side.
-    elastance_now: Vec<f64>,
-    elastance_t: f64,
+    /// The time-only part of each chamber law (1 for a compliance) at time `activation_t`:
+    /// CVODE's Newton iterations and Jacobian evaluations within one step all ask at the
+    /// same t, and the activation curves' powers are the dearest part of the right-hand side.
+    activation_now: Vec<f64>,
+    activation_t: f64,
     /// d u_k / d y_{u_state[k]} for the Jacobian.
     du: Vec<f64>,
+    /// dg/d(dp) - G0 of each nonlinear branch at the last solve.
+    slope: Vec<f64>,
+    /// (nh x nu) d h / d u over the non-correction entries, for the Jacobian.
+    dh_du: Vec<f64>,
+    /// One effective row (nu) for the Jacobian.
+    row_eff: Vec<f64>,
 }
 
 /// A variable of the flow-balance problem: an unknown (x) or a known (u).
@@ -92,187 +160,325 @@ impl Lin {
         self.0.extend(other.0.iter().map(|&(v, c)| (v, c * scale)));
         self
     }
+    fn scaled(mut self, k: f64) -> Lin {
+        for (_, c) in &mut self.0 {
+            *c *= k;
+        }
+        self
+    }
 }
 
 fn dot(row: &[f64], u: &[f64]) -> f64 {
     row.iter().zip(u).map(|(a, b)| a * b).sum()
 }
 
-impl System {
-    /// Compile a resolved netlist. Structural errors name the nodes and elements involved.
-    pub fn compile(netlist: &Netlist, resolved: &Resolved) -> Result<System, Diagnostics> {
-        let prims = &resolved.primitives;
-        let graph = CircuitGraph::build(netlist, prims)?;
-        let nn = graph.names.len();
-        let node = |name: &str| graph.index[name];
+/// The states and knowns of a circuit, in primitive order.
+#[derive(Default)]
+struct States {
+    names: Vec<String>,
+    y0: Vec<f64>,
+    storages: Vec<Storage>,
+    storage_of_node: Vec<usize>,
+    branches: Vec<Branch>,
+    branch_nodes: Vec<(usize, usize)>,
+    capacitors: Vec<Capacitor>,
+    flow_sources: Vec<TimeFn>,
+    pressure_sources: Vec<TimeFn>,
+    nonlinear: Vec<Nonlinear>,
+}
 
-        // States in primitive order: chamber volumes and compliance pressures, branch flows.
-        let mut state_names = Vec::new();
-        let mut y0 = Vec::new();
-        let mut storages = Vec::new();
-        let mut storage_of_node = vec![usize::MAX; nn];
-        let mut branches = Vec::new();
-        let mut branch_nodes = Vec::new();
-        let mut flow_sources = Vec::new();
-        let mut pressure_sources = Vec::new();
-        for p in prims {
+impl States {
+    fn collect(resolved: &Resolved, graph: &CircuitGraph) -> States {
+        let node = |name: &str| graph.index[name];
+        let mut s = States { storage_of_node: vec![usize::MAX; graph.names.len()], ..States::default() };
+        for p in &resolved.primitives {
             match &p.kind {
                 PrimitiveKind::Compliance { node: n, c, state, p0 } => {
-                    storage_of_node[node(n)] = storages.len();
-                    storages.push(Storage { state: state_names.len(), law: StorageLaw::Compliance { c: *c } });
-                    state_names.push(state.clone());
-                    y0.push(*p0);
+                    s.storage_of_node[node(n)] = s.storages.len();
+                    s.storages.push(Storage { state: s.names.len(), law: StorageLaw::Compliance { c: *c } });
+                    s.push_state(state, *p0);
                 }
-                PrimitiveKind::Chamber { node: n, elastance, v0, state, volume0 } => {
-                    storage_of_node[node(n)] = storages.len();
-                    storages.push(Storage { state: state_names.len(), law: StorageLaw::Chamber { elastance: elastance.clone(), v0: *v0 } });
-                    state_names.push(state.clone());
-                    y0.push(*volume0);
+                PrimitiveKind::Chamber { node: n, law, state, volume0, .. } => {
+                    s.storage_of_node[node(n)] = s.storages.len();
+                    s.storages.push(Storage { state: s.names.len(), law: StorageLaw::Chamber { law: law.clone() } });
+                    s.push_state(state, *volume0);
                 }
                 PrimitiveKind::Flow { from, to, law, states, init } => {
-                    branch_nodes.push((node(from), node(to)));
-                    branches.push(Branch { state: state_names.len(), law: law.clone() });
-                    state_names.extend(states.iter().cloned());
-                    y0.extend(init.iter().copied());
+                    s.branch_nodes.push((node(from), node(to)));
+                    s.branches.push(Branch { state: s.names.len(), law: law.clone() });
+                    s.names.extend(states.iter().cloned());
+                    s.y0.extend(init.iter().copied());
                 }
-                PrimitiveKind::FlowSource { q, .. } => flow_sources.push(q.clone()),
-                PrimitiveKind::PressureSource { p, .. } => pressure_sources.push(p.clone()),
-                _ => {}
+                PrimitiveKind::Capacitor { c, state, p0, .. } => {
+                    s.capacitors.push(Capacitor { state: s.names.len(), c: *c });
+                    s.push_state(state, *p0);
+                }
+                PrimitiveKind::FlowSource { q, .. } => s.flow_sources.push(q.clone()),
+                PrimitiveKind::PressureSource { p, .. } => s.pressure_sources.push(p.clone()),
+                PrimitiveKind::NonlinearResistor { law, .. } => {
+                    s.nonlinear.push(Nonlinear { law: law.clone(), g0: law.reference_conductance() })
+                }
+                PrimitiveKind::Resistor { .. } | PrimitiveKind::FlowControlledPressure { .. } | PrimitiveKind::PressureControlledPressure { .. } => {}
             }
         }
-        let (ns, nb, nfs, nps) = (storages.len(), branches.len(), flow_sources.len(), pressure_sources.len());
-        let nu = ns + nb + nfs + nps;
-        let mut u_state = vec![None; nu];
-        for (i, s) in storages.iter().enumerate() {
+        s
+    }
+
+    fn push_state(&mut self, name: &str, init: f64) {
+        self.names.push(name.to_string());
+        self.y0.push(init);
+    }
+
+    fn layout(&self) -> Layout {
+        Layout {
+            ns: self.storages.len(),
+            nb: self.branches.len(),
+            nc: self.capacitors.len(),
+            nfs: self.flow_sources.len(),
+            nps: self.pressure_sources.len(),
+            nh: self.nonlinear.len(),
+        }
+    }
+
+    /// Which state each entry of u follows.
+    fn u_state(&self, layout: &Layout) -> Vec<Option<usize>> {
+        let mut u_state = vec![None; layout.nu()];
+        for (i, s) in self.storages.iter().enumerate() {
             u_state[i] = Some(s.state);
         }
-        for (i, b) in branches.iter().enumerate() {
-            u_state[ns + i] = Some(b.state);
+        for (i, b) in self.branches.iter().enumerate() {
+            u_state[layout.branch(i)] = Some(b.state);
         }
+        for (i, c) in self.capacitors.iter().enumerate() {
+            u_state[layout.capacitor(i)] = Some(c.state);
+        }
+        u_state
+    }
+}
 
-        // Unknowns: algebraic node pressures, then currents through pressure-type sources.
-        let mut x_of_node = vec![usize::MAX; nn];
-        let mut nx = 0;
-        for i in 0..nn {
-            if graph.roles[i] == NodeRole::Algebraic {
-                x_of_node[i] = nx;
-                nx += 1;
+
+/// How node pressures appear in the linear forms: ground is zero, a storage node's pressure
+/// is a known, every other node's pressure is an unknown x.
+struct Pressures<'a> {
+    roles: &'a [NodeRole],
+    storage_of_node: &'a [usize],
+    x_of_node: Vec<usize>,
+    n_alg: usize,
+}
+
+impl<'a> Pressures<'a> {
+    fn new(graph: &'a CircuitGraph, storage_of_node: &'a [usize]) -> Pressures<'a> {
+        let mut x_of_node = vec![usize::MAX; graph.names.len()];
+        let mut n_alg = 0;
+        for (i, role) in graph.roles.iter().enumerate() {
+            if *role == NodeRole::Algebraic {
+                x_of_node[i] = n_alg;
+                n_alg += 1;
             }
         }
-        let n_alg = nx;
-        let pressure_var = |i: usize| match graph.roles[i] {
+        Pressures { roles: &graph.roles, storage_of_node, x_of_node, n_alg }
+    }
+    fn of(&self, i: usize) -> Lin {
+        Lin::var(match self.roles[i] {
             NodeRole::Ground => Var::Zero,
-            NodeRole::Storage(_) => Var::U(storage_of_node[i]),
-            NodeRole::Algebraic => Var::X(x_of_node[i]),
-        };
-        let p_lin = |i: usize| Lin::var(pressure_var(i));
+            NodeRole::Storage(_) => Var::U(self.storage_of_node[i]),
+            NodeRole::Algebraic => Var::X(self.x_of_node[i]),
+        })
+    }
+    /// P_a - P_b.
+    fn drop(&self, a: usize, b: usize) -> Lin {
+        self.of(a).add(&self.of(b), -1.0)
+    }
+}
 
-        // Flow of each flow-carrying primitive as a linear form, with its end nodes.
-        let mut flows: Vec<(usize, usize, Lin)> = Vec::new();
-        let mut flow_labels = Vec::new();
-        let mut flow_of_prim = vec![usize::MAX; prims.len()];
-        let (mut bi, mut fsi, mut psi) = (0, 0, 0);
-        let mut constraints: Vec<(usize, usize, usize)> = Vec::new(); // (prim, from, to) of pressure-type sources
-        for (k, p) in prims.iter().enumerate() {
-            let entry = match &p.kind {
+/// A pressure-type primitive: an equation on P_from - P_to whose current is an unknown.
+struct Constraint {
+    prim: usize,
+    from: usize,
+    to: usize,
+    current: usize,
+}
+
+/// The flow of every flow-carrying primitive as a linear form over unknowns and knowns.
+struct Flows {
+    /// (from, to, flow) in primitive order.
+    list: Vec<(usize, usize, Lin)>,
+    labels: Vec<String>,
+    /// Index into `list` of each primitive's flow (usize::MAX for storages).
+    of_prim: Vec<usize>,
+    constraints: Vec<Constraint>,
+    /// (from, to) of each nonlinear branch.
+    nonlinear_nodes: Vec<(usize, usize)>,
+    /// Number of unknowns: algebraic pressures, then one current per constraint.
+    nx: usize,
+}
+
+impl Flows {
+    fn assemble(resolved: &Resolved, graph: &CircuitGraph, states: &States, layout: &Layout, p: &Pressures) -> Flows {
+        let node = |name: &str| graph.index[name];
+        let mut f = Flows { list: vec![], labels: vec![], of_prim: vec![usize::MAX; resolved.primitives.len()], constraints: vec![], nonlinear_nodes: vec![], nx: p.n_alg };
+        let (mut branch, mut source, mut correction) = (0, 0, 0);
+        for (k, prim) in resolved.primitives.iter().enumerate() {
+            let mut next = |counter: &mut usize| {
+                *counter += 1;
+                *counter - 1
+            };
+            let entry = match &prim.kind {
                 PrimitiveKind::Resistor { from, to, r } => {
                     let (a, b) = (node(from), node(to));
-                    Some((a, b, p_lin(a).add(&p_lin(b), -1.0).0.into_iter().map(|(v, c)| (v, c / r)).collect::<Vec<_>>()))
+                    Some((a, b, p.drop(a, b).scaled(1.0 / r)))
                 }
-                PrimitiveKind::Flow { from, to, .. } => {
-                    bi += 1;
-                    Some((node(from), node(to), vec![(Var::U(ns + bi - 1), 1.0)]))
-                }
-                PrimitiveKind::FlowSource { from, to, .. } => {
-                    fsi += 1;
-                    Some((node(from), node(to), vec![(Var::U(ns + nb + fsi - 1), 1.0)]))
-                }
-                PrimitiveKind::PressureSource { node: n, .. } => {
-                    let (a, b) = (node(n), GROUND_INDEX);
-                    constraints.push((k, a, b));
-                    nx += 1;
-                    // Current flows ground -> node through the source.
-                    Some((b, a, vec![(Var::X(nx - 1), 1.0)]))
-                }
-                PrimitiveKind::FlowControlledPressure { from, to, .. } => {
+                PrimitiveKind::NonlinearResistor { from, to, .. } => {
                     let (a, b) = (node(from), node(to));
-                    constraints.push((k, a, b));
-                    nx += 1;
-                    Some((a, b, vec![(Var::X(nx - 1), 1.0)]))
+                    let i = next(&mut correction);
+                    f.nonlinear_nodes.push((a, b));
+                    Some((a, b, p.drop(a, b).scaled(states.nonlinear[i].g0).add(&Lin::var(Var::U(layout.correction(i))), 1.0)))
                 }
-                _ => None,
+                PrimitiveKind::Flow { from, to, .. } => Some((node(from), node(to), Lin::var(Var::U(layout.branch(next(&mut branch)))))),
+                PrimitiveKind::FlowSource { from, to, .. } => {
+                    Some((node(from), node(to), Lin::var(Var::U(layout.flow_source(next(&mut source))))))
+                }
+                // The source's current flows ground -> node.
+                PrimitiveKind::PressureSource { node: n, .. } => Some((GROUND_INDEX, node(n), f.constraint(k, node(n), GROUND_INDEX))),
+                PrimitiveKind::FlowControlledPressure { from, to, .. }
+                | PrimitiveKind::PressureControlledPressure { from, to, .. }
+                | PrimitiveKind::Capacitor { from, to, .. } => Some((node(from), node(to), f.constraint(k, node(from), node(to)))),
+                PrimitiveKind::Compliance { .. } | PrimitiveKind::Chamber { .. } => None,
             };
-            if let Some((a, b, lin)) = entry {
-                flow_of_prim[k] = flows.len();
-                flows.push((a, b, Lin(lin)));
-                flow_labels.push(p.label.clone());
+            if let Some(flow) = entry {
+                f.of_prim[k] = f.list.len();
+                f.list.push(flow);
+                f.labels.push(prim.label.clone());
             }
         }
+        f
+    }
 
-        // Flow balance at algebraic nodes, and one equation per pressure-type source.
-        let mut rows: Vec<Lin> = vec![Lin::default(); nx];
-        for (a, b, lin) in &flows {
-            if graph.roles[*b] == NodeRole::Algebraic {
-                rows[x_of_node[*b]] = std::mem::take(&mut rows[x_of_node[*b]]).add(lin, 1.0);
-            }
-            if graph.roles[*a] == NodeRole::Algebraic {
-                rows[x_of_node[*a]] = std::mem::take(&mut rows[x_of_node[*a]]).add(lin, -1.0);
+    fn constraint(&mut self, prim: usize, from: usize, to: usize) -> Lin {
+        self.constraints.push(Constraint { prim, from, to, current: self.nx });
+        self.nx += 1;
+        Lin::var(Var::X(self.nx - 1))
+    }
+
+    /// Flow balance at each algebraic node, then one equation per constraint: A x + G u = 0.
+    fn equations(&self, netlist: &Netlist, resolved: &Resolved, graph: &CircuitGraph, layout: &Layout, p: &Pressures) -> Result<Vec<Lin>, Diagnostics> {
+        let prims = &resolved.primitives;
+        let mut rows: Vec<Lin> = vec![Lin::default(); self.nx];
+        for (a, b, lin) in &self.list {
+            for (end, sign) in [(*b, 1.0), (*a, -1.0)] {
+                if graph.roles[end] == NodeRole::Algebraic {
+                    let r = p.x_of_node[end];
+                    rows[r] = std::mem::take(&mut rows[r]).add(lin, sign);
+                }
             }
         }
-        for (j, &(k, a, b)) in constraints.iter().enumerate() {
-            let mut lin = p_lin(a).add(&p_lin(b), -1.0);
-            match &prims[k].kind {
+        let (mut pressure_source, mut capacitor) = (0, 0);
+        for c in &self.constraints {
+            let prim = &prims[c.prim];
+            let imposed = match &prim.kind {
                 PrimitiveKind::PressureSource { .. } => {
-                    psi += 1;
-                    lin = lin.add(&Lin::var(Var::U(ns + nb + nfs + psi - 1)), -1.0);
+                    pressure_source += 1;
+                    Lin::var(Var::U(layout.pressure_source(pressure_source - 1)))
+                }
+                PrimitiveKind::Capacitor { .. } => {
+                    capacitor += 1;
+                    Lin::var(Var::U(layout.capacitor(capacitor - 1)))
                 }
                 PrimitiveKind::FlowControlledPressure { gain, control, .. } => {
-                    let Some(ck) = (0..prims.len()).find(|&q| &prims[q].element == control && flow_of_prim[q] != usize::MAX) else {
+                    let Some(ck) = (0..prims.len()).find(|&q| &prims[q].element == control && self.of_prim[q] != usize::MAX) else {
                         return Err(Diagnostic::at(
-                            &span_of(netlist, &prims[k].element),
-                            format!("`{control}` carries no flow that could control `{}`", prims[k].element),
+                            &span_of(netlist, &prim.element),
+                            format!("`{control}` carries no flow that could control `{}`", prim.element),
                         )
                         .label("expected an element with a flow: a valve, inertance, resistor or source")
                         .into());
                     };
-                    lin = lin.add(&flows[flow_of_prim[ck]].2, -gain);
+                    self.list[self.of_prim[ck]].2.clone().scaled(*gain)
                 }
-                _ => unreachable!("only pressure-type sources have constraints"),
-            }
-            rows[n_alg + j] = lin;
+                PrimitiveKind::PressureControlledPressure { gain, ctrl_from, ctrl_to, .. } => {
+                    let (Some(&a), Some(&b)) = (graph.index.get(ctrl_from.as_str()), graph.index.get(ctrl_to.as_str())) else {
+                        return Err(Diagnostic::at(
+                            &span_of(netlist, &prim.element),
+                            format!("`{}` senses the pressure of a node no element connects", prim.element),
+                        )
+                        .label("expected nodes of the circuit")
+                        .into());
+                    };
+                    p.drop(a, b).scaled(*gain)
+                }
+                _ => unreachable!("only pressure-type primitives have constraints"),
+            };
+            rows[c.current] = p.drop(c.from, c.to).add(&imposed, -1.0);
         }
+        Ok(rows)
+    }
+}
 
-        // A x + G u = 0  =>  x = M u with M = -A^-1 G.
-        let mut a = DMatrix::<f64>::zeros(nx, nx);
-        let mut g = DMatrix::<f64>::zeros(nx, nu);
-        for (r, lin) in rows.iter().enumerate() {
-            for &(v, c) in &lin.0 {
-                match v {
-                    Var::X(j) => a[(r, j)] += c,
-                    Var::U(j) => g[(r, j)] += c,
-                    Var::Zero => {}
-                }
+/// Solve A x + G u = 0 for x = M u. Rows and columns are equilibrated first, so the
+/// singularity test compares pivots with 1 whatever the circuit's units and scales.
+fn solve_network(netlist: &Netlist, resolved: &Resolved, flows: &Flows, rows: &[Lin], nu: usize) -> Result<DMatrix<f64>, Diagnostics> {
+    let nx = flows.nx;
+    if nx == 0 {
+        return Ok(DMatrix::zeros(0, nu));
+    }
+    let mut a = DMatrix::<f64>::zeros(nx, nx);
+    let mut g = DMatrix::<f64>::zeros(nx, nu);
+    for (r, lin) in rows.iter().enumerate() {
+        for &(v, c) in &lin.0 {
+            match v {
+                Var::X(j) => a[(r, j)] += c,
+                Var::U(j) => g[(r, j)] += c,
+                Var::Zero => {}
             }
         }
-        let m = if nx == 0 {
-            DMatrix::<f64>::zeros(0, nu)
-        } else {
-            let lu = a.clone().lu();
-            let scale = a.amax().max(f64::MIN_POSITIVE);
-            let singular = lu.u().diagonal().iter().any(|d| d.abs() <= 1e-13 * scale);
-            match (singular, lu.solve(&(-&g))) {
-                (false, Some(m)) => m,
-                _ => {
-                    return Err(Diagnostic::at(
-                        &Span::new(&netlist.file, 0, 0),
-                        "the flow-balance equations of this circuit have no unique solution",
-                    )
-                    .label("a loop of pressure sources, or pressure sources that fight each other")
-                    .into())
-                }
+    }
+    let row_scale: Vec<f64> = (0..nx).map(|r| 1.0 / a.row(r).amax().max(f64::MIN_POSITIVE)).collect();
+    for r in 0..nx {
+        a.row_mut(r).scale_mut(row_scale[r]);
+        g.row_mut(r).scale_mut(row_scale[r]);
+    }
+    let col_scale: Vec<f64> = (0..nx).map(|c| 1.0 / a.column(c).amax().max(f64::MIN_POSITIVE)).collect();
+    for c in 0..nx {
+        a.column_mut(c).scale_mut(col_scale[c]);
+    }
+    let lu = a.full_piv_lu();
+    let singular = lu.u().diagonal().iter().any(|d| d.abs() <= 1e-12 * nx as f64);
+    match (singular, lu.solve(&(-g))) {
+        (false, Some(mut m)) => {
+            // Undo the column scaling: x = D_c z.
+            for c in 0..nx {
+                m.row_mut(c).scale_mut(col_scale[c]);
             }
-        };
-        // Any linear form as a row over u.
+            Ok(m)
+        }
+        _ => Err(singular_network(netlist, resolved, flows).into()),
+    }
+}
+
+/// The error for a flow balance without a unique solution: it can only come from the
+/// pressure-type elements (sources, controlled sources, two-terminal compliances) fighting
+/// each other or forming a loop, so name them.
+fn singular_network(netlist: &Netlist, resolved: &Resolved, flows: &Flows) -> Diagnostic {
+    let names: Vec<String> = flows.constraints.iter().map(|c| resolved.primitives[c.prim].element.clone()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let span = names.first().map_or_else(|| Span::new(&netlist.file, 0, 0), |n| span_of(netlist, n));
+    let list = names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
+    Diagnostic::at(&span, "the flow-balance equations of this circuit have no unique solution")
+        .label(format!("the pressure-type elements ({list}) form a loop or fix the same pressure difference twice"))
+        .help("put a resistor in series with one of them, or remove one")
+}
+
+/// Rows over u of everything the right-hand side and the outputs read.
+struct Rows {
+    node_p: Vec<f64>,
+    flow_matrix: Vec<f64>,
+    storage_in: Vec<f64>,
+    capacitor_in: Vec<f64>,
+    branch_dp: Vec<f64>,
+    nonlinear_dp: Vec<f64>,
+}
+
+impl Rows {
+    fn build(resolved: &Resolved, graph: &CircuitGraph, states: &States, flows: &Flows, p: &Pressures, m: &DMatrix<f64>, nu: usize) -> Rows {
         let to_u = |lin: &Lin| -> Vec<f64> {
             let mut row = vec![0.0; nu];
             for &(v, c) in &lin.0 {
@@ -288,48 +494,94 @@ impl System {
             }
             row
         };
-        let node_p: Vec<f64> = (1..nn).flat_map(|i| to_u(&p_lin(i))).collect();
-        let flow_rows: Vec<Vec<f64>> = flows.iter().map(|(_, _, lin)| to_u(lin)).collect();
-        let mut storage_in = vec![0.0; ns * nu];
-        for ((a, b, _), row) in flows.iter().zip(&flow_rows) {
+        let flow_rows: Vec<Vec<f64>> = flows.list.iter().map(|(_, _, lin)| to_u(lin)).collect();
+        let mut storage_in = vec![0.0; states.storages.len() * nu];
+        for ((a, b, _), row) in flows.list.iter().zip(&flow_rows) {
             for (end, sign) in [(*b, 1.0), (*a, -1.0)] {
                 if let NodeRole::Storage(_) = graph.roles[end] {
-                    let s = storage_of_node[end];
+                    let s = states.storage_of_node[end];
                     for (k, v) in row.iter().enumerate() {
                         storage_in[s * nu + k] += sign * v;
                     }
                 }
             }
         }
-        let branch_dp: Vec<f64> = branch_nodes.iter().flat_map(|&(a, b)| to_u(&p_lin(a).add(&p_lin(b), -1.0))).collect();
-        let n = state_names.len();
-        let closed = prims.iter().all(|p| match &p.kind {
-            PrimitiveKind::Compliance { .. } | PrimitiveKind::Chamber { .. } => true,
-            PrimitiveKind::FlowSource { .. } | PrimitiveKind::PressureSource { .. } => false,
-            other => !other.nodes().contains(&circuitc_model::GROUND),
-        });
-        Ok(System {
-            closed,
-            state_names,
-            node_names: graph.names[1..].to_vec(),
-            flow_labels,
-            y0,
-            storages,
-            branches,
-            flow_sources,
-            pressure_sources,
-            u_state,
-            nu,
-            node_p,
+        let capacitor_in = (0..resolved.primitives.len())
+            .filter(|&k| matches!(resolved.primitives[k].kind, PrimitiveKind::Capacitor { .. }))
+            .flat_map(|k| flow_rows[flows.of_prim[k]].clone())
+            .collect();
+        Rows {
+            node_p: (1..graph.names.len()).flat_map(|i| to_u(&p.of(i))).collect(),
             storage_in,
-            branch_dp,
+            capacitor_in,
+            branch_dp: states.branch_nodes.iter().flat_map(|&(a, b)| to_u(&p.drop(a, b))).collect(),
+            nonlinear_dp: flows.nonlinear_nodes.iter().flat_map(|&(a, b)| to_u(&p.drop(a, b))).collect(),
             flow_matrix: flow_rows.concat(),
+        }
+    }
+}
+
+/// No branch or source reaches ground: the stored blood volume is conserved.
+fn is_closed(resolved: &Resolved) -> bool {
+    resolved.primitives.iter().all(|p| match &p.kind {
+        PrimitiveKind::Compliance { .. } | PrimitiveKind::Chamber { .. } | PrimitiveKind::Capacitor { .. } => true,
+        PrimitiveKind::FlowSource { .. } | PrimitiveKind::PressureSource { .. } => false,
+        other => !other.nodes().contains(&circuitc_model::GROUND),
+    })
+}
+
+/// Newton iterations allowed for the nonlinear corrections at one (t, y).
+const NEWTON_MAX: usize = 50;
+
+/// Failure of the nonlinear branch solve at one (t, y); CVODE retries with a smaller step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NonlinearSolveFailed;
+
+impl System {
+    /// Compile a resolved netlist. Structural errors name the nodes and elements involved.
+    pub fn compile(netlist: &Netlist, resolved: &Resolved) -> Result<System, Diagnostics> {
+        let graph = CircuitGraph::build(netlist, &resolved.primitives)?;
+        let states = States::collect(resolved, &graph);
+        let layout = states.layout();
+        let nu = layout.nu();
+        let pressures = Pressures::new(&graph, &states.storage_of_node);
+        let flows = Flows::assemble(resolved, &graph, &states, &layout, &pressures);
+        let equations = flows.equations(netlist, resolved, &graph, &layout, &pressures)?;
+        let m = solve_network(netlist, resolved, &flows, &equations, nu)?;
+        let rows = Rows::build(resolved, &graph, &states, &flows, &pressures, &m, nu);
+        let coupled = (0..layout.nh).any(|i| (0..layout.nh).any(|j| rows.nonlinear_dp[i * nu + layout.correction(j)] != 0.0));
+        let n = states.names.len();
+        Ok(System {
+            closed: is_closed(resolved),
+            u_state: states.u_state(&layout),
+            state_names: states.names,
+            node_names: graph.names[1..].to_vec(),
+            flow_labels: flows.labels,
+            y0: states.y0,
+            activation_now: vec![1.0; layout.ns],
+            storages: states.storages,
+            branches: states.branches,
+            capacitors: states.capacitors,
+            flow_sources: states.flow_sources,
+            pressure_sources: states.pressure_sources,
+            nonlinear: states.nonlinear,
+            layout,
+            nu,
+            node_p: rows.node_p,
+            storage_in: rows.storage_in,
+            capacitor_in: rows.capacitor_in,
+            branch_dp: rows.branch_dp,
+            nonlinear_dp: rows.nonlinear_dp,
+            coupled,
+            flow_matrix: rows.flow_matrix,
             u: vec![0.0; nu],
             scratch_dy: vec![0.0; n * n],
             scratch_dp: vec![0.0; n],
-            elastance_now: vec![1.0; ns],
-            elastance_t: f64::NAN,
+            activation_t: f64::NAN,
             du: vec![1.0; nu],
+            slope: vec![0.0; layout.nh],
+            dh_du: vec![0.0; layout.nh * nu],
+            row_eff: vec![0.0; nu],
         })
     }
 
@@ -341,40 +593,97 @@ impl System {
         self.state_names.is_empty()
     }
 
-    /// Fill u from the state and time; returns nothing, u is kept in self.
-    fn knowns(&mut self, t: f64, y: &[f64]) {
+    /// Fill u (kept in self) from the state and time, solving the nonlinear corrections.
+    fn knowns(&mut self, t: f64, y: &[f64]) -> Result<(), NonlinearSolveFailed> {
         // NaN never equals itself, so a fresh system always computes.
-        if t != self.elastance_t {
-            for (e, s) in self.elastance_now.iter_mut().zip(&self.storages) {
-                if let StorageLaw::Chamber { elastance, .. } = &s.law {
-                    *e = elastance.elastance(t);
+        if t != self.activation_t {
+            for (a, s) in self.activation_now.iter_mut().zip(&self.storages) {
+                if let StorageLaw::Chamber { law } = &s.law {
+                    *a = law.activation(t);
                 }
             }
-            self.elastance_t = t;
+            self.activation_t = t;
         }
-        let ns = self.storages.len();
         for (i, s) in self.storages.iter().enumerate() {
-            self.u[i] = match &s.law {
-                StorageLaw::Compliance { .. } => y[s.state],
-                StorageLaw::Chamber { v0, .. } => self.elastance_now[i] * (y[s.state] - v0),
+            (self.u[i], self.du[i]) = match &s.law {
+                StorageLaw::Compliance { .. } => (y[s.state], 1.0),
+                StorageLaw::Chamber { law } => law.pressure(self.activation_now[i], y[s.state]),
             };
         }
+        let l = self.layout;
         for (i, b) in self.branches.iter().enumerate() {
-            self.u[ns + i] = y[b.state];
+            self.u[l.branch(i)] = y[b.state];
         }
-        let off = ns + self.branches.len();
+        for (i, c) in self.capacitors.iter().enumerate() {
+            self.u[l.capacitor(i)] = y[c.state];
+        }
         for (i, f) in self.flow_sources.iter().enumerate() {
-            self.u[off + i] = f.eval(t);
+            self.u[l.flow_source(i)] = f.eval(t);
         }
-        let off = off + self.flow_sources.len();
         for (i, p) in self.pressure_sources.iter().enumerate() {
-            self.u[off + i] = p.eval(t);
+            self.u[l.pressure_source(i)] = p.eval(t);
+        }
+        if l.nh > 0 {
+            self.solve_corrections()?;
+        }
+        Ok(())
+    }
+
+    /// Residual h_i - (g_i(d_i) - G0_i d_i) of each correction at the current u, with the
+    /// slopes g_i' - G0_i; returns the largest residual relative to the branch's flow.
+    fn correction_residual(&mut self, r: &mut [f64]) -> f64 {
+        let (nu, l) = (self.nu, self.layout);
+        let mut worst: f64 = 0.0;
+        for (i, nl) in self.nonlinear.iter().enumerate() {
+            let d = dot(&self.nonlinear_dp[i * nu..(i + 1) * nu], &self.u);
+            let (q, dq) = nl.law.flow(d);
+            let h = self.u[l.correction(i)];
+            r[i] = h - (q - nl.g0 * d);
+            self.slope[i] = dq - nl.g0;
+            worst = worst.max(r[i].abs() / (q.abs() + (nl.g0 * d).abs() + 1e-300));
+        }
+        worst
+    }
+
+    /// Solve h = g(D u) - G0 D u for the corrections by Newton's method, starting from the
+    /// last solution (a neighbouring time point). Where no drop depends on a correction one
+    /// evaluation is exact.
+    fn solve_corrections(&mut self) -> Result<(), NonlinearSolveFailed> {
+        let (nu, l, nh) = (self.nu, self.layout, self.layout.nh);
+        let mut r = vec![0.0; nh];
+        if !self.coupled {
+            self.correction_residual(&mut r);
+            for i in 0..nh {
+                self.u[l.correction(i)] -= r[i];
+            }
+            return Ok(());
+        }
+        for _ in 0..NEWTON_MAX {
+            let worst = self.correction_residual(&mut r);
+            if worst <= 1e-13 {
+                return Ok(());
+            }
+            // J = I - diag(slope) Dh, Dh[i][j] = d d_i / d h_j.
+            let jac = DMatrix::from_fn(nh, nh, |i, j| {
+                let dh = self.nonlinear_dp[i * nu + l.correction(j)];
+                f64::from(u8::from(i == j)) - self.slope[i] * dh
+            });
+            let step = jac.lu().solve(&nalgebra::DVector::from_column_slice(&r)).ok_or(NonlinearSolveFailed)?;
+            for i in 0..nh {
+                self.u[l.correction(i)] -= step[i];
+            }
+        }
+        let worst = self.correction_residual(&mut r);
+        if worst <= 1e-9 {
+            Ok(())
+        } else {
+            Err(NonlinearSolveFailed)
         }
     }
 
     /// dy/dt = f(t, y).
-    pub fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
-        self.knowns(t, y);
+    pub fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
+        self.knowns(t, y)?;
         let nu = self.nu;
         for (i, s) in self.storages.iter().enumerate() {
             let inflow = dot(&self.storage_in[i * nu..(i + 1) * nu], &self.u);
@@ -383,36 +692,82 @@ impl System {
                 StorageLaw::Chamber { .. } => inflow,
             };
         }
+        for (i, c) in self.capacitors.iter().enumerate() {
+            dy[c.state] = dot(&self.capacitor_in[i * nu..(i + 1) * nu], &self.u) / c.c;
+        }
         for (i, b) in self.branches.iter().enumerate() {
             let dp = dot(&self.branch_dp[i * nu..(i + 1) * nu], &self.u);
             let k = b.law.len();
             b.law.rhs(dp, &y[b.state..b.state + k], &mut dy[b.state..b.state + k]);
         }
+        Ok(())
+    }
+
+    /// d h / d u over the non-correction entries of u, by the implicit function theorem:
+    /// (I - S Dh) dh = S Ds du with S = diag(g' - G0).
+    fn correction_sensitivity(&mut self) {
+        let (nu, l, nh) = (self.nu, self.layout, self.layout.nh);
+        let first = l.correction(0);
+        let mut rhs = DMatrix::<f64>::from_fn(nh, first, |i, k| self.slope[i] * self.nonlinear_dp[i * nu + k]);
+        if self.coupled {
+            let jac = DMatrix::from_fn(nh, nh, |i, j| f64::from(u8::from(i == j)) - self.slope[i] * self.nonlinear_dp[i * nu + l.correction(j)]);
+            if let Some(x) = jac.lu().solve(&rhs) {
+                rhs = x;
+            }
+        }
+        for i in 0..nh {
+            for k in 0..nu {
+                self.dh_du[i * nu + k] = if k < first { rhs[(i, k)] } else { 0.0 };
+            }
+        }
+    }
+
+    /// A row over u with the corrections' dependence on the other knowns folded in.
+    fn effective_row(row: &[f64], dh_du: &[f64], l: &Layout, out: &mut [f64]) {
+        let nu = out.len();
+        out.copy_from_slice(row);
+        for i in 0..l.nh {
+            let c = row[l.correction(i)];
+            if c != 0.0 {
+                for k in 0..nu {
+                    out[k] += c * dh_du[i * nu + k];
+                }
+            }
+        }
     }
 
     /// Exact Jacobian, column-major: jac[i + j n] = d f_i / d y_j. `jac` must be zeroed.
-    pub fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut [f64]) {
+    pub fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
         let n = self.len();
-        self.knowns(t, y);
-        let nu = self.nu;
-        // d u_k / d y_{u_state[k]}: 1, or E(t) for a chamber pressure (storages come first in u).
-        self.du[..self.storages.len()].copy_from_slice(&self.elastance_now);
-        let du = &self.du;
+        self.knowns(t, y)?;
+        if self.layout.nh > 0 {
+            self.correction_sensitivity();
+        }
+        let (nu, l) = (self.nu, self.layout);
+        let mut row = std::mem::take(&mut self.row_eff);
         for (i, s) in self.storages.iter().enumerate() {
-            let row = &self.storage_in[i * nu..(i + 1) * nu];
+            Self::effective_row(&self.storage_in[i * nu..(i + 1) * nu], &self.dh_du, &l, &mut row);
             let scale = match &s.law {
                 StorageLaw::Compliance { c } => 1.0 / c,
                 StorageLaw::Chamber { .. } => 1.0,
             };
             for k in 0..nu {
                 if let Some(j) = self.u_state[k] {
-                    jac[s.state + j * n] += scale * row[k] * du[k];
+                    jac[s.state + j * n] += scale * row[k] * self.du[k];
+                }
+            }
+        }
+        for (i, c) in self.capacitors.iter().enumerate() {
+            Self::effective_row(&self.capacitor_in[i * nu..(i + 1) * nu], &self.dh_du, &l, &mut row);
+            for k in 0..nu {
+                if let Some(j) = self.u_state[k] {
+                    jac[c.state + j * n] += row[k] * self.du[k] / c.c;
                 }
             }
         }
         for (i, b) in self.branches.iter().enumerate() {
-            let row = &self.branch_dp[i * nu..(i + 1) * nu];
-            let dp = dot(row, &self.u);
+            Self::effective_row(&self.branch_dp[i * nu..(i + 1) * nu], &self.dh_du, &l, &mut row);
+            let dp = dot(&self.branch_dp[i * nu..(i + 1) * nu], &self.u);
             let k = b.law.len();
             let (d_dy, d_ddp) = (&mut self.scratch_dy[..k * k], &mut self.scratch_dp[..k]);
             d_dy.fill(0.0);
@@ -424,40 +779,47 @@ impl System {
                 }
                 for m in 0..nu {
                     if let Some(j) = self.u_state[m] {
-                        jac[(b.state + r) + j * n] += d_ddp[r] * row[m] * du[m];
+                        jac[(b.state + r) + j * n] += d_ddp[r] * row[m] * self.du[m];
                     }
                 }
             }
         }
+        self.row_eff = row;
+        Ok(())
     }
 
     /// Pressures of all nodes (in `node_names` order) at (t, y).
-    pub fn node_pressures(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
-        self.knowns(t, y);
+    pub fn node_pressures(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
+        self.knowns(t, y)?;
         let nu = self.nu;
         for (i, o) in out.iter_mut().enumerate() {
             *o = dot(&self.node_p[i * nu..(i + 1) * nu], &self.u);
         }
+        Ok(())
     }
 
     /// Flows of every flow-carrying primitive (in `flow_labels` order) at (t, y).
-    pub fn flows(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
-        self.knowns(t, y);
+    pub fn flows(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
+        self.knowns(t, y)?;
         let nu = self.nu;
         for (i, o) in out.iter_mut().enumerate() {
             *o = dot(&self.flow_matrix[i * nu..(i + 1) * nu], &self.u);
         }
+        Ok(())
     }
 
-    /// Blood volume held in storage elements: chamber volumes plus C P of each compliance.
+    /// Blood volume held in storage elements: chamber volumes plus C dP of each compliance
+    /// and two-terminal compliance.
     pub fn stored_volume(&self, y: &[f64]) -> f64 {
-        self.storages
+        let storages: f64 = self
+            .storages
             .iter()
             .map(|s| match &s.law {
                 StorageLaw::Compliance { c } => c * y[s.state],
                 StorageLaw::Chamber { .. } => y[s.state],
             })
-            .sum()
+            .sum();
+        storages + self.capacitors.iter().map(|c| c.c * y[c.state]).sum::<f64>()
     }
 
     /// Scale a state's storage states so it holds `volume` in storage (chamber volumes and
@@ -466,8 +828,8 @@ impl System {
         let k = volume / self.stored_volume(y);
         let mut out = y.to_vec();
         if k.is_finite() && k > 0.0 {
-            for s in &self.storages {
-                out[s.state] *= k;
+            for s in self.storage_states() {
+                out[s] *= k;
             }
         }
         out
@@ -476,7 +838,7 @@ impl System {
     /// Indices of the storage states (volumes and compliance pressures): the slow states
     /// that carry a circuit's memory from one cycle to the next.
     pub fn storage_states(&self) -> Vec<usize> {
-        self.storages.iter().map(|s| s.state).collect()
+        self.storages.iter().map(|s| s.state).chain(self.capacitors.iter().map(|c| c.state)).collect()
     }
 
     pub fn state_index(&self, name: &str) -> Option<usize> {
@@ -497,12 +859,10 @@ impl circuitc_solve::OdeSystem for System {
         self.state_names.len()
     }
     fn rhs(&mut self, t: f64, y: &[f64], ydot: &mut [f64]) -> Result<(), ()> {
-        System::rhs(self, t, y, ydot);
-        Ok(())
+        System::rhs(self, t, y, ydot).map_err(|_| ())
     }
     fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<(), ()> {
-        System::jacobian(self, t, y, jac);
-        Ok(())
+        System::jacobian(self, t, y, jac).map_err(|_| ())
     }
 }
 

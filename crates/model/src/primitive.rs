@@ -25,8 +25,15 @@ pub enum PrimitiveKind {
     Resistor { from: String, to: String, r: f64 },
     /// Storage to ground with pressure as state: C dP/dt = sum of inflows.
     Compliance { node: String, c: f64, state: String, p0: f64 },
-    /// Storage to ground with volume as state: P = e(t) (V - v0), dV/dt = sum of inflows.
-    Chamber { node: String, elastance: Arc<dyn Elastance>, v0: f64, state: String, volume0: f64 },
+    /// Storage to ground with volume as state: P = law(t, V), dV/dt = sum of inflows.
+    /// `v0` is the unstressed volume (for checks and reports; the law holds its own).
+    Chamber { node: String, law: Arc<dyn ChamberLaw>, v0: f64, state: String, volume0: f64 },
+    /// Storage between two nodes with the pressure difference as state (a compliance whose
+    /// reference is not ground): C d(P_from - P_to)/dt = flow into `from` through it.
+    Capacitor { from: String, to: String, c: f64, state: String, p0: f64 },
+    /// A branch without state whose flow is a nonlinear function of its pressure drop:
+    /// q = law.flow(P_from - P_to) (piecewise and tanh valves, stenoses).
+    NonlinearResistor { from: String, to: String, law: Arc<dyn ResistiveLaw> },
     /// A branch whose flow is a state with its own dynamics (inertance, valve).
     Flow { from: String, to: String, law: Arc<dyn FlowLaw>, states: Vec<String>, init: Vec<f64> },
     /// q = f(t), whatever the pressures.
@@ -35,6 +42,8 @@ pub enum PrimitiveKind {
     PressureSource { node: String, p: TimeFn },
     /// P_from - P_to = gain * (flow of the primitive labelled `control`).
     FlowControlledPressure { from: String, to: String, gain: f64, control: String },
+    /// P_from - P_to = gain * (P_ctrl_from - P_ctrl_to) (SPICE's E source).
+    PressureControlledPressure { from: String, to: String, gain: f64, ctrl_from: String, ctrl_to: String },
 }
 
 impl PrimitiveKind {
@@ -44,7 +53,10 @@ impl PrimitiveKind {
             PrimitiveKind::Resistor { from, to, .. }
             | PrimitiveKind::Flow { from, to, .. }
             | PrimitiveKind::FlowSource { from, to, .. }
-            | PrimitiveKind::FlowControlledPressure { from, to, .. } => vec![from, to],
+            | PrimitiveKind::FlowControlledPressure { from, to, .. }
+            | PrimitiveKind::PressureControlledPressure { from, to, .. }
+            | PrimitiveKind::Capacitor { from, to, .. }
+            | PrimitiveKind::NonlinearResistor { from, to, .. } => vec![from, to],
             PrimitiveKind::Compliance { node, .. } | PrimitiveKind::Chamber { node, .. } | PrimitiveKind::PressureSource { node, .. } => {
                 vec![node, GROUND]
             }
@@ -52,9 +64,24 @@ impl PrimitiveKind {
     }
 }
 
-/// Time-varying elastance E(t) of a chamber (mmHg/ml).
-pub trait Elastance: Send + Sync + fmt::Debug {
-    fn elastance(&self, t: f64) -> f64;
+/// A chamber's pressure-volume law, split in two so the compiler can evaluate the dear,
+/// time-only part once per time point: every CVODE Newton iteration within a step asks at the
+/// same t.
+pub trait ChamberLaw: Send + Sync + fmt::Debug {
+    /// The time-only part at time t (an activation in [0, 1], or an elastance E(t)).
+    fn activation(&self, t: f64) -> f64;
+    /// Pressure P (mmHg) and dP/dV at activation `a` and volume `v` (ml).
+    fn pressure(&self, a: f64, v: f64) -> (f64, f64);
+}
+
+/// The flow law of a stateless nonlinear branch: q = flow(dp) with dp = P_from - P_to.
+/// Laws must be continuous and nondecreasing in dp, so the network's pressures are unique.
+pub trait ResistiveLaw: Send + Sync + fmt::Debug {
+    /// Flow (ml/s) and dq/d(dp) at pressure drop dp (mmHg).
+    fn flow(&self, dp: f64) -> (f64, f64);
+    /// A conductance (ml/(s mmHg)) representative of the law, > 0: the compiler folds it
+    /// into the linear network and solves only the remainder by Newton's method.
+    fn reference_conductance(&self) -> f64;
 }
 
 /// Dynamics of a branch whose flow is a state. States are `[q, extra...]`; the law sees

@@ -39,6 +39,17 @@ pub struct ParamSpec {
     pub doc: &'static str,
 }
 
+impl ParamSpec {
+    /// A required, constant parameter.
+    pub const fn new(name: &'static str, dim: Dim, constraint: Constraint, doc: &'static str) -> ParamSpec {
+        ParamSpec { name, dim, default: None, constraint, time_varying: false, doc }
+    }
+    /// The same parameter with a default (an expression over global parameters).
+    pub const fn or(self, default: &'static str) -> ParamSpec {
+        ParamSpec { default: Some(default), ..self }
+    }
+}
+
 #[derive(Debug)]
 pub struct StateSpec {
     pub name: &'static str,
@@ -95,6 +106,11 @@ pub static KINDS: &[&ElementKind] = &[
     &elements::pressure_source::KIND,
     &elements::flow_source::KIND,
     &elements::flow_controlled_pressure::KIND,
+    &elements::piecewise_valve::KIND,
+    &elements::tanh_valve::KIND,
+    &elements::stenosis::KIND,
+    &elements::two_terminal_compliance::KIND,
+    &elements::pressure_controlled_pressure::KIND,
 ];
 
 pub fn lookup(name: &str) -> Option<&'static ElementKind> {

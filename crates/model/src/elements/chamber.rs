@@ -1,6 +1,6 @@
 //! Heart chamber with time-varying elastance and double-Hill activation.
 
-use crate::primitive::{Elastance, Primitive, PrimitiveKind};
+use crate::primitive::{ChamberLaw, Primitive, PrimitiveKind};
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec, StateSpec};
 use circuitc_expr::Dim;
 use std::sync::Arc;
@@ -169,10 +169,27 @@ impl DoubleHill {
     }
 }
 
-impl Elastance for DoubleHill {
-    fn elastance(&self, t: f64) -> f64 {
+impl DoubleHill {
+    /// E(t).
+    pub fn elastance(&self, t: f64) -> f64 {
         let t = if self.table_step > 0.0 { (t / self.table_step).round() * self.table_step } else { t };
         self.scale * self.activation(self.beat_time(t)) + self.emin
+    }
+}
+
+/// P = E(t) (V - V0) with a double-Hill E(t).
+#[derive(Debug, Clone)]
+pub struct LinearDoubleHill {
+    pub curve: DoubleHill,
+    pub v0: f64,
+}
+
+impl ChamberLaw for LinearDoubleHill {
+    fn activation(&self, t: f64) -> f64 {
+        self.curve.elastance(t)
+    }
+    fn pressure(&self, e: f64, v: f64) -> (f64, f64) {
+        (e * (v - self.v0), e)
     }
 }
 
@@ -190,7 +207,7 @@ fn expand(e: &Expansion) -> Vec<Primitive> {
     );
     e.single(PrimitiveKind::Chamber {
         node: e.port(0),
-        elastance: Arc::new(curve),
+        law: Arc::new(LinearDoubleHill { curve, v0: e.value("V0") }),
         v0: e.value("V0"),
         state: e.label("V"),
         volume0: e.init("V"),

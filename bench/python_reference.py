@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Independent Python reference of the circuitc seed model (heart_lung, paper *text* version).
 
-The model is the drawn circuit of /work/shared/MODEL.md with the text's parameters:
+The model is the drawn circuit of docs/model.md with the text's parameters:
 
     LA -MV-> LV -AV-> systemic RCR -> RA -TV-> RV -PV-> pulmonary RCR -> LA
 
@@ -42,7 +42,7 @@ MMHG = 1333.22  # dyn/cm^2 per mmHg
 RHO = 1.06      # g/cm^3
 T = 0.8         # s
 
-# ---------------------------------------------------------------- parameters (MODEL.md)
+# ---------------------------------------------------------------- parameters (docs/model.md)
 # chamber: tau1, tau2, Emax, Emin, m1, m2, V0, Td
 CHAMBERS = {
     "LA": dict(tau1=0.110 * T, tau2=0.180 * T, Emax=0.17, Emin=0.08, m1=1.32, m2=13.1, V0=3.0, Td=0.85 * T),

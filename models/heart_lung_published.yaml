@@ -1,7 +1,7 @@
 # The heart/lung circuit of the lung-resection paper as the paper's PUBLISHED CODE computes it
 # (repository ShitingHuang-1/closed_circuit, scipy LSODA), not as its text draws it. Every
-# difference from models/heart_lung.yaml is one listed in MODEL.md, "Where the paper's
-# published code differs from its text":
+# difference from models/heart_lung.yaml is one listed in docs/model.md, "Differences from
+# the published code":
 #
 #   1. In the equations of motion the pulmonary Windkessel's inlet pressure is
 #      P_c,pul + Za_pul * q_TV (the TRICUSPID flow, not the pulmonary-valve flow). The pulmonary
@@ -41,7 +41,7 @@ parameters:
   Estep: 0.01 s                       # E(t) table step of the published baseline run
   Ostep: 0.01 s                       # metric sampling step of the published baseline run
   Ncycles: 11                         # cycles run from the initial state (metrics from the last)
-  alpha: 0                            # resected fraction n/N of the pulmonary bed (MODEL.md study 5)
+  alpha: 0                            # resected fraction n/N of the pulmonary bed (docs/model.md, study 5)
   Za_pul: 0.01995/(1 - alpha)         # pulmonary Windkessel (mmHg s/ml, mmHg s/ml, ml/mmHg):
   R_pul: 0.1237/(1 - alpha)           #   globals, so that a sweep of alpha sets all three
   C_pul: 3.6258*(1 - alpha)           #   (closed form of n of N equal parallel segments removed)
@@ -62,7 +62,7 @@ elements:
        tau1: 0.269*T, tau2: 0.452*T, m1: 1.32, m2: 27.4, Td: 0, table_step: Estep,
        init: {V: 180 ml}}
 
-  # Valve rates: the table's values / 10 (MODEL.md difference 2); MV leff 1.9 cm (difference 3).
+  # Valve rates: the table's values / 10 (docs/model.md, difference 2); MV leff 1.9 cm (difference 3).
   MV: {kind: valve, from: la, to: lv, leff: 1.9 cm, Aann: 5 cm^2, Kvo: 399.9/10, Kvc: 533.3/10,
        rho: rho, init: {q: 10 ml/s, xi: 0.5}}
   AV: {kind: valve, from: lv, to: ao, leff: 2.2 cm, Aann: 5 cm^2, Kvo: 159.9/10, Kvc: 199.9/10,
@@ -75,14 +75,14 @@ elements:
   systemic: {kind: rcr, from: ao, to: ra, Za: 0.0776, R: 1.1032, C: 0.8131, init: {Pc: 5 mmHg}}
 
   # Pulmonary Windkessel from primitives, with the published code's tricuspid-flow coupling in
-  # the equations of motion: P_pa_tv - P_c,pul = Za_pul * q_TV (MODEL.md difference 1). The
+  # the equations of motion: P_pa_tv - P_c,pul = Za_pul * q_TV (docs/model.md, difference 1). The
   # pulmonary valve discharges into pa_tv.
   pulmonary_Za: {kind: flow_controlled_pressure, from: pa_tv, to: pc, gain: Za_pul, control: TV}
   pulmonary_C:  {kind: compliance, node: pc, C: C_pul, init: {P: 5 mmHg}}
   pulmonary_R:  {kind: resistor, from: pc, to: la, R: R_pul}
   # The published post-processing computes the pulmonary artery pressure it reports (PASP, PADP)
-  # with the pulmonary-valve flow, P_pa = P_c,pul + Za_pul * q_PV (MODEL.md difference 1, "its
-  # post-processing uses q_pv"). Node pa is that read-out: an ideal probe. circuitc refuses a
+  # with the pulmonary-valve flow, P_pa = P_c,pul + Za_pul * q_PV (docs/model.md, difference 1:
+  # the post-processing uses q_PV). Node pa is that read-out: an ideal probe. circuitc refuses a
   # node with one element, so pa is closed by a zero flow source (an open circuit): the probe
   # branch then carries no flow and the dynamics are those of the published equations.
   PA_readout:   {kind: flow_controlled_pressure, from: pa, to: pc, gain: Za_pul, control: PV}

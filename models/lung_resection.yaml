@@ -4,7 +4,7 @@
 #   circuitc run models/lung_resection.yaml --json     # one JSON document
 #   circuitc run models/lung_resection.yaml --out out  # results.json, one CSV per study, waveforms
 #
-# The batch studies (search, local, sobol: MODEL.md studies 2-4) run only when selected:
+# The batch studies (search, local, sobol: docs/model.md, studies 2-4) run only when selected:
 #
 #   circuitc run models/lung_resection.yaml --study local                 # 6 simulations
 #   circuitc run models/lung_resection.yaml --study sobol --samples 64    # quick: 64 x 7 runs
@@ -15,7 +15,7 @@
 # Their results go to OUT/<study>/: every sample in chunks/*.parquet (pandas:
 # pd.read_parquet("out/sobol/chunks")), summaries in CSV and JSON.
 #
-# Two mechanisms of right-heart dysfunction after resection (MODEL.md, studies 5 and 6):
+# Two mechanisms of right-heart dysfunction after resection (docs/model.md, studies 5 and 6):
 # afterload increase (part of the pulmonary vascular bed removed) and RV contractility loss,
 # alone and together, and which combination explains what clinical cohorts observed.
 name: lung_resection

@@ -5,7 +5,7 @@
 #
 #   circuitc run models/lung_resection_published.yaml --cycles 9   # --cycles 9: see below
 #
-# Protocol of the published sweeps (MODEL.md, "Where the paper's published code differs",
+# Protocol of the published sweeps (docs/model.md, "Differences from the published code",
 # 4-6), set below for every study and for the baseline the percent changes are taken against:
 #   - E(t) tabulated every 0.0001 s, read at the nearest point   (Estep)
 #   - 9 cycles of 0.8 s from the initial state, metrics from the one starting at 6.4 s

@@ -1,5 +1,5 @@
 //! The compiler's right-hand side for heart_lung.yaml against one written by hand, here,
-//! straight from MODEL.md's equations, at 1,000 random states (1e-12 relative).
+//! straight from the equations in docs/model.md, at 1,000 random states (1e-12 relative).
 
 mod common;
 use common::*;

@@ -1,7 +1,7 @@
 //! Netlist transforms, applied to resolved elements before they expand into primitives,
 //! and the pass that merges identical parallel branches.
 //!
-//! `resect` models lung resection (MODEL.md, study 5): the named RCR becomes N equal parallel
+//! `resect` models lung resection (docs/model.md, study 5): the named RCR becomes N equal parallel
 //! segments (R_seg = N R, Za_seg = N Za, C_seg = C / N), each a real branch with its own
 //! compliance state, and some are removed, by count, by fraction alpha, or by anatomical
 //! name. With the merge pass on, the N - n remaining identical segments collapse back into

@@ -11,7 +11,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 
-/// Metric order in tables and figures (DESIGN.md's list); others follow alphabetically.
+/// Metric order in tables and figures: ventricles, arteries, CO, atria; others follow alphabetically.
 pub(crate) const METRIC_ORDER: [&str; 31] = [
     "LVEDV", "LVESV", "LVSV", "LVEF", "LVSP", "LVDP", "RVEDV", "RVESV", "RVSV", "RVEF", "RVSP", "RVDP", "PASP", "PADP", "mPAP", "AOSP",
     "AODP", "mAOP", "CO", "LAEDV", "LAESV", "LASV", "LAEF", "LASP", "LADP", "RAEDV", "RAESV", "RASV", "RAEF", "RASP", "RADP",

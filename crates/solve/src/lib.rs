@@ -1,7 +1,7 @@
 //! Safe wrapper over the SUNDIALS CVODE integrator.
 //!
 //! circuitc compiles a 0D cardiovascular circuit into a stiff ODE system `y' = f(t, y)` with an
-//! exact Jacobian (see `DESIGN.md`, "Numerics"). This crate integrates such systems with CVODE's
+//! exact Jacobian (see docs/design.md). This crate integrates such systems with CVODE's
 //! variable-order BDF method, a Newton iteration and a dense direct linear solver fed by the
 //! system's own Jacobian. It is the only crate in the workspace that contains `unsafe`; everything
 //! above it codes against [`OdeSystem`] and [`Cvode`].

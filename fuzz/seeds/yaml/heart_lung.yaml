@@ -1,4 +1,4 @@
-# The heart/lung circuit of the lung-resection paper (see MODEL.md), drawn as the paper's
+# The heart/lung circuit of the lung-resection paper (see docs/model.md), drawn as the paper's
 # text describes it: four elastance chambers, four Mynard valves, two RCR Windkessels.
 #
 #   la -MV-> lv -AV-> ao =systemic RCR=> ra -TV-> rv -PV-> pa =pulmonary RCR=> la

@@ -77,18 +77,12 @@ studies:
   # sample starts from the circuit's initial state, as the paper's runs do (`start: baseline`
   # starts from the baseline's steady state instead; on the Sobol design that saves no cycles).
   #
-  # Solver tolerances of the search and the Sobol study (the circuit's are rtol 1e-6,
-  # atol 1e-8, steady_tol 1e-5), from a convergence study against rtol 1e-9, atol 1e-11,
-  # steady_tol 1e-8, with the default Anderson acceleration of the steady state:
-  # - Sobol design, N = 256 (1,792 runs): metrics move by a median 1.1e-5 (relative; at
-  #   most 7e-4); indices by at most 9.2e-5, 0.22 of their confidence interval scaled to
-  #   N = 2^19 (plain cycles: 0.16). atol 1e-3 instead moves one by 2.2 intervals.
-  # - Search box, N = 64 (512 runs): metrics move by a median 2.7e-5 (99 % under 8e-4, at
-  #   most 1.9e-3; plain cycles: median 9.7e-5, at most 2.4e-3), far below the gaps
-  #   between the best samples' objectives.
-  # rtol 1e-4 with the circuit's steady_tol 1e-5 fails on plain cycles (the cycle-to-cycle
-  # change never drops below the integration error); rtol 1e-5 with steady_tol 1e-5 works
-  # and gives 10x smaller errors for 1.7x the time.
+  # The search and the Sobol study run at looser tolerances than the circuit (rtol 1e-6,
+  # atol 1e-8, steady_tol 1e-5): a convergence study against rtol 1e-9 showed the metrics and
+  # indices move far less than the indices' confidence intervals and the gaps between the best
+  # samples' objectives. bench/README.md records it with the commands that repeat it; steady_tol
+  # must not be much below rtol, or the cycle-to-cycle change never drops below the
+  # integration error.
 
   search:
     description: >-
@@ -121,7 +115,7 @@ studies:
       parameters: [pulmonary.C, pulmonary.Za, pulmonary.R, RV.Emax, RV.Emin]
       step: 1 %
       metrics: [LVSP, LVEDV, LVESV, LVSV, LVEF, RVSP, PASP, PADP, RVEDV, RVESV, RVSV, RVEF]
-      top: 10                  # the circuit's tolerances: sigma within 1.2e-4 of rtol 1e-9
+      top: 10                  # at the circuit's tolerances (accuracy: bench/README.md)
 
   sobol:
     description: >-

@@ -9,8 +9,8 @@
 //! afterload point and the last contractility point. Each runs from the circuit's initial
 //! state, as the published code does (no warm start from the baseline: that would carry
 //! the baseline's pulmonary pressure into a smaller compliance and change the blood volume).
-//! The full published 0.0001 s protocol is used, nothing is coarsened: the whole file takes
-//! about 17 s in a debug build on the 2-core development machine under load (6.5 s CPU).
+//! The full published 0.0001 s protocol is used, nothing is coarsened, which makes this one of
+//! the slower test files (its time: bench/README.md).
 
 mod common;
 use circuitc_analysis::study::{apply_point, Point, StudyFile, StudyKind};

@@ -680,9 +680,8 @@ pub struct CircuitModel {
     /// With `start: baseline`, the baseline's periodic steady state, where every sample
     /// starts ([`Simulator::run`] rescales it to the sample's own blood volume in a closed
     /// loop, and ignores it for a fixed cycle count). Off by default: on the paper's Sobol
-    /// design it saves no cycles (13.2 with, 13.1 without, at the circuit's tolerances;
-    /// 11.4 and 11.2 at rtol 1e-4), and the metrics agree with a cold start's within the
-    /// tolerances (both within 2e-4 of rtol 1e-9).
+    /// design it saves no cycles (bench/README.md), and a cold start is what the paper's
+    /// runs do.
     warm: Option<Vec<f64>>,
     opts: RunOptions,
     solver: SolverOverride,

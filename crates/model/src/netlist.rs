@@ -116,9 +116,9 @@ pub const SIMULATION_KEYS: &[(&str, Dim, &str)] = &[
     ("duration", Dim::TIME, "for a circuit without a heartbeat: integrate once to this time"),
 ];
 
-/// Past cycles the steady-state search combines by default: on the seed circuit 2 takes 8
-/// cycles, 3, 5 and 8 take 7, plain cycles 12; on the paper's search box 5 takes 14 on
-/// average instead of 35 (crates/solve/src/periodic.rs).
+/// Past cycles the steady-state search combines by default (crates/solve/src/periodic.rs):
+/// chosen from the cycle counts on the seed circuit and over the paper's search box, which
+/// bench/README.md records with the command that measures them.
 pub const DEFAULT_ANDERSON: u32 = 5;
 
 /// Numbers of the `simulation:` section after resolution.

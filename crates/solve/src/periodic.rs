@@ -3,13 +3,12 @@
 //!
 //! The cycle map x -> P(x) (state at the end of a cycle started at x) converges slowly when
 //! a circuit has a slow mode, such as blood redistributing between a large compliance and the
-//! chambers: plain iteration shrinks the error by a fixed factor per cycle (0.4 on the seed
-//! circuit, 0.9 at the edges of the paper's search box). Anderson acceleration combines the
-//! last few cycles to cancel those modes, like a secant method on P(x) - x: 12 -> 7 cycles on
-//! the seed, 35 -> 14 on average over the search box, 11 -> 8 over the Sobol box, 400 -> 7 on
-//! the linear test problem (tests/periodic.rs). Only the compared (slow) states are
-//! extrapolated; the valves' fast states are taken from the end of the cycle, which they are
-//! slaved to.
+//! chambers: plain iteration shrinks the error by a fixed factor per cycle, close to 1 for a
+//! slow mode. Anderson acceleration combines the last few cycles to cancel those modes, like a
+//! secant method on P(x) - x, and reaches the same orbit in far fewer cycles (on the seed and
+//! the paper's designs: bench/README.md; on a linear map of known contraction:
+//! tests/periodic.rs). Only the compared (slow) states are extrapolated; the valves' fast
+//! states are taken from the end of the cycle, which they are slaved to.
 
 use crate::{Cvode, OdeSystem, SolveError};
 use nalgebra::{DMatrix, DVector};

@@ -1,16 +1,16 @@
-//! Cycles to periodic steady state with and without Anderson acceleration: the figures in
-//! bench/README.md behind `DEFAULT_ANDERSON` and crates/solve/src/periodic.rs.
+//! Cycles to periodic steady state with and without Anderson acceleration over the paper's
+//! designs: the figures in bench/README.md behind `DEFAULT_ANDERSON`,
+//! crates/solve/src/periodic.rs and the batch studies' `start` setting.
 //!
-//!     cargo run --release -p circuitc --example cycle_counts -- seed
 //!     cargo run --release -p circuitc --example cycle_counts -- search 64
-//!     cargo run --release -p circuitc --example cycle_counts -- sobol 256
+//!     cargo run --release -p circuitc --example cycle_counts -- sobol 256 [--circuit-tolerances]
 //!
-//! `seed` runs models/heart_lung.yaml at several acceleration depths and prints how fast plain
-//! cycle-to-cycle iteration contracts. `search` and `sobol` run every row of the Saltelli
-//! design of that study of models/lung_resection.yaml with N base samples (the same rows as
-//! `circuitc run models/lung_resection.yaml --study NAME --samples N`), with the study's
-//! solver settings, once plain (anderson 0) and once accelerated (the default, 5), and print
-//! the mean and largest cycle counts. Run from the repository root.
+//! Runs every row of the Saltelli design of that study of models/lung_resection.yaml with N
+//! base samples (the same rows as `circuitc run models/lung_resection.yaml --study NAME
+//! --samples N`, which does not report cycle counts), with the study's
+//! solver settings (`--circuit-tolerances`: the circuit's own), plain (anderson 0), accelerated
+//! (the default, 5) and accelerated from the baseline's periodic state (`start: baseline`),
+//! and prints the mean and largest cycle counts. Run from the repository root.
 
 use circuitc_analysis::{RunOptions, Simulator};
 use circuitc_batch::{search_plan, sobol_plan, Bounds, Sampler, SobolOptions};
@@ -44,35 +44,14 @@ fn set(n: &mut Netlist, arg: &str) {
     n.set_from_arg(arg).unwrap_or_else(|d| fail(&format!("{arg}: {}", d.message)));
 }
 
-/// Cycles of one run, or None if it failed or did not converge.
-fn cycles(n: &Netlist, opts: &RunOptions) -> Option<(u32, f64)> {
+/// Cycles of one run to steady state, or None if it failed or did not converge.
+fn cycles(n: &Netlist, start: Option<&[f64]>) -> Option<u32> {
     let (mut sim, _) = Simulator::from_netlist(n).ok()?;
-    let out = sim.run(opts, None).ok()?;
-    (out.converged || out.fixed_cycles).then_some((out.cycles, out.residual))
+    let out = sim.run(&RunOptions::default(), start).ok()?;
+    out.converged.then_some(out.cycles)
 }
 
-fn seed() {
-    let base = load();
-    for depth in [0, 2, 3, 5, 8] {
-        let mut n = base.clone();
-        set(&mut n, &format!("simulation.anderson={depth}"));
-        match cycles(&n, &RunOptions::default()) {
-            Some((c, _)) => println!("anderson {depth}: {c} cycles to steady state"),
-            None => println!("anderson {depth}: failed"),
-        }
-    }
-    // Plain iteration: the change between cycle boundaries after k cycles, and its ratio to
-    // the one before (the contraction factor of the cycle map's slowest mode).
-    let mut last = f64::NAN;
-    for k in 2..=12 {
-        let opts = RunOptions { cycles: Some(k), ..Default::default() };
-        let Some((_, change)) = cycles(&base, &opts) else { fail("the seed failed") };
-        println!("plain, cycle {k:2}: change {change:.3e}, ratio {:.3}", change / last);
-        last = change;
-    }
-}
-
-fn design(study: &str, n: u64) {
+fn design(study: &str, n: u64, circuit_tolerances: bool) {
     let (bx, plan) = match study {
         "search" => {
             let params = params(SEARCH_BOX);
@@ -83,14 +62,22 @@ fn design(study: &str, n: u64) {
             let opts = SobolOptions { base_samples: n, ..Default::default() };
             (SOBOL_BOX, sobol_plan(study, "", &params(SOBOL_BOX), &opts).unwrap_or_else(|e| fail(&e.to_string())).0)
         }
-        other => fail(&format!("unknown design `{other}`: expected seed, search or sobol")),
+        other => fail(&format!("unknown design `{other}`: expected search or sobol")),
     };
     let mut base = load();
-    for s in STUDY_SOLVER {
-        set(&mut base, s);
+    if !circuit_tolerances {
+        for s in STUDY_SOLVER {
+            set(&mut base, s);
+        }
     }
+    // `start: baseline`: every sample from the baseline's periodic state (rescaled by the
+    // simulator to the sample's own blood volume).
+    let warm = {
+        let (mut sim, _) = Simulator::from_netlist(&base).unwrap_or_else(|e| fail(&format!("{e:?}")));
+        sim.run(&RunOptions::default(), None).unwrap_or_else(|e| fail(&e.to_string())).final_state
+    };
     let mut x = vec![0.0; bx.len()];
-    for depth in [0, 5] {
+    for (label, depth, start) in [("plain", 0, None), ("accelerated", 5, None), ("accelerated, warm start", 5, Some(&warm))] {
         let (mut total, mut most, mut done, mut failed) = (0u64, 0u32, 0u64, 0u64);
         for r in 0..plan.rows {
             (plan.inputs)(r, &mut x);
@@ -99,8 +86,8 @@ fn design(study: &str, n: u64) {
             for ((path, _, _), v) in bx.iter().zip(&x) {
                 set(&mut net, &format!("{path}={v:e}"));
             }
-            match cycles(&net, &RunOptions::default()) {
-                Some((c, _)) => {
+            match cycles(&net, start.map(Vec::as_slice)) {
+                Some(c) => {
                     total += u64::from(c);
                     most = most.max(c);
                     done += 1;
@@ -109,7 +96,7 @@ fn design(study: &str, n: u64) {
             }
         }
         let mean = total as f64 / done.max(1) as f64;
-        println!("{study}, N = {n} ({} runs), anderson {depth}: {mean:.1} cycles on average, {most} at most, {failed} failed", plan.rows);
+        println!("{study}, N = {n} ({} runs), {label}: {mean:.1} cycles on average, {most} at most, {failed} failed", plan.rows);
     }
 }
 
@@ -119,11 +106,7 @@ fn params(bx: &[(&str, f64, f64)]) -> Vec<(String, Bounds)> {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    match args.first().map(String::as_str) {
-        None | Some("seed") => seed(),
-        Some(study) => {
-            let n = args.get(1).map_or(Ok(64), |s| s.parse()).unwrap_or_else(|_| fail("N must be a whole number"));
-            design(study, n);
-        }
-    }
+    let study = args.first().map_or("search", String::as_str);
+    let n = args.get(1).map_or(Ok(64), |s| s.parse()).unwrap_or_else(|_| fail("N must be a whole number"));
+    design(study, n, args.iter().any(|a| a == "--circuit-tolerances"));
 }

@@ -16,8 +16,11 @@ use serde::{Deserialize, Serialize};
 /// circuit-friendly mmHg/ml/s form.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 pub struct Dim {
+    /// Exponent of mass.
     pub mass: i8,
+    /// Exponent of length.
     pub length: i8,
+    /// Exponent of time.
     pub time: i8,
 }
 
@@ -26,6 +29,7 @@ const fn dim(mass: i8, length: i8, time: i8) -> Dim {
 }
 
 impl Dim {
+    /// A pure number (all exponents zero).
     pub const DIMENSIONLESS: Dim = dim(0, 0, 0);
     /// s
     pub const TIME: Dim = dim(0, 0, 1);
@@ -78,6 +82,7 @@ impl Dim {
         (Dim::FORCE, "force"),
     ];
 
+    /// The dimension mass^mass length^length time^time.
     pub const fn new(mass: i8, length: i8, time: i8) -> Dim {
         dim(mass, length, time)
     }
@@ -87,6 +92,7 @@ impl Dim {
         Dim::NAMED.iter().find(|(d, _)| d == self).map(|(_, name)| *name)
     }
 
+    /// Whether all exponents are zero.
     pub fn is_dimensionless(&self) -> bool {
         *self == Dim::DIMENSIONLESS
     }
@@ -180,11 +186,14 @@ impl fmt::Display for Dim {
 /// number that is known to be dimensionless, such as `50 %` or `t/T`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Quantity {
+    /// The value in internal units (mmHg, ml, s and what follows from them).
     pub value: f64,
+    /// The dimension; `None` for a bare number.
     pub dim: Option<Dim>,
 }
 
 impl Quantity {
+    /// A value in internal units with the given dimension (or `None`: a bare number).
     pub const fn new(value: f64, dim: Option<Dim>) -> Quantity {
         Quantity { value, dim }
     }

@@ -35,13 +35,18 @@ pub enum ErrorKind {
 /// valid at `span`, for callers that lay out their own message.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExprError {
+    /// The bytes of the source the error is about.
     pub span: Span,
+    /// What went wrong, for the user.
     pub message: String,
+    /// What would have been valid at `span`, in plain words.
     pub expected: Option<String>,
+    /// The class of error.
     pub kind: ErrorKind,
 }
 
 impl ExprError {
+    /// An error of `kind` at `span`, without an `expected` text.
     pub fn new(kind: ErrorKind, span: Span, message: impl Into<String>) -> ExprError {
         ExprError { span, message: message.into(), expected: None, kind }
     }

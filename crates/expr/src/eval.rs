@@ -478,6 +478,7 @@ pub struct TimeFn {
 }
 
 impl TimeFn {
+    /// The value at time `t` (s).
     #[inline]
     pub fn eval(&self, t: f64) -> f64 {
         self.root.eval(t)

@@ -78,6 +78,8 @@
 //! are rejected as [`ErrorKind::TooComplex`] before parsing, so hostile input cannot exhaust the
 //! stack.
 
+#![warn(missing_docs)]
+
 mod ast;
 mod dim;
 mod error;

@@ -12,6 +12,7 @@ pub struct UnitDef {
     pub name: &'static str,
     /// The value of one of this unit in internal units (mmHg, ml, s, cm; mass in mmHg*cm*s^2).
     pub factor: f64,
+    /// Its dimension.
     pub dim: Dim,
     /// One line for documentation.
     pub description: &'static str,

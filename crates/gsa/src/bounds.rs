@@ -17,17 +17,22 @@ pub enum Scale {
 /// A parameter's range `[lower, upper]` and its scale.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Bounds {
+    /// Lower end of the range.
     pub lower: f64,
+    /// Upper end of the range.
     pub upper: f64,
+    /// How samples spread over the range (linear unless given).
     #[serde(default)]
     pub scale: Scale,
 }
 
 impl Bounds {
+    /// `[lower, upper]`, sampled uniformly.
     pub fn linear(lower: f64, upper: f64) -> Self {
         Bounds { lower, upper, scale: Scale::Linear }
     }
 
+    /// `[lower, upper]`, sampled uniformly in `ln(x)` (both ends must be positive).
     pub fn log(lower: f64, upper: f64) -> Self {
         Bounds { lower, upper, scale: Scale::Log }
     }

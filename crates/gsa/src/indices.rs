@@ -37,12 +37,18 @@ pub const CONVERGENCE_FRACTIONS: [u64; 4] = [8, 4, 2, 1];
 /// SALib. In JSON those NaNs are written as `null` (and read back as NaN).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SobolIndices {
+    /// First-order index of each parameter (Saltelli 2010).
     pub s1: Vec<f64>,
+    /// Confidence half-width of each `s1`.
     pub s1_conf: Vec<f64>,
+    /// Total index of each parameter (Jansen).
     pub st: Vec<f64>,
+    /// Confidence half-width of each `st`.
     pub st_conf: Vec<f64>,
+    /// Second-order indices `s2[i][j]` for `i < j`, when the design has the BA rows.
     #[serde(default, with = "nan_matrix")]
     pub s2: Option<Vec<Vec<f64>>>,
+    /// Confidence half-widths of `s2`.
     #[serde(default, with = "nan_matrix")]
     pub s2_conf: Option<Vec<Vec<f64>>>,
 }
@@ -50,7 +56,9 @@ pub struct SobolIndices {
 /// One row of the convergence table: the indices from the first `base_samples` base samples.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ConvergenceRow {
+    /// How many base samples these indices use.
     pub base_samples: u64,
+    /// The indices from those samples.
     pub indices: SobolIndices,
 }
 

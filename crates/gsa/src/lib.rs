@@ -35,6 +35,8 @@
 //! assert!((s.st[1] - 0.8).abs() < 0.01);
 //! ```
 
+#![warn(missing_docs)]
+
 mod bounds;
 mod indices;
 mod local;

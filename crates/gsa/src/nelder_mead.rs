@@ -41,7 +41,9 @@ pub struct NelderMeadResult {
     pub x: Vec<f64>,
     /// Objective at `x` (`+inf` if every evaluation failed).
     pub f: f64,
+    /// Objective evaluations made.
     pub evals: usize,
+    /// Simplex iterations made.
     pub iters: usize,
     /// Whether the tolerances were met (rather than a limit reached).
     pub converged: bool,

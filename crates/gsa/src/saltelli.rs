@@ -24,8 +24,11 @@ pub enum RowKind {
 /// memory beyond the direction numbers, and any shard of rows can be produced independently.
 #[derive(Clone, Debug)]
 pub struct SaltelliDesign {
+    /// N, the number of base samples.
     pub base_samples: u64,
+    /// D, the number of parameters.
     pub dims: usize,
+    /// Whether the BA rows for second-order indices are included.
     pub second_order: bool,
     /// Base-sequence points skipped before the first (SALib's `skip_values`).
     pub skip: u64,

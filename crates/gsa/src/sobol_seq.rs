@@ -94,6 +94,7 @@ impl SobolSeq {
         Ok(SobolSeq { dims, scramble, dirs, shift })
     }
 
+    /// The dimension of each point.
     pub fn dims(&self) -> usize {
         self.dims
     }

@@ -1,6 +1,6 @@
 //! The circuit syntax tree: what a circuit file says, before any meaning is checked.
 //!
-//! Both front ends (YAML here, the compact text language later) produce this tree. Values
+//! Both front ends (YAML here, the compact text language in [`crate::dsl`]) produce this tree. Values
 //! stay as the text the user wrote; the model crate parses them as expressions with units.
 
 use crate::diagnostic::Diagnostic;
@@ -11,15 +11,22 @@ use std::sync::Arc;
 /// A `key: value` pair where the value is a scalar (an expression, a name, a number).
 pub type Entry = (Spanned<String>, Spanned<String>);
 
+/// A circuit file as written: every name and value with the span it came from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CircuitAst {
+    /// The file the circuit was read from (for an included `.cir`, the including file).
     pub file: Arc<SourceFile>,
+    /// `name:` of the circuit.
     pub name: Option<Spanned<String>>,
+    /// `description:` of the circuit.
     pub description: Option<Spanned<String>>,
     /// Global parameters, in file order.
     pub parameters: Vec<Entry>,
+    /// Declared node names (`ground` is implicit).
     pub nodes: Vec<Spanned<String>>,
+    /// Elements, in file order.
     pub elements: Vec<ElementAst>,
+    /// `simulation:` settings, in file order.
     pub simulation: Vec<Entry>,
     /// Which metrics to report (`pressures: [pa, ao]`, `cardiac_output: LV`).
     pub metrics: Vec<(Spanned<String>, Spanned<Tree>)>,
@@ -57,9 +64,12 @@ impl CircuitAst {
     }
 }
 
+/// One element entry: its name, its kind and its other fields, unchecked.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ElementAst {
+    /// The element's name (its key under `elements:`).
     pub name: Spanned<String>,
+    /// The `kind:` field, as written (the registry checks it later).
     pub kind: Spanned<String>,
     /// Every other field as written: ports (`node`, `from`, `to`), parameters, `init`.
     pub fields: Vec<(Spanned<String>, Spanned<Tree>)>,
@@ -68,6 +78,7 @@ pub struct ElementAst {
 }
 
 impl ElementAst {
+    /// The value of field `key`, if the element has one.
     pub fn field(&self, key: &str) -> Option<&Spanned<Tree>> {
         self.fields.iter().find(|(k, _)| k.value == key).map(|(_, v)| v)
     }
@@ -77,6 +88,7 @@ impl ElementAst {
 /// next to them).
 pub const STUDY_KEYS: &[&str] = &["circuit", "studies", "set"];
 
+/// Top-level keys of a YAML circuit file.
 pub const CIRCUIT_KEYS: &[&str] = &["name", "description", "parameters", "nodes", "elements", "simulation", "metrics", "transforms"];
 
 /// Read a YAML circuit file's text.
@@ -178,6 +190,8 @@ fn first_repeat<'a>(names: impl Iterator<Item = &'a Spanned<String>>) -> Option<
     None
 }
 
+/// The entries of a mapping (none for an empty value); `what` names the value in the error,
+/// `expected` says what it should have been.
 pub fn expect_map<'a>(tree: &'a Spanned<Tree>, what: &str, expected: &str) -> Result<&'a [(Spanned<String>, Spanned<Tree>)], Diagnostic> {
     match &tree.value {
         Tree::Map(m) => Ok(m),
@@ -188,6 +202,7 @@ pub fn expect_map<'a>(tree: &'a Spanned<Tree>, what: &str, expected: &str) -> Re
     }
 }
 
+/// The items of a list (none for an empty value); `what` names the value in the error.
 pub fn expect_list<'a>(tree: &'a Spanned<Tree>, what: &str) -> Result<&'a [Spanned<Tree>], Diagnostic> {
     match &tree.value {
         Tree::List(l) => Ok(l),
@@ -198,6 +213,7 @@ pub fn expect_list<'a>(tree: &'a Spanned<Tree>, what: &str) -> Result<&'a [Spann
     }
 }
 
+/// A single value with its span; `what` names it in the error.
 pub fn expect_scalar(tree: &Spanned<Tree>, what: &str) -> Result<Spanned<String>, Diagnostic> {
     match &tree.value {
         Tree::Scalar(s) => Ok(Spanned::new(s.clone(), tree.span.clone())),
@@ -206,6 +222,7 @@ pub fn expect_scalar(tree: &Spanned<Tree>, what: &str) -> Result<Spanned<String>
     }
 }
 
+/// A mapping of `item` names to single values, each name once.
 pub fn scalar_entries(tree: &Spanned<Tree>, what: &str, item: &str) -> Result<Vec<Entry>, Diagnostic> {
     let entries = expect_map(tree, what, &format!("a mapping of {item} names to values"))?;
     check_unique_keys(entries, item)?;

@@ -6,6 +6,7 @@ use std::fmt;
 /// A located error: what went wrong, where, what was expected there, and a hint.
 #[derive(Clone, Debug)]
 pub struct Diagnostic {
+    /// What went wrong, one line ("unknown element kind `resistr`").
     pub message: String,
     /// Primary location; `None` for errors with no place in a file (a missing file).
     pub span: Option<Span>,
@@ -13,28 +14,34 @@ pub struct Diagnostic {
     pub label: Option<String>,
     /// Other places that explain the error (the first definition of a duplicate name).
     pub related: Vec<(Span, String)>,
+    /// A hint after the snippet, such as a suggested spelling.
     pub help: Option<String>,
 }
 
 impl Diagnostic {
+    /// An error without a place in a file.
     pub fn new(message: impl Into<String>) -> Self {
         Diagnostic { message: message.into(), span: None, label: None, related: Vec::new(), help: None }
     }
 
+    /// An error at `span`.
     pub fn at(span: &Span, message: impl Into<String>) -> Self {
         Diagnostic { span: Some(span.clone()), ..Diagnostic::new(message) }
     }
 
+    /// Set the text under the snippet ("expected ...").
     pub fn label(mut self, label: impl Into<String>) -> Self {
         self.label = Some(label.into());
         self
     }
 
+    /// Set the hint printed after the snippet.
     pub fn help(mut self, help: impl Into<String>) -> Self {
         self.help = Some(help.into());
         self
     }
 
+    /// Add another place that explains the error, with a note.
     pub fn related(mut self, span: &Span, note: impl Into<String>) -> Self {
         self.related.push((span.clone(), note.into()));
         self

@@ -157,6 +157,8 @@ pub const MAX_ELEMENTS: usize = 100_000;
 
 /// Statement keywords, for "did you mean" suggestions and for the writer (an element kind
 /// spelled like one must be quoted).
+/// Words that start a statement rather than an element (an element kind spelled like one is
+/// quoted).
 pub const KEYWORDS: &[&str] =
     &["circuit", "description", "param", "params", "node", "nodes", "simulation", "metrics", "transform", "include", "study"];
 
@@ -167,14 +169,18 @@ pub type Field = (Spanned<String>, Spanned<Tree>);
 /// fmt` rewrites this; [`parse_circuit_cir`] turns it into a [`CircuitAst`].
 #[derive(Clone, Debug)]
 pub struct Document {
+    /// The file read.
     pub file: Arc<SourceFile>,
+    /// Its statements, in order.
     pub statements: Vec<Statement>,
     /// Every comment (`#` to the end of the line), for formatters that keep them.
     pub comments: Vec<Span>,
 }
 
+/// One statement of a `.cir` file.
 #[derive(Clone, Debug)]
 pub struct Statement {
+    /// What the statement says.
     pub kind: StatementKind,
     /// The whole statement, continuation lines included.
     pub span: Span,
@@ -187,19 +193,31 @@ impl PartialEq for Statement {
     }
 }
 
+/// The statements of the `.cir` language (see the table in the module docs).
 #[derive(Clone, Debug, PartialEq)]
 pub enum StatementKind {
+    /// `circuit NAME ["description"]`.
     Circuit {
+        /// The circuit's name.
         name: Spanned<String>,
+        /// Its description, if given.
         description: Option<Spanned<String>>,
     },
+    /// `description "text"`.
     Description(Spanned<String>),
+    /// `param NAME = VALUE ...`.
     Params(Vec<Field>),
+    /// `node NAME ...`.
     Nodes(Vec<Spanned<String>>),
+    /// An element line.
     Element(ElementStmt),
+    /// `simulation key=VALUE ...`.
     Simulation(Vec<Field>),
+    /// `metrics key=VALUE ...`.
     Metrics(Vec<Field>),
+    /// `transform ...`: one entry of `transforms:`.
     Transform(Spanned<Tree>),
+    /// `include "file"`.
     Include(Spanned<String>),
     /// `study NAME ["description"] key=value ...`: one study of a study file.
     Study(StudyStmt),
@@ -209,8 +227,11 @@ pub enum StatementKind {
 /// file's `studies:` mapping, which the study reader (circuitc-analysis) reads from the tree.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StudyStmt {
+    /// The study's name.
     pub name: Spanned<String>,
+    /// The quoted text after the name.
     pub description: Option<Spanned<String>>,
+    /// The study's fields (`sweep=...`, `transforms=...`).
     pub fields: Vec<Field>,
 }
 
@@ -243,18 +264,25 @@ impl StudyStmt {
     }
 }
 
+/// An element line: `KIND NAME [nodes] key=VALUE ... [init state=VALUE ...]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ElementStmt {
+    /// The element kind, as written.
     pub kind: Spanned<String>,
+    /// The element's name.
     pub name: Spanned<String>,
+    /// Nodes written by position.
     pub ports: Ports,
+    /// The `key=value` fields before `init`.
     pub fields: Vec<Field>,
+    /// The initial values after `init`, if any.
     pub init: Option<InitSection>,
 }
 
 /// Nodes written by position after the element's name.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Ports {
+    /// No positional nodes (nodes given as fields, if at all).
     None,
     /// `chamber LA la`: the field `node`.
     One(Spanned<String>),
@@ -267,6 +295,7 @@ pub enum Ports {
 pub struct InitSection {
     /// The word `init`.
     pub keyword: Span,
+    /// The `state=value` fields.
     pub fields: Vec<Field>,
     /// From `init` to the last value.
     pub span: Span,
@@ -881,6 +910,7 @@ pub fn parse_circuit_cir_with(
 /// A `.cir` file read whole: its circuit (includes followed) and its study declarations.
 #[derive(Clone, Debug)]
 pub struct CirFile {
+    /// The circuit, includes followed.
     pub circuit: CircuitAst,
     /// `study` statements as the entries of a YAML study file's `studies:` mapping, in file
     /// order, spanned into the `.cir` file.

@@ -4,6 +4,8 @@
 //! whose every name and value remembers the file, line and column it came from, so later stages
 //! can point at the user's mistake. [`mod@write`] turns a circuit back into either format.
 
+#![warn(missing_docs)]
+
 pub mod circuit;
 pub mod diagnostic;
 pub mod dsl;

@@ -8,11 +8,13 @@ use std::sync::Arc;
 pub struct SourceFile {
     /// The name shown in diagnostics (the path as the user typed it).
     pub name: String,
+    /// The whole text.
     pub text: String,
     line_starts: Vec<usize>,
 }
 
 impl SourceFile {
+    /// A file named `name` holding `text`, with its line starts indexed.
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> Arc<Self> {
         let text = text.into();
         let mut line_starts = vec![0];
@@ -52,12 +54,16 @@ impl SourceFile {
 /// line, an element made by a transform) point at whatever the user wrote that caused them.
 #[derive(Clone, PartialEq, Eq)]
 pub struct Span {
+    /// The file the bytes are in.
     pub file: Arc<SourceFile>,
+    /// First byte.
     pub start: usize,
+    /// One past the last byte.
     pub end: usize,
 }
 
 impl Span {
+    /// Bytes `start..end` of `file`, clamped into the text.
     pub fn new(file: &Arc<SourceFile>, start: usize, end: usize) -> Self {
         let end = end.max(start).min(file.text.len());
         Span { file: file.clone(), start: start.min(end), end }
@@ -69,10 +75,12 @@ impl Span {
         Span::new(&self.file, self.start + start, self.start + end)
     }
 
+    /// The text the span covers.
     pub fn text(&self) -> &str {
         self.file.text.get(self.start..self.end).unwrap_or("")
     }
 
+    /// 1-based line and column of the span's start.
     pub fn line_col(&self) -> (usize, usize) {
         self.file.line_col(self.start)
     }
@@ -94,11 +102,14 @@ impl fmt::Display for Span {
 /// A value with the span it was written at.
 #[derive(Clone, Debug)]
 pub struct Spanned<T> {
+    /// The value.
     pub value: T,
+    /// Where it was written.
     pub span: Span,
 }
 
 impl<T> Spanned<T> {
+    /// `value` written at `span`.
     pub fn new(value: T, span: Span) -> Self {
         Spanned { value, span }
     }

@@ -10,21 +10,28 @@ use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 use std::fmt;
 use std::sync::Arc;
 
-/// Hostile-input limits: deeper or larger documents are refused before they can exhaust the machine.
+/// Hostile-input limits: deeper or larger documents are refused before they can exhaust the
+/// machine. The deepest nesting of mappings and lists accepted.
 pub const MAX_DEPTH: usize = 32;
+/// The largest file accepted, in bytes.
 pub const MAX_FILE_BYTES: usize = 8 << 20;
 
+/// A YAML (or `.cir`) document as nested values, every node with its span.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Tree {
+    /// Nothing (`~`, `null` or an empty value).
     Null,
     /// A scalar as written: numbers and booleans keep their source text, because values are
     /// expressions that the model crate parses (`0.8`, `0.269*T`, `5 cm^2`).
     Scalar(String),
+    /// A mapping, keys in file order.
     Map(Vec<(Spanned<String>, Spanned<Tree>)>),
+    /// A list.
     List(Vec<Spanned<Tree>>),
 }
 
 impl Tree {
+    /// What kind of value this is, for messages ("a mapping", "a list", ...).
     pub fn kind_name(&self) -> &'static str {
         match self {
             Tree::Null => "nothing",

@@ -28,7 +28,9 @@ pub const LINE_WIDTH: usize = 100;
 /// Which front end a file name asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
+    /// YAML (`.yaml`, `.yml`).
     Yaml,
+    /// The compact text language (`.cir`).
     Cir,
 }
 

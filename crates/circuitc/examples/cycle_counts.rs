@@ -25,8 +25,13 @@ const SEARCH_BOX: &[(&str, f64, f64)] = &[
     ("systemic.Za", 0.015, 0.45),
     ("systemic.R", 0.225, 4.5),
 ];
-const SOBOL_BOX: &[(&str, f64, f64)] =
-    &[("pulmonary.C", 0.667, 13.333), ("pulmonary.Za", 7.5e-4, 4.5e-2), ("pulmonary.R", 0.0375, 0.375), ("RV.Emax", 0.2, 2.0), ("RV.Emin", 0.01, 0.16)];
+const SOBOL_BOX: &[(&str, f64, f64)] = &[
+    ("pulmonary.C", 0.667, 13.333),
+    ("pulmonary.Za", 7.5e-4, 4.5e-2),
+    ("pulmonary.R", 0.0375, 0.375),
+    ("RV.Emax", 0.2, 2.0),
+    ("RV.Emin", 0.01, 0.16),
+];
 const STUDY_SOLVER: &[&str] = &["simulation.rtol=1e-4", "simulation.atol=1e-6", "simulation.steady_tol=1e-4"];
 
 fn load() -> Netlist {

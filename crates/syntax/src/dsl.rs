@@ -137,9 +137,14 @@ use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
 use std::sync::Arc;
 
-#[derive(pest_derive::Parser)]
-#[grammar = "../../grammar/circuit.pest"]
-pub(crate) struct CirParser;
+/// The parser of grammar/circuit.pest, in a module of its own so that the `Rule` enum pest
+/// generates stays inside the crate.
+mod grammar {
+    #[derive(pest_derive::Parser)]
+    #[grammar = "../../grammar/circuit.pest"]
+    pub(crate) struct CirParser;
+}
+pub(crate) use grammar::{CirParser, Rule};
 
 /// Longest line accepted, in bytes. The writer wraps at 100 columns; anything this long is a
 /// mistake or an attack, and diagnostics quote whole lines.

@@ -492,7 +492,7 @@ fn span_of(netlist: &Netlist, element: &str) -> Span {
     netlist.element(element).map_or_else(|| Span::new(&netlist.file, 0, 0), |e| e.name.span.clone())
 }
 
-impl circuitc_solve::OdeSystem for System {
+impl circuitc_ode::OdeSystem for System {
     fn len(&self) -> usize {
         self.state_names.len()
     }

@@ -60,21 +60,9 @@ use std::ptr::{self, NonNull};
 
 use sundials_sys as sys;
 
-/// An ODE system y' = f(t, y) with an exact Jacobian.
-pub trait OdeSystem {
-    /// Number of state variables. Read once by [`Cvode::new`]; must not change afterwards.
-    fn len(&self) -> usize;
-    /// Whether the system has no state variables (such a system cannot be integrated).
-    fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-    /// Fill ydot = f(t, y). Return Err(()) for a recoverable failure (CVODE retries with a smaller step).
-    #[allow(clippy::result_unit_err)]
-    fn rhs(&mut self, t: f64, y: &[f64], ydot: &mut [f64]) -> Result<(), ()>;
-    /// Fill the dense Jacobian `J[i][j] = d f_i / d y_j`. `jac` is column-major n*n: `jac[i + j*n]`. It is zeroed before the call.
-    #[allow(clippy::result_unit_err)]
-    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<(), ()>;
-}
+/// The trait a system implements to be integrated; defined in `circuitc-ode` so that the
+/// compiler can implement it without building SUNDIALS.
+pub use circuitc_ode::OdeSystem;
 
 /// Integrator settings. Tolerances are applied as CVODE's scalar relative/absolute pair.
 #[derive(Clone, Debug)]

@@ -7,6 +7,7 @@
 //! whatever the row count.
 
 use std::cell::{Cell, RefCell};
+use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::panic::{self, AssertUnwindSafe};
 use std::path::PathBuf;
@@ -20,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{invalid, BatchError};
 use crate::plan::{check_names, check_shard, BatchPlan, Evaluator, EvaluatorFactory, RunConfig};
-use crate::store::{self, chunk_path, read_manifest, shard_chunks, ChunkData, ChunkFile, Manifest, Shard, CHUNK_DIR, FORMAT};
+use crate::store::{self, chunk_path, read_manifest, shard_chunks, ChunkData, DirLock, Manifest, Shard, CHUNK_DIR, FORMAT};
 
 /// What a call to [`run_batch`] (or [`crate::merge`]) did and what the directory now holds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,9 +54,12 @@ pub struct BatchSummary {
 /// or shard `k/n`'s) is computed and written. See the crate docs for the directory layout.
 ///
 /// Errors before any work for bad input (`rows == 0`, a shard out of range, a zero chunk
-/// size, clashing column names), and refuses a directory that holds a batch with another
-/// study, fingerprint, row count, chunk size, shard or column set, or any batch at all
-/// without `cfg.resume`. A failed row does not stop the batch.
+/// size, clashing column names). A directory that already holds this same batch is continued
+/// (only its missing or damaged chunks are computed; a complete one computes nothing), one
+/// that holds a batch with another study, fingerprint, row count, chunk size, shard or column
+/// set is refused, and so is a directory another run is writing (see [`DirLock`]). A failed
+/// row does not stop the batch; a failed write stops it with the manifest and the chunks
+/// written before intact, ready to resume.
 pub fn run_batch(plan: &BatchPlan, make_evaluator: EvaluatorFactory<'_>, cfg: &RunConfig) -> Result<BatchSummary, BatchError> {
     run_batch_with(plan, make_evaluator, cfg, None)
 }
@@ -106,29 +110,47 @@ pub fn run_batch_with(
         shard: cfg.shard.map(|(k, n)| Shard { k, n }),
         first_chunk,
         end_chunk,
+        checksums: Default::default(),
     };
     let dir = &cfg.out_dir;
     let mut warnings = Vec::new();
-    prepare_dir(dir, &manifest, cfg.resume)?;
+    // Held until this function returns: no other run writes the directory meanwhile.
+    let (_lock, lock_warning) = DirLock::acquire(dir)?;
+    warnings.extend(lock_warning);
+    let mut manifest = manifest;
+    manifest.checksums = prepare_dir(dir, &manifest, cfg.resume)?;
 
     // Which chunks are finished? A chunk file exists only if it was completely written
-    // (atomic rename); its footer is still checked, and a damaged one is redone.
+    // (atomic rename); its checksum and footer are still checked, and a damaged one is redone.
     let mut pending = Vec::new();
     let mut failed = 0u64;
+    let mut recorded = false;
     for c in first_chunk..end_chunk {
         let path = chunk_path(dir, c);
         if !path.exists() {
+            manifest.checksums.remove(&c);
             pending.push(c);
             continue;
         }
-        match ChunkFile::open(dir, &manifest, c) {
-            Ok(f) => failed += f.failed,
+        match store::verify_chunk(dir, &manifest, c) {
+            Ok(f) => {
+                failed += f;
+                if !manifest.checksums.contains_key(&c) {
+                    // A directory from before checksums: record what the footer check accepted.
+                    manifest.checksums.insert(c, store::file_sha256(&path)?);
+                    recorded = true;
+                }
+            }
             Err(e) => {
                 warnings.push(format!("redoing chunk {c}: {e}"));
                 std::fs::remove_file(&path).map_err(|e| BatchError::io(&path, e))?;
+                manifest.checksums.remove(&c);
                 pending.push(c);
             }
         }
+    }
+    if recorded {
+        store::write_manifest(dir, &manifest)?;
     }
     let chunks_here = end_chunk - first_chunk;
     let chunks_skipped = chunks_here - pending.len() as u64;
@@ -160,10 +182,12 @@ pub fn run_batch_with(
     let result: Result<(), BatchError> = std::thread::scope(|s| {
         let (tx, rx) = sync_channel::<(u64, ChunkData)>(1);
         let m = &manifest;
+        // The writer keeps its own copy of the manifest, whose checksums grow chunk by chunk.
+        let mut written = manifest.clone();
         let writer = s.spawn(move || -> Result<u64, BatchError> {
             let mut failed = 0;
             for (c, data) in rx {
-                store::write_chunk(dir, m, c, &data)?;
+                store::write_chunk(dir, &mut written, c, &data)?;
                 failed += data.failed();
             }
             Ok(failed)
@@ -224,31 +248,25 @@ pub fn run_batch_with(
     })
 }
 
-/// Creates the directory and its manifest, or checks an existing manifest against ours.
-fn prepare_dir(dir: &std::path::Path, m: &Manifest, resume: bool) -> Result<(), BatchError> {
+/// Creates the directory and its manifest, or checks an existing manifest against ours: the
+/// same batch is continued (its recorded checksums are returned), another one is refused.
+/// `resume` only words the refusal: whoever asks again for the same batch gets it continued.
+fn prepare_dir(dir: &std::path::Path, m: &Manifest, resume: bool) -> Result<BTreeMap<u64, String>, BatchError> {
     std::fs::create_dir_all(dir.join(CHUNK_DIR)).map_err(|e| BatchError::io(&dir.join(CHUNK_DIR), e))?;
     if store::manifest_exists(dir) {
         let old = read_manifest(dir)?;
-        if !resume {
-            return Err(BatchError::Mismatch(format!(
-                "{} already holds a batch (study `{}`, {} rows); pass --resume to continue it, \
-                 or choose another output directory",
-                dir.display(),
-                old.study,
-                old.rows
-            )));
-        }
         let diffs = manifest_diffs(&old, m, true);
         if !diffs.is_empty() {
+            let what = if resume { "cannot resume" } else { "refusing to write into" };
             return Err(BatchError::Mismatch(format!(
-                "cannot resume {}: it was written by a different batch ({}); \
+                "{what} {}: it already holds a different batch ({}); \
                  use a new output directory, or delete this one to start over",
                 dir.display(),
                 diffs.join("; ")
             )));
         }
         store::remove_stale_tmp(dir)?;
-        Ok(())
+        Ok(old.checksums.into_iter().filter(|(c, _)| (m.first_chunk..m.end_chunk).contains(c)).collect())
     } else {
         let has_chunks = std::fs::read_dir(dir.join(CHUNK_DIR))
             .map_err(|e| BatchError::io(dir, e))?
@@ -262,7 +280,8 @@ fn prepare_dir(dir: &std::path::Path, m: &Manifest, resume: bool) -> Result<(), 
             )));
         }
         store::remove_stale_tmp(dir)?;
-        store::write_manifest(dir, m)
+        store::write_manifest(dir, m)?;
+        Ok(BTreeMap::new())
     }
 }
 

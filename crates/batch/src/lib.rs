@@ -14,10 +14,16 @@
 //!   evaluator is replaced), or a wrong output count marks that row `failed` with its
 //!   message; outputs are NaN; the batch goes on and the summary counts failures.
 //! - **Resume**: chunk files are written to a temporary name and renamed, so a chunk on disk
-//!   is always whole, even after `kill -9`. With [`RunConfig::resume`], only missing chunks are
-//!   computed. Row inputs depend only on the row index, so the result is bit-identical to an
-//!   uninterrupted run. A directory written by another study, fingerprint, row count, chunk
-//!   size or shard is refused, never mixed.
+//!   is always whole, even after `kill -9` or a failed write (a full disk). Running the same
+//!   batch into its directory again computes only the missing chunks (a complete batch is just
+//!   analysed again). Row inputs depend only on the row index, so the result is bit-identical
+//!   to an uninterrupted run. A directory written by another study, fingerprint, row count,
+//!   chunk size or shard is refused, never mixed.
+//! - **Integrity**: the manifest records each chunk's SHA-256; a chunk whose bytes no longer
+//!   match (or whose footer is wrong) is redone on resume, with a warning.
+//! - **One writer**: a run or a merge holds an OS lock on `batch.lock` ([`DirLock`]); a second
+//!   run into the same directory is refused while the first is alive. The lock dies with the
+//!   process, so a lock file left by a killed run does not block the next one.
 //! - **Shards**: [`RunConfig::shard`] `= Some((k, n))` computes the `k`-th of `n` contiguous
 //!   ranges of chunks ([`shard_chunks`]); [`merge`] joins the shard directories into one
 //!   whose files are byte-identical to a single run's.
@@ -26,7 +32,9 @@
 //!
 //! ```text
 //! out/
-//!   manifest.json                 study, fingerprint, input/output names, rows, chunk size, shard
+//!   manifest.json                 study, fingerprint, input/output names, rows, chunk size, shard,
+//!                                 each chunk's SHA-256
+//!   batch.lock                    locked by the run writing the directory (pid and host inside)
 //!   chunks/chunk-0000000000.parquet   rows 0..4096
 //!   chunks/chunk-0000000001.parquet   rows 4096..8192, ...
 //!   sobol.json, sobol_indices.csv, sobol_convergence.csv, [sobol_s2.csv]    (Sobol study)
@@ -117,6 +125,8 @@ mod error;
 pub mod local;
 mod merge;
 mod plan;
+#[cfg(test)]
+mod reliability_tests;
 mod report;
 pub mod search;
 pub mod sobol;
@@ -136,8 +146,8 @@ pub use search::{
 };
 pub use sobol::{sobol_analyze, sobol_plan, sobol_study, ConvergenceStep, ParamIndices, SobolOptions, SobolResult};
 pub use store::{
-    chunk_path, export_csv, export_npy, for_each_chunk, read_column, read_manifest, read_status, shard_chunks, ChunkTable, FailedRow,
-    Manifest, Shard, StatusReport, CHUNK_DIR, FORMAT, MANIFEST,
+    chunk_path, export_csv, export_npy, for_each_chunk, read_column, read_manifest, read_status, shard_chunks, ChunkTable, DirLock,
+    FailedRow, Manifest, Shard, StatusReport, CHUNK_DIR, FORMAT, LOCK, MANIFEST,
 };
 pub use study::StudyRun;
 

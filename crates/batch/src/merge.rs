@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use crate::engine::{manifest_diffs, BatchSummary};
 use crate::error::{invalid, BatchError};
-use crate::store::{self, chunk_path, read_manifest, write_manifest, ChunkFile, Manifest, CHUNK_DIR};
+use crate::store::{self, chunk_path, read_manifest, write_manifest, DirLock, Manifest, CHUNK_DIR, LOCK};
 
 /// Merges shard directories (any order) into `out_dir`.
 ///
@@ -15,7 +15,8 @@ use crate::store::{self, chunk_path, read_manifest, write_manifest, ChunkFile, M
 /// shard is complete. The chunk files are copied unchanged (each atomically), and the merged
 /// manifest is the one a single uninterrupted run writes, so the result is byte-identical to
 /// such a run's directory. `out_dir` must be new, empty, or an earlier (perhaps interrupted)
-/// merge of the same batch.
+/// merge of the same batch; it is locked while the merge writes it ([`DirLock`]). Every
+/// shard chunk is checked against its shard's recorded checksum before anything is copied.
 pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<BatchSummary, BatchError> {
     let t0 = Instant::now();
     if shard_dirs.is_empty() {
@@ -76,7 +77,8 @@ pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<BatchSummary, Bat
         )));
     }
 
-    let merged = Manifest { shard: None, first_chunk: 0, end_chunk: reference.chunks, ..reference.clone() };
+    let mut merged = Manifest { shard: None, first_chunk: 0, end_chunk: reference.chunks, ..reference.clone() };
+    merged.checksums = shards.iter().flat_map(|(_, m)| m.checksums.iter().map(|(c, h)| (*c, h.clone()))).collect();
     let out_canon = fs::canonicalize(out_dir).ok();
     for (d, _) in &shards {
         if out_canon.is_some() && fs::canonicalize(d).ok() == out_canon {
@@ -86,16 +88,17 @@ pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<BatchSummary, Bat
             )));
         }
     }
+    let (_lock, lock_warning) = DirLock::acquire(out_dir)?;
     if store::manifest_exists(out_dir) {
         let old = read_manifest(out_dir)?;
-        if old != merged {
+        if old.identity() != merged.identity() {
             return Err(BatchError::Mismatch(format!(
                 "{} already holds another batch ({}); merge into a new directory",
                 out_dir.display(),
                 manifest_diffs(&old, &merged, true).join("; ")
             )));
         }
-    } else if out_dir.exists() && fs::read_dir(out_dir).map_err(|e| BatchError::io(out_dir, e))?.next().is_some() {
+    } else if fs::read_dir(out_dir).map_err(|e| BatchError::io(out_dir, e))?.flatten().any(|e| e.file_name() != LOCK) {
         return Err(invalid(format!("the merge output {} is not empty; merge into a new directory", out_dir.display())));
     }
 
@@ -103,7 +106,11 @@ pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<BatchSummary, Bat
     let mut failed = 0;
     for (d, m) in &shards {
         for c in m.first_chunk..m.end_chunk {
-            failed += ChunkFile::open(d, m, c)?.failed;
+            failed += store::verify_chunk(d, m, c)?;
+            if !merged.checksums.contains_key(&c) {
+                // A shard written before checksums were recorded.
+                merged.checksums.insert(c, store::file_sha256(&chunk_path(d, c))?);
+            }
         }
     }
     fs::create_dir_all(out_dir.join(CHUNK_DIR)).map_err(|e| BatchError::io(&out_dir.join(CHUNK_DIR), e))?;
@@ -131,7 +138,7 @@ pub fn merge(shard_dirs: &[PathBuf], out_dir: &Path) -> Result<BatchSummary, Bat
         failed,
         complete: true,
         elapsed_s: t0.elapsed().as_secs_f64(),
-        warnings: Vec::new(),
+        warnings: lock_warning.into_iter().collect(),
     })
 }
 

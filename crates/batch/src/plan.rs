@@ -64,9 +64,10 @@ pub const DEFAULT_CHUNK_ROWS: u64 = 4096;
 pub struct RunConfig {
     /// Where the manifest and the chunk files go (created if missing).
     pub out_dir: PathBuf,
-    /// Continue a batch already in `out_dir`: only missing chunks are computed. Without it a
-    /// directory that already holds a batch is refused. Resuming a directory with no batch in
-    /// it starts a fresh one (convenient for requeued cluster jobs).
+    /// The caller asks to continue a batch already in `out_dir` (`--resume`). The same batch
+    /// is continued either way (only missing or damaged chunks are computed), a different
+    /// batch is refused either way, and an empty directory starts a fresh batch either way;
+    /// this only changes how a refusal is worded.
     pub resume: bool,
     /// `Some((k, n))`: run only shard `k` of `n` (1-based), a contiguous range of chunks.
     pub shard: Option<(u64, u64)>,

@@ -4,10 +4,15 @@
 //! place, so a reader (or a resumed run) sees either a whole chunk or none: `kill -9` or a
 //! power cut leaves at most a `.tmp` file, which resume deletes. Temporary names start with
 //! a dot, which pyarrow's dataset reader and `*.parquet` globs both skip.
+//!
+//! The manifest records each chunk's SHA-256, written before the chunk is renamed into place,
+//! so a chunk changed or damaged on disk afterwards is found (and redone) on resume. A run
+//! holds an OS lock on `batch.lock` for as long as it writes, so two runs never write one
+//! directory; the kernel drops the lock when the process ends, however it ends.
 
-use std::collections::BTreeSet;
-use std::fs::{self, File};
-use std::io::{BufWriter, Write};
+use std::collections::{BTreeMap, BTreeSet};
+use std::fs::{self, File, OpenOptions};
+use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -20,6 +25,7 @@ use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::{ColumnPath, Type};
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 
 use crate::error::BatchError;
 
@@ -27,6 +33,8 @@ use crate::error::BatchError;
 pub const FORMAT: &str = "circuitc-batch/1";
 pub const MANIFEST: &str = "manifest.json";
 pub const CHUNK_DIR: &str = "chunks";
+/// The file a run locks while it writes the directory (see [`DirLock`]).
+pub const LOCK: &str = "batch.lock";
 
 const KV_FINGERPRINT: &str = "circuitc.fingerprint";
 const KV_FIRST_ROW: &str = "circuitc.first_row";
@@ -60,6 +68,11 @@ pub struct Manifest {
     /// This directory's chunks are `first_chunk..end_chunk`.
     pub first_chunk: u64,
     pub end_chunk: u64,
+    /// Hex SHA-256 of every chunk file written so far, by chunk index. Chunk files are
+    /// byte-stable, so these are the same for a resumed, a sharded-and-merged and an
+    /// uninterrupted run. Absent in directories written before checksums were recorded.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub checksums: BTreeMap<u64, String>,
 }
 
 impl Manifest {
@@ -76,6 +89,11 @@ impl Manifest {
             return (r, r);
         }
         (self.chunk_rows_range(self.first_chunk).0, self.chunk_rows_range(self.end_chunk - 1).1)
+    }
+
+    /// The manifest without its checksums: what identifies the batch and the directory's part.
+    pub(crate) fn identity(&self) -> Manifest {
+        Manifest { checksums: BTreeMap::new(), ..self.clone() }
     }
 
     pub(crate) fn column_kind(&self, name: &str) -> Option<ColumnKind> {
@@ -240,13 +258,36 @@ fn writer_props(m: &Manifest, data: &ChunkData) -> Arc<WriterProperties> {
     )
 }
 
-/// Encodes a chunk as one Parquet row group and writes it atomically as chunk `c`.
-pub(crate) fn write_chunk(dir: &Path, m: &Manifest, c: u64, data: &ChunkData) -> Result<(), BatchError> {
+/// Encodes a chunk as one Parquet row group and writes it atomically as chunk `c`: to a
+/// temporary file, synced; then its checksum into `m` and the manifest on disk; then the rename.
+/// A chunk file in place therefore always has its checksum recorded. On any failure the
+/// temporary file is removed (freeing the space on a full disk) and nothing else changes.
+pub(crate) fn write_chunk(dir: &Path, m: &mut Manifest, c: u64, data: &ChunkData) -> Result<(), BatchError> {
     let path = chunk_path(dir, c);
     let tmp = tmp_path(&path);
-    let fmt_err = |e: parquet::errors::ParquetError| BatchError::format(&tmp, e);
-    let file = File::create(&tmp).map_err(|e| BatchError::io(&tmp, e))?;
-    let mut w = SerializedFileWriter::new(BufWriter::new(file), schema(m), writer_props(m, data)).map_err(fmt_err)?;
+    let sha = match encode_chunk(&tmp, m, c, data) {
+        Ok(sha) => sha,
+        Err(e) => {
+            let _ = fs::remove_file(&tmp);
+            return Err(e);
+        }
+    };
+    m.checksums.insert(c, sha);
+    if let Err(e) = write_manifest(dir, m) {
+        let _ = fs::remove_file(&tmp);
+        return Err(e);
+    }
+    rename_synced(&tmp, &path)
+}
+
+/// Writes chunk `c` to `tmp` and syncs it; returns the file's SHA-256.
+fn encode_chunk(tmp: &Path, m: &Manifest, c: u64, data: &ChunkData) -> Result<String, BatchError> {
+    // The encoder's errors while writing are the file's (a full disk arrives as `External`),
+    // not a malformed chunk.
+    let fmt_err = |e: parquet::errors::ParquetError| BatchError::io(tmp, format!("cannot write the chunk: {e}"));
+    let file = File::create(tmp).map_err(|e| BatchError::io(tmp, e))?;
+    let sink = BufWriter::new(HashingSink::new(file, tmp, c));
+    let mut w = SerializedFileWriter::new(sink, schema(m), writer_props(m, data)).map_err(fmt_err)?;
     let (d, k) = (m.input_names.len(), m.output_names.len());
     let n = data.n;
     {
@@ -284,10 +325,172 @@ pub(crate) fn write_chunk(dir: &Path, m: &Manifest, c: u64, data: &ChunkData) ->
         rg.close().map_err(fmt_err)?;
     }
     let buf = w.into_inner().map_err(fmt_err)?;
-    let file = buf.into_inner().map_err(|e| BatchError::io(&tmp, e.error()))?;
-    file.sync_all().map_err(|e| BatchError::io(&tmp, e))?;
-    drop(file);
-    rename_synced(&tmp, &path)
+    let HashingSink { file, hash, .. } = buf.into_inner().map_err(|e| BatchError::io(tmp, e.error()))?;
+    file.sync_all().map_err(|e| BatchError::io(tmp, e))?;
+    Ok(hex(&hash.finalize()))
+}
+
+/// The chunk file under its buffer: hashes what reaches the file, so the checksum costs no
+/// second read.
+struct HashingSink {
+    file: File,
+    hash: Sha256,
+    /// Bytes after which the file is "full", for the tests (see [`fault`]).
+    #[cfg(test)]
+    fail_after: Option<u64>,
+    #[cfg(test)]
+    written: u64,
+}
+
+impl HashingSink {
+    #[cfg_attr(not(test), allow(unused_variables))]
+    fn new(file: File, tmp: &Path, c: u64) -> Self {
+        HashingSink {
+            file,
+            hash: Sha256::new(),
+            #[cfg(test)]
+            fail_after: fault::take(tmp.parent().and_then(Path::parent).unwrap_or(tmp), c),
+            #[cfg(test)]
+            written: 0,
+        }
+    }
+}
+
+impl Write for HashingSink {
+    #[cfg_attr(not(test), allow(unused_mut))]
+    fn write(&mut self, mut buf: &[u8]) -> std::io::Result<usize> {
+        // As a full disk does: a short write up to the limit, then an error.
+        #[cfg(test)]
+        if let Some(limit) = self.fail_after {
+            let room = limit.saturating_sub(self.written) as usize;
+            if room == 0 {
+                return Err(std::io::Error::new(std::io::ErrorKind::StorageFull, "no space left on device (injected)"));
+            }
+            buf = &buf[..buf.len().min(room)];
+        }
+        let n = self.file.write(buf)?;
+        self.hash.update(&buf[..n]);
+        #[cfg(test)]
+        {
+            self.written += n as u64;
+        }
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+/// The seam through which tests make a chunk write fail part-way, as a full disk would.
+#[cfg(test)]
+pub(crate) mod fault {
+    use std::path::{Path, PathBuf};
+    use std::sync::Mutex;
+
+    static PLANNED: Mutex<Vec<(PathBuf, u64, u64)>> = Mutex::new(Vec::new());
+
+    /// The next write of chunk `c` into `dir` fails after `after_bytes` bytes.
+    pub(crate) fn fail_chunk_write(dir: &Path, c: u64, after_bytes: u64) {
+        PLANNED.lock().unwrap().push((dir.to_path_buf(), c, after_bytes));
+    }
+
+    pub(super) fn take(dir: &Path, c: u64) -> Option<u64> {
+        let mut p = PLANNED.lock().unwrap();
+        let i = p.iter().position(|(d, k, _)| d == dir && *k == c)?;
+        Some(p.remove(i).2)
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Hex SHA-256 of a file's bytes.
+pub(crate) fn file_sha256(path: &Path) -> Result<String, BatchError> {
+    let mut f = File::open(path).map_err(|e| BatchError::io(path, e))?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = f.read(&mut buf).map_err(|e| BatchError::io(path, e))?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(hex(&h.finalize()))
+}
+
+/// Checks chunk `c` against the checksum the manifest recorded for it (if any) and its footer
+/// against the manifest; returns its failed-row count, or why it cannot be used.
+pub(crate) fn verify_chunk(dir: &Path, m: &Manifest, c: u64) -> Result<u64, BatchError> {
+    let path = chunk_path(dir, c);
+    // The footer first: it says "missing" for a missing chunk.
+    let failed = ChunkFile::open(dir, m, c)?.failed;
+    if let Some(want) = m.checksums.get(&c) {
+        let got = file_sha256(&path)?;
+        if &got != want {
+            return Err(BatchError::format(
+                &path,
+                format!(
+                    "its SHA-256 is {}..., the manifest recorded {}... (changed or damaged on disk)",
+                    &got[..12],
+                    &want[..want.len().min(12)]
+                ),
+            ));
+        }
+    }
+    Ok(failed)
+}
+
+/// Exclusive use of an output directory while a run or a merge writes it: an OS file lock
+/// (`flock` on Linux) on `batch.lock`, taken without waiting. The lock belongs to the open
+/// file, so it is released when this value is dropped or the process ends in any way
+/// (`kill -9` included): a lock file left behind is not a lock, and the next run takes it.
+#[derive(Debug)]
+pub struct DirLock {
+    _file: File,
+}
+
+impl DirLock {
+    /// Creates `dir` if needed and locks it, or says which process holds it. On a filesystem
+    /// without file locks the directory is used unlocked and the second value says so.
+    pub fn acquire(dir: &Path) -> Result<(DirLock, Option<String>), BatchError> {
+        fs::create_dir_all(dir).map_err(|e| BatchError::io(dir, e))?;
+        let path = dir.join(LOCK);
+        let mut file =
+            OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(|e| BatchError::io(&path, e))?;
+        match file.try_lock() {
+            Ok(()) => {
+                // Who holds it, for the message another run prints; the content is not the lock.
+                let _ = file.set_len(0).and_then(|_| file.write_all(holder_text().as_bytes()));
+                Ok((DirLock { _file: file }, None))
+            }
+            Err(fs::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                let _ = file.read_to_string(&mut holder);
+                let holder = holder.trim();
+                Err(BatchError::Mismatch(format!(
+                    "{} is in use by another run ({}); two runs never write one directory: wait for it to \
+                     finish, or choose another output directory",
+                    dir.display(),
+                    if holder.is_empty() { "a process that is starting up" } else { holder }
+                )))
+            }
+            Err(fs::TryLockError::Error(e)) => Ok((
+                DirLock { _file: file },
+                Some(format!("cannot lock {} ({e}); make sure no other run writes to {}", path.display(), dir.display())),
+            )),
+        }
+    }
+}
+
+fn holder_text() -> String {
+    let host = fs::read_to_string("/proc/sys/kernel/hostname").map(|h| h.trim().to_string()).unwrap_or_default();
+    if host.is_empty() {
+        format!("pid {}\n", std::process::id())
+    } else {
+        format!("pid {} on {host}\n", std::process::id())
+    }
 }
 
 /// An open chunk file with its footer checked against the manifest.

@@ -143,13 +143,16 @@ fn resume_after_interruption_equals_an_uninterrupted_run() {
     std::fs::write(part.join("chunks/.chunk-0000000005.parquet.999.tmp"), b"half").unwrap();
     std::fs::write(chunk_path(&part, 2), b"PAR1 truncated").unwrap();
 
-    // Without --resume the directory is refused.
-    let e = run_batch(&plan(rows), &make, &cfg(&part, 256)).unwrap_err();
+    // Another batch is refused and leaves the directory alone (the same one is continued,
+    // with or without resume: below).
+    let mut other = plan(rows);
+    other.fingerprint = fingerprint(&["another model"]);
+    let e = run_batch(&other, &make, &cfg(&part, 256)).unwrap_err();
     assert!(matches!(e, BatchError::Mismatch(_)), "{e}");
-    assert!(e.to_string().contains("--resume"), "{e}");
+    assert!(e.to_string().contains("already holds a different batch"), "{e}");
+    assert!(part.join("chunks/.chunk-0000000005.parquet.999.tmp").exists());
 
     let mut c = cfg(&part, 256);
-    c.resume = true;
     c.threads = Some(1); // another thread count: results must not depend on it
     let s = run_batch(&plan(rows), &make, &c).unwrap();
     assert!(s.complete);
@@ -179,16 +182,24 @@ fn slow_make() -> Box<dyn Evaluator> {
     })
 }
 
-/// Not a test by itself: the child process of `resume_after_kill_9`, doing a slow batch
-/// until it is killed. Does nothing unless the parent set the environment variable.
+/// The child process of `resume_after_kill_9`: a slow batch that the parent kills. Ignored in
+/// ordinary runs (the parent starts it with `--ignored`); run on its own
+/// (`cargo test -p circuitc-batch --test engine -- --ignored kill9_child_process`) it does the
+/// same slow batch in a scratch directory and checks that it completes.
 #[test]
+#[ignore = "child process of resume_after_kill_9, which runs it"]
 fn kill9_child_process() {
-    let Ok(dir) = std::env::var(CHILD_ENV) else {
-        return;
+    let (dir, own) = match std::env::var(CHILD_ENV) {
+        Ok(d) => (std::path::PathBuf::from(d), false),
+        Err(_) => (test_dir("kill9-child-alone"), true),
     };
-    let mut c = cfg(std::path::Path::new(&dir), 100);
+    let mut c = cfg(&dir, 100);
     c.resume = true;
-    run_batch(&plan(4000), &slow_make, &c).unwrap();
+    let s = run_batch(&plan(4000), &slow_make, &c).unwrap();
+    assert!(s.complete && s.chunks == 40, "{s:?}");
+    if own {
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }
 
 #[test]
@@ -196,7 +207,7 @@ fn resume_after_kill_9() {
     let rows = 4000;
     let dir = test_dir("kill9");
     let mut child = std::process::Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "kill9_child_process", "--nocapture", "--test-threads=1"])
+        .args(["--exact", "kill9_child_process", "--ignored", "--nocapture", "--test-threads=1"])
         .env(CHILD_ENV, &dir)
         .stdout(std::process::Stdio::null())
         .spawn()

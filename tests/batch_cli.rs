@@ -73,11 +73,15 @@ fn sobol_prints_indices_and_writes_the_plot_files() {
     assert!(conv.len() >= 2 && conv.last().unwrap()["base_samples"] == 8, "{conv:?}");
     assert!(conv[0]["indices"]["LVSV"]["pulmonary.R"]["ST"].is_number());
     assert!(out.join("figures/sobol_s1.svg").exists(), "figures drawn");
-    // A second run into the same directory without --resume is refused.
-    let again = circuitc(&["run", s(&study), "--study", "sobol", "--samples", "8", "--out", s(&out)]);
-    assert_eq!(again.code, 2, "{}", again.stderr);
-    assert!(again.stderr.contains("--resume"), "{}", again.stderr);
-    // With another sample count, --resume refuses instead of mixing.
+    // The same command again (no --resume) finds the same batch there and analyses it again:
+    // nothing recomputed, the same indices.
+    let again = circuitc(&["run", s(&study), "--study", "sobol", "--samples", "8", "--out", s(&out), "--json"]);
+    assert_eq!(json(&again)["indices"], v["indices"]);
+    assert!(again.stderr.contains("0 run now"), "{}", again.stderr);
+    // Another sample count is another batch: refused, with or without --resume, never mixed.
+    let other = circuitc(&["run", s(&study), "--study", "sobol", "--samples", "16", "--out", s(&out)]);
+    assert_eq!(other.code, 2, "{}", other.stderr);
+    assert!(other.stderr.contains("already holds a different batch"), "{}", other.stderr);
     let other = circuitc(&["run", s(&study), "--study", "sobol", "--samples", "16", "--out", s(&out), "--resume"]);
     assert_eq!(other.code, 2, "{}", other.stderr);
     assert!(other.stderr.contains("cannot resume"), "{}", other.stderr);

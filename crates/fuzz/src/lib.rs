@@ -1,5 +1,6 @@
 //! What the fuzz targets check, as plain functions so that the same checks also run on stable
-//! Rust as ordinary tests (`cargo test --manifest-path fuzz/Cargo.toml`).
+//! Rust as ordinary tests (`cargo test -p circuitc-fuzz`, part of `cargo test --workspace`).
+//! The cargo-fuzz targets in the repository's `fuzz/` directory call these functions.
 //!
 //! Every target: the input never makes the code panic, overflow the stack or hang, and an error
 //! renders. Beyond that, what is read must write back and read again as the same thing, so the

@@ -1,13 +1,14 @@
 //! The fuzz targets' checks on stable Rust: every seed file, and deterministic mutations of
 //! them (byte flips, truncations, splices, repeated chunks), through every target.
 //!
-//! `cargo test --manifest-path fuzz/Cargo.toml` (add `--release` and set `FUZZ_ROUNDS` for a
-//! longer run). Real coverage-guided fuzzing needs nightly: see README.md.
+//! `cargo test -p circuitc-fuzz` (part of `cargo test --workspace`; add `--release` and set
+//! `FUZZ_ROUNDS` for a longer run). Real coverage-guided fuzzing needs nightly: see
+//! fuzz/README.md.
 
 use std::path::{Path, PathBuf};
 
 fn seeds() -> Vec<Vec<u8>> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let mut dirs: Vec<PathBuf> = vec![root.join("models"), root.join("tests/corpus"), root.join("tests/corpus/include")];
     for t in ["yaml", "dsl", "expr"] {
         dirs.push(root.join("fuzz/seeds").join(t));

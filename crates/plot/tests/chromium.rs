@@ -2,7 +2,8 @@
 //! requests) and every image loaded; a screenshot is written for a person to look at.
 //!
 //! Needs Debian's `chromium` (`apt-get install -y chromium`); set `CHROMIUM=/path/to/binary`
-//! to use another. Without it the test prints why and passes (skips). The screenshots are
+//! to use another. Without it the test fails, unless skipping was asked for explicitly with
+//! `CIRCUITC_SKIP_CHROMIUM=1` (then it prints that it skipped and passes). The screenshots are
 //! written to `$CIRCUITC_PLOT_SCREENSHOTS` if set, else beside the scratch report, and their
 //! paths are printed (`cargo test -p circuitc-plot --test chromium -- --nocapture`).
 
@@ -167,13 +168,26 @@ fn check_in_chromium(bin: &Path, fixture_name: &str, figures: usize) {
     println!("screenshot of the {fixture_name} report: {}", shot.display());
 }
 
+/// Whether the user asked to skip the Chromium check (`CIRCUITC_SKIP_CHROMIUM=1`); any other
+/// value, or none, means the check must run.
+fn skip_requested() -> bool {
+    std::env::var("CIRCUITC_SKIP_CHROMIUM").is_ok_and(|v| v == "1")
+}
+
 #[test]
 fn report_opens_in_headless_chromium_with_all_images_and_no_console_errors() {
-    let Some(bin) = chromium() else {
-        println!("skipping: chromium not found on PATH (install it with `apt-get install -y chromium`, or set CHROMIUM)");
-        eprintln!("skipping: chromium not found on PATH (install it with `apt-get install -y chromium`, or set CHROMIUM)");
+    if skip_requested() {
+        eprintln!("skipping the Chromium report check: CIRCUITC_SKIP_CHROMIUM=1");
         return;
-    };
+    }
+    // A missing browser is a failure, not a pass: otherwise a machine without Chromium would
+    // report the report as checked.
+    let bin = chromium().unwrap_or_else(|| {
+        panic!(
+            "chromium not found on PATH: install it (`apt-get install -y chromium`, or ./setup.sh), \
+             set CHROMIUM=/path/to/binary, or skip this check explicitly with CIRCUITC_SKIP_CHROMIUM=1"
+        )
+    });
     check_in_chromium(&bin, "study", 11);
     check_in_chromium(&bin, "run", 3);
 }

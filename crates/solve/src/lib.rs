@@ -230,9 +230,13 @@ impl<S: OdeSystem> Cvode<S> {
                 return Err(mem_fail(t0, "SUNContext_Create failed"));
             }
             // Replace the default handler (print to stderr) with one that records the message,
-            // so it ends up in SolveError instead of on the terminal.
-            sys::SUNContext_ClearErrHandlers(cv.ctx);
-            sys::SUNContext_PushErrHandler(cv.ctx, Some(error_handler), cv.errors.as_ptr().cast::<c_void>());
+            // so it ends up in SolveError instead of on the terminal. SUNDIALS 7 has it on the
+            // context; SUNDIALS 6 on the integrator (set below, once it exists).
+            #[cfg(not(sundials6))]
+            {
+                sys::SUNContext_ClearErrHandlers(cv.ctx);
+                sys::SUNContext_PushErrHandler(cv.ctx, Some(error_handler), cv.errors.as_ptr().cast::<c_void>());
+            }
 
             cv.y = sys::N_VNew_Serial(len, cv.ctx);
             cv.dky = sys::N_VNew_Serial(len, cv.ctx);
@@ -245,6 +249,8 @@ impl<S: OdeSystem> Cvode<S> {
             if cv.mem.is_null() {
                 return Err(cv.error_from(sys::CV_MEM_FAIL, Flags::Cvode, t0));
             }
+            #[cfg(sundials6)]
+            cv.check(sys::CVodeSetErrHandlerFn(cv.mem, Some(error_handler_v6), cv.errors.as_ptr().cast::<c_void>()), Flags::Cvode)?;
             cv.check(sys::CVodeInit(cv.mem, Some(rhs_trampoline::<S>), t0, cv.y), Flags::Cvode)?;
             cv.check(sys::CVodeSetUserData(cv.mem, cv.callbacks.as_ptr().cast::<c_void>()), Flags::Cvode)?;
 
@@ -607,7 +613,28 @@ unsafe extern "C" fn jac_trampoline<S: OdeSystem>(
     }
 }
 
+/// SUNDIALS 6's error handler (per integrator): record the message for the next SolveError.
+#[cfg(sundials6)]
+unsafe extern "C" fn error_handler_v6(
+    _error_code: c_int,
+    _module: *const c_char,
+    _function: *const c_char,
+    msg: *mut c_char,
+    eh_data: *mut c_void,
+) {
+    if msg.is_null() || eh_data.is_null() {
+        return;
+    }
+    // SAFETY: as in `error_handler`: `eh_data` is the registered `ErrorSink`, `msg` a
+    // NUL-terminated string owned by SUNDIALS for the duration of the call.
+    let _ = catch_unwind(AssertUnwindSafe(|| unsafe {
+        let text = CStr::from_ptr(msg).to_string_lossy().trim().to_owned();
+        (*eh_data.cast::<ErrorSink>()).messages.push(text);
+    }));
+}
+
 /// SUNDIALS error handler: record the message for the next SolveError.
+#[cfg(not(sundials6))]
 unsafe extern "C" fn error_handler(
     _line: c_int,
     _func: *const c_char,

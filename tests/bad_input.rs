@@ -123,11 +123,12 @@ fn dangling_node() {
 
 #[test]
 fn disconnected_sub_circuit() {
-    let text = GOOD.replace("[a, b]", "[a, b, c, d]").replace(
-        "simulation",
-        "  C3: {kind: compliance, node: c, C: 1}\n  R2: {kind: resistor, from: c, to: d, R: 1}\n  C4: {kind: compliance, node: d, C: 1}\nsimulation",
-    );
-    expect_error("island", &text, "1:15", &["not connected to the rest", "C3"]);
+    // Reaching neither the circuit nor ground (a piece that meets the circuit only at ground
+    // is part of it: tests/regressions.rs).
+    let text = GOOD
+        .replace("[a, b]", "[a, b, c, d]")
+        .replace("simulation", "  R2: {kind: resistor, from: c, to: d, R: 1}\n  R3: {kind: resistor, from: d, to: c, R: 2}\nsimulation");
+    expect_error("island", &text, "1:15", &["not connected to the rest or to ground", "R2", "R3"]);
 }
 
 #[test]

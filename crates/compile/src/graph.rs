@@ -114,44 +114,43 @@ impl CircuitGraph {
             }
         }
 
-        // The circuit must be one piece (ground does not join pieces: it is a reference).
+        // The circuit must be one piece with ground: every compliance and chamber is a branch
+        // to ground, so sub-circuits that meet only there share its reference pressure and are
+        // one circuit. A piece that never reaches ground has no reference at all.
         let mut pieces = UnionFind::<usize>::new(names.len());
         for p in prims {
             let ns = p.kind.nodes();
-            let (a, b) = (index[ns[0]], index[ns[1]]);
-            if a != GROUND_INDEX && b != GROUND_INDEX {
-                pieces.union(a, b);
-            }
+            pieces.union(index[ns[0]], index[ns[1]]);
         }
+        let grounded = graph.edges(ids[GROUND_INDEX]).count() > 0;
+        let mut floating = vec![false; names.len()];
         let mut groups: HashMap<usize, Vec<usize>> = HashMap::new();
         for i in 1..names.len() {
-            if graph.edges(ids[i]).count() > 0 {
+            if grounded && graph.edges(ids[i]).count() > 0 && !pieces.equiv(i, GROUND_INDEX) {
+                floating[i] = true;
                 groups.entry(pieces.find(i)).or_default().push(i);
             }
         }
-        if groups.len() > 1 {
-            let mut parts: Vec<Vec<usize>> = groups.into_values().collect();
-            // The largest piece is the circuit; ties go to the piece declared first, so the
-            // report does not depend on hash order.
-            parts.sort_by_key(|g| (std::cmp::Reverse(g.len()), g.iter().copied().min()));
-            for part in &parts[1..] {
-                let list: Vec<&str> = part.iter().map(|&i| names[i].as_str()).collect();
-                let elements: Vec<&str> = prims
-                    .iter()
-                    .filter(|p| p.kind.nodes().iter().any(|n| list.contains(n)))
-                    .map(|p| p.element.as_str())
-                    .collect::<std::collections::BTreeSet<_>>()
-                    .into_iter()
-                    .collect();
-                errors.push(
-                    Diagnostic::at(
-                        &node_span(netlist, list[0], prims),
-                        format!("nodes {} form a sub-circuit not connected to the rest", quoted(&list)),
-                    )
-                    .label(format!("its elements: {}", quoted(&elements)))
-                    .help("connect it to the main circuit or remove it"),
-                );
-            }
+        let mut parts: Vec<Vec<usize>> = groups.into_values().collect();
+        // In declaration order, so the report does not depend on hash order.
+        parts.sort_by_key(|g| g.iter().copied().min());
+        for part in &parts {
+            let list: Vec<&str> = part.iter().map(|&i| names[i].as_str()).collect();
+            let elements: Vec<&str> = prims
+                .iter()
+                .filter(|p| p.kind.nodes().iter().any(|n| list.contains(n)))
+                .map(|p| p.element.as_str())
+                .collect::<std::collections::BTreeSet<_>>()
+                .into_iter()
+                .collect();
+            errors.push(
+                Diagnostic::at(
+                    &node_span(netlist, list[0], prims),
+                    format!("nodes {} form a sub-circuit not connected to the rest or to ground", quoted(&list)),
+                )
+                .label(format!("its elements: {}", quoted(&elements)))
+                .help("connect it to the main circuit, give it a compliance to ground, or remove it"),
+            );
         }
 
         // Every algebraic node needs a path through resistors or pressure sources to a node
@@ -170,7 +169,8 @@ impl CircuitGraph {
         }
         let known_roots: Vec<usize> = (0..names.len()).filter(|&i| roles[i] != NodeRole::Algebraic).map(|i| fixed.find(i)).collect();
         for i in 1..names.len() {
-            if roles[i] == NodeRole::Algebraic && graph.edges(ids[i]).count() > 1 && !known_roots.contains(&fixed.find(i)) {
+            // A floating piece is already reported as such.
+            if roles[i] == NodeRole::Algebraic && !floating[i] && graph.edges(ids[i]).count() > 1 && !known_roots.contains(&fixed.find(i)) {
                 let around: Vec<&str> = graph.edges(ids[i]).map(|e| prims[*e.weight()].element.as_str()).collect();
                 errors.push(
                     Diagnostic::at(&node_span(netlist, &names[i], prims), format!("nothing defines the pressure of node `{}`", names[i]))
@@ -181,25 +181,49 @@ impl CircuitGraph {
         }
 
         // A pressure source across two known pressures over-determines them.
+        let state_of = |i: usize| match roles[i] {
+            NodeRole::Storage(_) => storage_owner.get(&i).map(|&k| prims[k].element.as_str()),
+            _ => None,
+        };
         for p in prims {
             let (a, b) = match &p.kind {
                 PrimitiveKind::FlowControlledPressure { from, to, .. } => (index[from.as_str()], index[to.as_str()]),
                 PrimitiveKind::PressureSource { node, .. } => (index[node.as_str()], GROUND_INDEX),
                 _ => continue,
             };
-            if roles[a] != NodeRole::Algebraic && roles[b] != NodeRole::Algebraic {
-                errors.push(
+            if roles[a] == NodeRole::Algebraic || roles[b] == NodeRole::Algebraic {
+                continue;
+            }
+            let span = element_span(netlist, &p.element);
+            let d = match (state_of(a), state_of(b)) {
+                (Some(sa), Some(sb)) => Diagnostic::at(
+                    &span,
+                    format!(
+                        "`{}` prescribes the pressure difference between `{}` and `{}`, whose pressures are already states (of `{sa}` and `{sb}`)",
+                        p.element, names[a], names[b]
+                    ),
+                )
+                .label("two state pressures would be forced apart by a fixed amount")
+                .related(&element_span(netlist, sa), format!("`{sa}` makes the pressure of `{}` a state", names[a]))
+                .related(&element_span(netlist, sb), format!("`{sb}` makes the pressure of `{}` a state", names[b])),
+                // One end is ground (pressure 0, the reference); the other is a state.
+                (Some(owner), None) | (None, Some(owner)) => {
+                    let node = if state_of(a).is_some() { names[a].as_str() } else { names[b].as_str() };
                     Diagnostic::at(
-                        &element_span(netlist, &p.element),
+                        &span,
                         format!(
-                            "`{}` prescribes the pressure difference between `{}` and `{}`, whose pressures are both already states",
-                            p.element, names[a], names[b]
+                            "`{}` prescribes the pressure of `{node}` against ground, but `{owner}` already makes that pressure a state",
+                            p.element
                         ),
                     )
-                    .label("two state pressures would be forced apart by a fixed amount")
-                    .help("put a resistor in series with the source"),
-                );
-            }
+                    .label("a state pressure cannot also be prescribed")
+                    .related(&element_span(netlist, owner), format!("`{owner}` stores volume at `{node}`"))
+                }
+                // Both ends ground: the source is shorted.
+                (None, None) => Diagnostic::at(&span, format!("`{}` connects `ground` to itself", p.element))
+                    .label("expected a node other than ground on one side"),
+            };
+            errors.push(d.help("put a resistor in series with the source"));
         }
 
         if errors.is_empty() {

@@ -366,7 +366,12 @@ impl Netlist {
                     waveforms.push(Some(f));
                 } else {
                     let v = eval_setting(setting, &lookup_globals, spec.dim, &what)?;
-                    check_constraint(setting, spec.constraint, v, &what)?;
+                    check_constraint(setting, spec.constraint, v, &what).map_err(|d| {
+                        match registry::when_zero(el.kind.name, spec.name) {
+                            Some(hint) if v == 0.0 => d.help(hint),
+                            _ => d,
+                        }
+                    })?;
                     values.push(v);
                     waveforms.push(None);
                 }

@@ -97,6 +97,18 @@ pub static KINDS: &[&ElementKind] = &[
     &elements::flow_controlled_pressure::KIND,
 ];
 
+/// What to write instead when a parameter that must be positive is zero: the element then
+/// degenerates into a simpler one, which the user should name (a zero inertance or
+/// compliance would make the system singular).
+pub fn when_zero(kind: &str, param: &str) -> Option<&'static str> {
+    match (kind, param) {
+        ("inertance", "L") => Some("an inertance with L = 0 has no inertia: use a resistor instead (or join its two nodes)"),
+        ("compliance", "C") => Some("a compliance with C = 0 stores no volume: remove the compliance"),
+        ("rcr", "C") => Some("an RCR with C = 0 is Za and R in series: use one resistor of resistance Za + R instead"),
+        _ => None,
+    }
+}
+
 pub fn lookup(name: &str) -> Option<&'static ElementKind> {
     KINDS.iter().copied().find(|k| k.name == name)
 }

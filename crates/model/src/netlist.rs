@@ -116,6 +116,32 @@ pub const SIMULATION_KEYS: &[(&str, Dim, &str)] = &[
     ("duration", Dim::TIME, "for a circuit without a heartbeat: integrate once to this time"),
 ];
 
+impl SimulationSettings {
+    /// Why the output grid is too fine to compute (every point is) and keep (with `--out`,
+    /// every point of the run is kept), if it is: the message and what was expected.
+    pub fn grid_too_fine(&self) -> Option<(String, String)> {
+        let (span, per, limit) = match self.duration {
+            Some(d) => (d, "run", MAX_POINTS_PER_RUN),
+            None => (self.period, "cycle", MAX_POINTS_PER_CYCLE),
+        };
+        let points = span / self.output_step;
+        (points > limit).then(|| {
+            let of = if self.duration.is_some() { "a duration" } else { "a period" };
+            (
+                format!("`output_step` of {:e} s makes {points:.3e} output points per {per} ({of} of {span} s)", self.output_step),
+                format!("expected at most {limit} points per {per}: an `output_step` of at least {:e} s", span / limit),
+            )
+        })
+    }
+}
+
+/// Most output grid points in one cycle: every cycle of a run is kept with `--out`, so a
+/// million-cycle-point grid would hold gigabytes (1e5 points of the seed model's 21 columns
+/// are 17 MB a cycle; the default is 1000).
+pub const MAX_POINTS_PER_CYCLE: f64 = 1e5;
+/// Most output grid points of a one-off `duration` run, which is held once.
+pub const MAX_POINTS_PER_RUN: f64 = 1e6;
+
 /// Past cycles the steady-state search combines by default: on the seed circuit 2 takes 8
 /// cycles, 3, 5 and 8 take 7, plain cycles 12; on the paper's search box 5 takes 14 on
 /// average instead of 35 (crates/solve/src/periodic.rs).
@@ -502,7 +528,8 @@ impl Netlist {
                 },
             },
         };
-        Ok(SimulationSettings {
+        let output_step = num("output_step", Dim::TIME, Constraint::Positive)?.unwrap_or(period / 1000.0);
+        let settings = SimulationSettings {
             period,
             cycles: count("cycles")?,
             max_cycles: count("max_cycles")?.unwrap_or(200),
@@ -520,9 +547,16 @@ impl Netlist {
             },
             rtol: num("rtol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-6),
             atol: num("atol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-8),
-            output_step: num("output_step", Dim::TIME, Constraint::Positive)?.unwrap_or(period / 1000.0),
+            output_step,
             duration,
-        })
+        };
+        match settings.grid_too_fine() {
+            Some((message, label)) => {
+                let at = get("output_step").map(|s| s.span.clone()).unwrap_or_else(|| Span::new(&self.file, 0, 0));
+                Err(Diagnostic::at(&at, message).label(label))
+            }
+            None => Ok(settings),
+        }
     }
 }
 

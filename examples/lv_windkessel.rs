@@ -59,7 +59,7 @@ fn main() {
     let (mut sim, _) = Simulator::from_netlist(&netlist).unwrap_or_else(|_| panic!("cannot set up the simulation"));
     let out = sim.run(&RunOptions { waveforms: true, ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
 
-    println!("{} cycles to periodic steady state (converged: {})", out.cycles, out.converged);
+    println!("{} cycles to periodic steady state (converged: {:?})", out.cycles, out.converged);
     for name in ["LVEDV", "LVESV", "LVEF", "LVSP", "AOSP", "AODP", "CO"] {
         println!("  {name:<6} {:8.2}", out.metrics.get(name).unwrap_or(f64::NAN));
     }

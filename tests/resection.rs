@@ -47,7 +47,7 @@ fn run(n: &Netlist) -> (usize, Metrics) {
     let (mut sim, _) = Simulator::from_netlist(n).unwrap_or_else(|_| panic!("setup"));
     let states = sim.system().len();
     let out = sim.run(&RunOptions::default(), None).unwrap_or_else(|e| panic!("{e}"));
-    assert!(out.converged);
+    assert_eq!(out.converged, Some(true));
     (states, out.metrics)
 }
 
@@ -107,7 +107,7 @@ fn a_warm_start_lands_on_the_cold_start_orbit() {
         let (mut sim, _) = Simulator::from_netlist(&resected).unwrap_or_else(|_| panic!("setup"));
         let cold = sim.run(&RunOptions::default(), None).unwrap();
         let hot = sim.run(&RunOptions::default(), Some(&warm)).unwrap();
-        assert!(cold.converged && hot.converged);
+        assert!(cold.converged == Some(true) && hot.converged == Some(true));
         for (k, v) in &cold.metrics.0 {
             let w = hot.metrics.get(k).unwrap();
             assert!((v - w).abs() <= 1e-5 * v.abs().max(1.0), "anderson {anderson}, {k}: cold {v}, warm {w}");

@@ -7,4 +7,4 @@ pub mod simulate;
 pub mod study;
 
 pub use metrics::Metrics;
-pub use simulate::{Outcome, RunFailure, RunOptions, SetupError, Simulator, Waveforms};
+pub use simulate::{Outcome, RunFailure, RunMode, RunOptions, SetupError, Simulator, Waveforms};

@@ -34,6 +34,8 @@ impl Serialize for Metrics {
 pub struct Extremes {
     pub max: f64,
     pub min: f64,
+    /// When the minimum was first reached.
+    pub t_min: f64,
     integral: f64,
     last: Option<(f64, f64)>,
     first_t: f64,
@@ -41,14 +43,17 @@ pub struct Extremes {
 
 impl Default for Extremes {
     fn default() -> Self {
-        Extremes { max: f64::NEG_INFINITY, min: f64::INFINITY, integral: 0.0, last: None, first_t: 0.0 }
+        Extremes { max: f64::NEG_INFINITY, min: f64::INFINITY, t_min: f64::NAN, integral: 0.0, last: None, first_t: 0.0 }
     }
 }
 
 impl Extremes {
     pub fn push(&mut self, t: f64, v: f64) {
         self.max = self.max.max(v);
-        self.min = self.min.min(v);
+        if v < self.min {
+            self.min = v;
+            self.t_min = t;
+        }
         match self.last {
             Some((t0, v0)) => self.integral += 0.5 * (v + v0) * (t - t0),
             None => self.first_t = t,
@@ -103,6 +108,17 @@ impl MetricPlan {
         }
     }
 
+    /// Chambers whose volume went below zero on the sampled grid, which no chamber can hold:
+    /// (chamber, lowest volume, when). Such an orbit's metrics describe no heart.
+    pub fn negative_volumes(&self, acc: &MetricAccumulator) -> Vec<(String, f64, f64)> {
+        self.chambers
+            .iter()
+            .zip(&acc.volumes)
+            .filter(|(_, v)| v.min < 0.0)
+            .map(|((name, _, _), v)| (name.clone(), v.min, v.t_min))
+            .collect()
+    }
+
     pub fn finish(&self, acc: &MetricAccumulator) -> Metrics {
         let mut out = Vec::new();
         for (i, (name, _, _)) in self.chambers.iter().enumerate() {
@@ -143,5 +159,7 @@ mod tests {
         }
         assert!((e.mean() - 3.0).abs() < 1e-12);
         assert!((e.max - 4.0).abs() < 1e-4 && (e.min - 2.0).abs() < 1e-4);
+        // sin reaches -1 at t = 3/4.
+        assert!((e.t_min - 0.75).abs() < 1.5 / n as f64, "{}", e.t_min);
     }
 }

@@ -39,13 +39,29 @@ impl From<SolverStats> for SolverReport {
     }
 }
 
+/// What kind of run produced an outcome.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunMode {
+    /// Cycle after cycle until the periodic steady state.
+    Periodic,
+    /// A fixed number of cycles (`--cycles`, `simulation: cycles`).
+    FixedCycles,
+    /// A one-off integration to `simulation: duration`: no cycles, no steady state.
+    Transient,
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct Outcome {
+    pub mode: RunMode,
     pub metrics: Metrics,
+    /// Cycles integrated (1 for a transient, which is one stretch of time).
     pub cycles: u32,
     /// Whether the cycle-boundary change fell below `steady_tol` (for a fixed cycle count,
-    /// whether the count happened to reach steady state).
-    pub converged: bool,
+    /// whether the count happened to reach steady state); `None` for a transient, which has
+    /// no steady state to reach.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub converged: Option<bool>,
     /// A fixed cycle count was run (`--cycles`, `simulation: cycles`): not reaching steady
     /// state is then a fact to report, not a failure.
     pub fixed_cycles: bool,
@@ -60,6 +76,16 @@ pub struct Outcome {
     /// Start time of the final cycle, the one the metrics are read from.
     #[serde(skip)]
     pub final_cycle_start: f64,
+    /// What makes the result suspect though the run succeeded (a negative chamber volume).
+    pub warnings: Vec<String>,
+}
+
+impl Outcome {
+    /// A run to periodic steady state that did not get there (a failure; a fixed count or
+    /// a transient that ends anywhere is not).
+    pub fn unconverged(&self) -> bool {
+        self.mode == RunMode::Periodic && self.converged != Some(true)
+    }
 }
 
 /// A failed run: CVODE's own message with the time and cycle it failed in.
@@ -225,7 +251,7 @@ impl Simulator {
         let whole_run = opts.whole_run && opts.waveforms;
         let (cycles, converged, residual, final_start) = if let Some(duration) = s.duration {
             sample_range(cv, duration, s.output_step, &mut sample).map_err(|error| RunFailure { cycle: 1, error })?;
-            (1, true, 0.0, 0.0)
+            (1, None, 0.0, 0.0)
         } else {
             let popts = PeriodicOptions {
                 t0,
@@ -239,7 +265,7 @@ impl Simulator {
                 anderson: s.anderson as usize,
             };
             let run = run_periodic(cv, &popts, &mut sample).map_err(|e| RunFailure { cycle: e.cycle, error: e.error })?;
-            (run.cycles, run.converged, run.residual, run.final_cycle_start)
+            (run.cycles, Some(run.converged), run.residual, run.final_cycle_start)
         };
         if whole_run {
             // Every cycle was sampled: the metrics are those of the final one only.
@@ -257,16 +283,31 @@ impl Simulator {
             jac_evals: after.jac_evals - before.jac_evals,
             ..SolverStats::default()
         };
+        let mode = match (s.duration, opts.cycles.or(s.cycles)) {
+            (Some(_), _) => RunMode::Transient,
+            (None, Some(_)) => RunMode::FixedCycles,
+            (None, None) => RunMode::Periodic,
+        };
+        let span = if mode == RunMode::Transient { "the run" } else { "the final cycle" };
+        let warnings = plan
+            .negative_volumes(&acc)
+            .into_iter()
+            .map(|(chamber, v, t)| {
+                format!("chamber `{chamber}` has a negative volume in {span}: {v:.4e} ml at t = {t:.4} s (the orbit is not physical)")
+            })
+            .collect();
         Ok(Outcome {
+            mode,
             metrics: plan.finish(&acc),
             cycles,
             converged,
-            fixed_cycles: s.duration.is_none() && opts.cycles.or(s.cycles).is_some(),
+            fixed_cycles: mode == RunMode::FixedCycles,
             residual,
             solver: stats.into(),
             waveforms: waves,
             final_state: cv.state().to_vec(),
             final_cycle_start: final_start,
+            warnings,
         })
     }
 }

@@ -444,7 +444,10 @@ pub struct StudyResult {
 pub struct Baseline {
     pub metrics: Metrics,
     pub cycles: u32,
-    pub converged: bool,
+    /// `None` for a transient (`simulation: duration`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub converged: Option<bool>,
+    pub warnings: Vec<String>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -475,7 +478,7 @@ fn simulate(slot: &mut Option<Simulator>, netlist: &Netlist, opts: &RunOptions, 
     // it is the same periodic orbit's neighbourhood, so fewer cycles are needed.
     let y0 = warm.filter(|w| w.len() == n);
     let out = sim.run(opts, y0).map_err(|e| e.to_string())?;
-    if !out.converged && !out.fixed_cycles {
+    if out.unconverged() {
         return Err(format!("no periodic steady state after {} cycles (change {:.1e})", out.cycles, out.residual));
     }
     Ok(out)
@@ -509,13 +512,14 @@ pub fn run_studies(sf: &StudyFile, opts: &RunOptions, progress: &(dyn Fn(usize, 
                     .and_then(|n| simulate(slot, &n, &RunOptions { waveforms: one_d, whole_run: false, ..opts.clone() }, warm.as_deref()));
                 let values = point.values.iter().map(|(k, v, _)| (k.clone(), serde_json::to_value(v).unwrap_or_default())).collect();
                 let r = match outcome {
+                    // An unphysical orbit keeps its metrics, marked, with the reason.
                     Ok(o) => PointResult {
                         values,
                         label: point.label.clone(),
                         change_pct: change_pct(&o.metrics, &baseline.metrics),
                         metrics: o.metrics,
-                        status: "ok".into(),
-                        message: None,
+                        status: if o.warnings.is_empty() { "ok" } else { "warning" }.into(),
+                        message: (!o.warnings.is_empty()).then(|| o.warnings.join("; ")),
                         waveforms: o.waveforms,
                     },
                     Err(e) => PointResult {
@@ -542,7 +546,7 @@ pub fn run_studies(sf: &StudyFile, opts: &RunOptions, progress: &(dyn Fn(usize, 
         let points = std::mem::take(&mut by_study[si]);
         match &s.kind {
             StudyKind::Points(_) => {
-                let failed = points.iter().filter(|p| p.status != "ok").count();
+                let failed = points.iter().filter(|p| p.status == "failed").count();
                 out.push((
                     s.name.value.clone(),
                     StudyResult { parameters: s.parameters.clone(), description: s.description.clone(), points, failed, attribution: None },
@@ -567,7 +571,12 @@ pub fn run_studies(sf: &StudyFile, opts: &RunOptions, progress: &(dyn Fn(usize, 
     }
     let studies = out.iter().map(|(n, r)| (n.clone(), serde_json::to_value(r).unwrap_or_default())).collect();
     Ok(StudyReport {
-        baseline: Baseline { metrics: baseline.metrics.clone(), cycles: baseline.cycles, converged: baseline.converged },
+        baseline: Baseline {
+            metrics: baseline.metrics.clone(),
+            cycles: baseline.cycles,
+            converged: baseline.converged,
+            warnings: baseline.warnings.clone(),
+        },
         studies,
         results: out,
         baseline_outcome: Some(baseline),

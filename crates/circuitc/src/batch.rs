@@ -53,7 +53,7 @@ use circuitc_model::netlist::Setting;
 use circuitc_model::transform::RESECT_ARGS;
 use circuitc_model::{Netlist, Value};
 use circuitc_syntax::circuit::{check_unique_keys, expect_list, expect_map, expect_scalar};
-use circuitc_syntax::{Diagnostic, Spanned, Tree};
+use circuitc_syntax::{Diagnostic, Span, Spanned, Tree};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -112,6 +112,8 @@ struct SolverOverride {
     steady_tol: Option<f64>,
     max_cycles: Option<u32>,
     output_step: Option<f64>,
+    /// Where `output_step` was written, for the error when its grid is too fine.
+    output_step_span: Option<Span>,
     cycles: Option<u32>,
     anderson: Option<u32>,
 }
@@ -178,6 +180,7 @@ fn common(f: &Entries) -> Result<Common, Diagnostic> {
         c.solver.atol = positive("atol")?;
         c.solver.steady_tol = positive("steady_tol")?;
         c.solver.output_step = positive("output_step")?;
+        c.solver.output_step_span = get(sf, "output_step").map(|v| v.span.clone());
         c.solver.max_cycles =
             get(sf, "max_cycles").map(|v| count(v, "`max_cycles`", 1)).transpose()?.map(|n| n.min(u32::MAX as u64) as u32);
         c.solver.cycles = get(sf, "cycles").map(|v| count(v, "`cycles`", 1)).transpose()?.map(|n| n.min(u32::MAX as u64) as u32);
@@ -727,6 +730,10 @@ impl Evaluator for CircuitEvaluator {
         }
         let mut resolved = netlist.resolve().map_err(|d| d.message.clone())?;
         m.solver.apply(&mut resolved.simulation);
+        // A sample's own period can make the study's grid too fine.
+        if let Some((message, _)) = resolved.simulation.grid_too_fine() {
+            return Err(message);
+        }
         let system =
             System::compile(&netlist, &resolved).map_err(|d| d.0.iter().map(|d| d.message.as_str()).collect::<Vec<_>>().join("; "))?;
         match &mut self.sim {
@@ -737,8 +744,13 @@ impl Evaluator for CircuitEvaluator {
         let n = sim.system().len();
         let y0 = m.warm.as_deref().filter(|w| w.len() == n);
         let out = sim.run(&m.opts, y0).map_err(|e| e.to_string())?;
-        if !out.converged && !out.fixed_cycles {
+        if out.unconverged() {
             return Err(format!("no periodic steady state after {} cycles (change {:.1e})", out.cycles, out.residual));
+        }
+        // A row's status is ok or failed: an unphysical orbit's metrics (a negative chamber
+        // volume) describe no heart and must not enter an index or a fit.
+        if !out.warnings.is_empty() {
+            return Err(format!("unphysical: {}", out.warnings.join("; ")));
         }
         m.outputs.iter().map(|name| out.metrics.get(name).ok_or_else(|| format!("the run has no metric `{name}`"))).collect()
     }
@@ -864,11 +876,18 @@ pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failur
     base.transforms = study.transforms.clone();
     let mut resolved = base.resolve()?;
     common.solver.apply(&mut resolved.simulation);
+    if let Some((message, label)) = resolved.simulation.grid_too_fine() {
+        let d = match &common.solver.output_step_span {
+            Some(span) => Diagnostic::at(span, message),
+            None => Diagnostic::new(message),
+        };
+        return Err(d.label(label).into());
+    }
     let opts = RunOptions { cycles: args.cycles, waveforms: false, whole_run: false };
     let system = System::compile(&base, &resolved)?;
     let mut sim = Simulator::new(system, &resolved).map_err(|r| Failure::Run(format!("baseline: {r}")))?;
     let baseline = sim.run(&opts, None).map_err(|e| Failure::Run(format!("baseline: {e}")))?;
-    if !baseline.converged && !baseline.fixed_cycles {
+    if baseline.unconverged() {
         return Err(Failure::Run(format!(
             "baseline: no periodic steady state after {} cycles (change {:.1e}); raise `simulation: max_cycles` or use --cycles",
             baseline.cycles, baseline.residual

@@ -1,7 +1,7 @@
 //! `circuitc run | check | graph` on a circuit file.
 
 use crate::Failure;
-use circuitc_analysis::{Outcome, RunOptions, SetupError, Simulator};
+use circuitc_analysis::{Outcome, RunMode, RunOptions, SetupError, Simulator};
 use circuitc_compile::{to_dot, System};
 use std::io::Write;
 use std::path::Path;
@@ -21,7 +21,7 @@ pub fn run(
     cycles: Option<u32>,
     whole_run: bool,
 ) -> Result<(), Failure> {
-    let (mut sim, _resolved) = setup(netlist)?;
+    let (mut sim, resolved) = setup(netlist)?;
     // With --out, the whole run is sampled: the final cycle and the approach to it.
     let opts = RunOptions { cycles, waveforms: out.is_some(), whole_run: whole_run || out.is_some() };
     let started = std::time::Instant::now();
@@ -35,9 +35,12 @@ pub fn run(
     if json {
         println!("{}", serde_json::to_string_pretty(&outcome).unwrap_or_default());
     } else {
-        print_metrics(&netlist.name, &outcome, elapsed);
+        print_metrics(&netlist.name, &outcome, resolved.simulation.duration.unwrap_or(f64::NAN), elapsed);
     }
-    if !outcome.converged && !outcome.fixed_cycles {
+    for w in &outcome.warnings {
+        eprintln!("warning: {w}");
+    }
+    if outcome.unconverged() {
         return Err(Failure::Run(format!(
             "no periodic steady state after {} cycles (last change between cycles {:.2e}, tolerance {:.0e}); raise `simulation: max_cycles` or run a fixed count with --cycles",
             outcome.cycles,
@@ -52,14 +55,16 @@ fn sim_tol(netlist: &circuitc_model::Netlist) -> f64 {
     netlist.resolve().map(|r| r.simulation.steady_tol).unwrap_or(f64::NAN)
 }
 
-fn print_metrics(name: &str, o: &Outcome, elapsed: std::time::Duration) {
+fn print_metrics(name: &str, o: &Outcome, duration: f64, elapsed: std::time::Duration) {
     let mut out = std::io::stdout().lock();
-    let state = match (o.fixed_cycles, o.converged) {
-        (true, _) => format!("fixed count, change over the last cycle {:.1e}", o.residual),
-        (false, true) => "periodic steady state".to_string(),
-        (false, false) => "NOT converged".to_string(),
+    let _ = match (o.mode, o.converged) {
+        (RunMode::Transient, _) => writeln!(out, "{name}: transient from t = 0 to {duration} s (a one-off run, no steady state)"),
+        (RunMode::FixedCycles, _) => {
+            writeln!(out, "{name}: {} cycles (fixed count, change over the last cycle {:.1e})", o.cycles, o.residual)
+        }
+        (RunMode::Periodic, Some(true)) => writeln!(out, "{name}: {} cycles (periodic steady state)", o.cycles),
+        (RunMode::Periodic, _) => writeln!(out, "{name}: {} cycles (NOT converged)", o.cycles),
     };
-    let _ = writeln!(out, "{name}: {} cycles ({state})", o.cycles);
     for (k, v) in &o.metrics.0 {
         let _ = writeln!(out, "  {k:<8} {v:>10.3} {}", unit_of(k));
     }
@@ -123,6 +128,29 @@ pub fn write_csv<'a>(path: &Path, columns: &[String], rows: impl Iterator<Item =
     Ok(())
 }
 
+/// Six significant digits without trailing zeros, in exponent form outside [1e-3, 1e6): a
+/// 1e-6 resistance must not print as 0.00000.
+pub fn significant(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    // The exponent after rounding to six digits (9.999995 rounds up to 10).
+    let exp: i32 = format!("{v:.5e}").split_once('e').and_then(|(_, e)| e.parse().ok()).unwrap_or(0);
+    if (-3..6).contains(&exp) {
+        let s = format!("{v:.*}", (5 - exp) as usize);
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        let s = format!("{v:.5e}");
+        let (mantissa, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let mantissa = if mantissa.contains('.') { mantissa.trim_end_matches('0').trim_end_matches('.') } else { mantissa };
+        format!("{mantissa}e{e}")
+    }
+}
+
 pub fn check(netlist: &circuitc_model::Netlist, path: &Path) -> Result<(), Failure> {
     let resolved = netlist.resolve()?;
     let system = System::compile(netlist, &resolved)?;
@@ -130,15 +158,24 @@ pub fn check(netlist: &circuitc_model::Netlist, path: &Path) -> Result<(), Failu
     println!("nodes ({}): {}", system.node_names.len(), system.node_names.join(", "));
     println!("elements ({}{}):", resolved.elements.len(), if netlist.transforms.is_empty() { "" } else { ", after transforms" });
     for e in &resolved.elements {
+        println!("  {:<14} {:<24} {}", e.name, e.kind.name, e.ports.join(" -> "));
         let values: Vec<String> = e
             .kind
             .params
             .iter()
             .zip(&e.values)
-            .filter(|(p, _)| matches!(p.name, "R" | "Za" | "C" | "L" | "Emax"))
-            .map(|(p, v)| format!("{}={v:.5}", p.name))
+            .zip(&e.waveforms)
+            .map(|((p, &v), wave)| {
+                let unit = p.dim.to_string();
+                let unit = if unit == "1" { String::new() } else { format!(" {unit}") };
+                // A waveform's value is the one at t = 0.
+                let at = if wave.is_some() { "(t=0)" } else { "" };
+                format!("{}{at} = {}{unit}", p.name, significant(v))
+            })
             .collect();
-        println!("  {:<14} {:<24} {:<16} {}", e.name, e.kind.name, e.ports.join(" -> "), values.join(" "));
+        if !values.is_empty() {
+            println!("      {}", values.join(", "));
+        }
     }
     println!("states ({}):", system.len());
     for (i, (name, v)) in system.state_names.iter().zip(&system.y0).enumerate() {
@@ -152,4 +189,33 @@ pub fn graph(netlist: &circuitc_model::Netlist) -> Result<(), Failure> {
     System::compile(netlist, &resolved)?;
     print!("{}", to_dot(&netlist.name, &resolved.primitives));
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::significant;
+
+    #[test]
+    fn significant_digits_keep_small_and_large_values_readable() {
+        let cases = [
+            (1e-6, "1e-6"),
+            (0.0775, "0.0775"),
+            (1.1032, "1.1032"),
+            (0.2152, "0.2152"),
+            (-2.5, "-2.5"),
+            (3.0, "3"),
+            (0.0, "0"),
+            (0.001, "0.001"),
+            // Rounding to six digits moves it to the next decade.
+            (0.00099999999, "0.001"),
+            (9.9999999, "10"),
+            (123456.0, "123456"),
+            (1234567.0, "1.23457e6"),
+            (1e9, "1e9"),
+            (0.000123456789, "1.23457e-4"),
+        ];
+        for (v, want) in cases {
+            assert_eq!(significant(v), want, "{v}");
+        }
+    }
 }

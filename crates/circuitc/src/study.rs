@@ -127,6 +127,13 @@ fn run_points(sf: &StudyFile, json: bool, out: Option<&Path>, cycles: Option<u32
     } else {
         print_report(sf, &report, elapsed);
     }
+    for w in &report.baseline.warnings {
+        eprintln!("warning: baseline: {w}");
+    }
+    let warned: usize = report.results.iter().map(|(_, r)| r.points.iter().filter(|p| p.status == "warning").count()).sum();
+    if warned > 0 {
+        eprintln!("warning: {warned} simulation(s) reached an unphysical orbit (status `warning`; the reason is in their message)");
+    }
     let failed: usize = report.results.iter().map(|(_, r)| r.failed).sum();
     if failed > 0 {
         eprintln!("{failed} simulation(s) failed; their status and message are in the results");
@@ -191,13 +198,17 @@ fn print_report(sf: &StudyFile, r: &StudyReport, elapsed: std::time::Duration) {
             let key = p.label.clone().unwrap_or_else(|| {
                 p.values.values().map(|v| v.as_f64().map_or_else(|| v.to_string(), |x| format!("{x:.4}"))).collect::<Vec<_>>().join(", ")
             });
-            if p.status != "ok" {
+            if p.status == "failed" {
                 let _ = writeln!(o, "  {key:<key_width$}failed: {}", p.message.as_deref().unwrap_or(""));
                 continue;
             }
+            let warning = match (p.status.as_str(), &p.message) {
+                ("warning", Some(m)) => format!("  warning: {m}"),
+                _ => String::new(),
+            };
             let _ = writeln!(
                 o,
-                "  {key:<key_width$}{}",
+                "  {key:<key_width$}{}{warning}",
                 shown.iter().map(|m| format!("{:>8}", fmt_change(p.change_pct.get(m)))).collect::<String>()
             );
         }

@@ -36,7 +36,7 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Run exactly N cycles from the initial state and read the last (the paper reads cycle 11)
-        #[arg(long, value_name = "N")]
+        #[arg(long, value_name = "N", value_parser = cycle_count)]
         cycles: Option<u32>,
         /// Write waveforms of the whole run, not only the final cycle
         #[arg(long)]
@@ -108,6 +108,16 @@ enum Command {
     Plot { dir: PathBuf },
     /// Write DIR/report.html: figures, tables, the model and its parameters, in one offline file
     Report { dir: PathBuf },
+}
+
+/// `--cycles N`: the metrics are read from the last cycle, so there must be one; at most a
+/// million, as in `simulation: {cycles: ...}`.
+fn cycle_count(arg: &str) -> Result<u32, String> {
+    match arg.trim().parse::<u64>() {
+        Ok(0) => Err("a run needs at least one cycle (the metrics are read from the last one); expected e.g. `--cycles 11`".into()),
+        Ok(n) if n <= 1_000_000 => Ok(n as u32),
+        _ => Err("expected a whole number of cycles from 1 to 1000000, e.g. `--cycles 11`".into()),
+    }
 }
 
 /// What went wrong, mapped to an exit code.
@@ -186,7 +196,18 @@ fn netlist_with_sets(ast: &circuitc_syntax::CircuitAst, sets: &[String]) -> Resu
     Ok(netlist)
 }
 
+/// A closed stdout (`circuitc elements | head -0`) ends the program quietly, as it does any
+/// Unix filter: Rust ignores SIGPIPE, which turns every later `println!` into a panic.
+fn die_quietly_on_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: restoring the default action of one signal, before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    die_quietly_on_closed_pipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run {

@@ -84,6 +84,18 @@ pub fn sample_range<S: OdeSystem>(
     dt: f64,
     sample: &mut dyn FnMut(&mut S, f64, &[f64]),
 ) -> Result<(), SolveError> {
+    sample_grid(cv, t_b, dt, true, sample)
+}
+
+/// `sample_range`, leaving out t_a when `include_start` is false: a range that continues the
+/// previous one starts where that one's last sample was taken.
+fn sample_grid<S: OdeSystem>(
+    cv: &mut Cvode<S>,
+    t_b: f64,
+    dt: f64,
+    include_start: bool,
+    sample: &mut dyn FnMut(&mut S, f64, &[f64]),
+) -> Result<(), SolveError> {
     let t_a = cv.t();
     let points = (((t_b - t_a) / dt).round() as u64).max(1);
     let grid = |k: u64| {
@@ -94,7 +106,9 @@ pub fn sample_range<S: OdeSystem>(
         }
     };
     let mut y = cv.state().to_vec();
-    sample(cv.system_mut(), t_a, &y);
+    if include_start {
+        sample(cv.system_mut(), t_a, &y);
+    }
     let mut k = 1;
     // One-step mode has no step limit of its own: a solution that creeps towards a
     // singularity would otherwise take ever smaller steps forever.
@@ -147,7 +161,9 @@ pub fn run_periodic<S: OdeSystem>(
     while cycle + 1 < target {
         let t_end = opts.t0 + opts.period * f64::from(cycle + 1);
         if opts.sample_all {
-            sample_range(cv, t_end, opts.output_step, sample).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
+            // Each cycle's first point is the previous cycle's last (sampling every cycle
+            // never extrapolates, so the state there is the same).
+            sample_grid(cv, t_end, opts.output_step, cycle == 0, sample).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
         } else {
             cv.advance_to(t_end).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
         }
@@ -175,7 +191,8 @@ pub fn run_periodic<S: OdeSystem>(
     }
     let start = cv.t();
     let t_end = opts.t0 + opts.period * f64::from(cycle + 1);
-    sample_range(cv, t_end, opts.output_step, sample).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
+    let continues = opts.sample_all && cycle > 0;
+    sample_grid(cv, t_end, opts.output_step, !continues, sample).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
     cycle += 1;
     let last = cycle_change(cv.state(), &previous, &opts.compare);
     // A fixed count, or a run that never converged before the last cycle: judge by that cycle.

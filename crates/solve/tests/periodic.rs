@@ -137,3 +137,22 @@ fn acceleration_keeps_a_conserved_total_and_finds_the_same_orbit() {
     assert!(fast.0 * 3 < plain.0, "anderson {} cycles vs plain {}", fast.0, plain.0);
     eprintln!("plain {} cycles, anderson {}", plain.0, fast.0);
 }
+
+#[test]
+fn sampling_every_cycle_takes_each_grid_time_once() {
+    // 4 cycles of 100 steps sampled whole: t = 0, 0.01, ..., 4 (401 points), each cycle
+    // boundary once (it used to be sampled as the end of one cycle and the start of the next).
+    for fixed in [Some(4), None] {
+        let sys = Forced { l1: 0.05, l2: 0.2 };
+        let mut cv = Cvode::new(sys, 0.0, &[0.0, 0.0], &SolverOptions::default()).expect("cvode");
+        let opts = PeriodicOptions { fixed_cycles: fixed, max_cycles: 4, sample_all: true, ..options(0, 1e-30) };
+        let mut times = Vec::new();
+        let run = run_periodic(&mut cv, &opts, &mut |_, t, _| times.push(t)).expect("run");
+        assert_eq!(run.cycles, 4);
+        assert_eq!(times.len(), 401, "{fixed:?}");
+        for (k, w) in times.windows(2).enumerate() {
+            assert!(w[1] > w[0], "{fixed:?}: sample {} at t = {} repeats or goes back from {}", k + 1, w[1], w[0]);
+        }
+        assert!((times[400] - 4.0).abs() < 1e-12 && (run.final_cycle_start - 3.0).abs() < 1e-12);
+    }
+}

@@ -25,6 +25,8 @@ pub struct CircuitAst {
     pub metrics: Vec<(Spanned<String>, Spanned<Tree>)>,
     /// Netlist transforms applied before compiling, in order (`- resect: {...}`).
     pub transforms: Vec<Spanned<Tree>>,
+    /// What chambers and nodes are (`left_ventricle: LV`, `systemic_artery: ao`).
+    pub roles: Vec<Entry>,
 }
 
 impl CircuitAst {
@@ -40,6 +42,7 @@ impl CircuitAst {
             simulation: Vec::new(),
             metrics: Vec::new(),
             transforms: Vec::new(),
+            roles: Vec::new(),
         }
     }
 
@@ -54,6 +57,7 @@ impl CircuitAst {
             && self.simulation.is_empty()
             && self.metrics.is_empty()
             && self.transforms.is_empty()
+            && self.roles.is_empty()
     }
 }
 
@@ -77,7 +81,7 @@ impl ElementAst {
 /// next to them).
 pub const STUDY_KEYS: &[&str] = &["circuit", "studies", "set"];
 
-pub const CIRCUIT_KEYS: &[&str] = &["name", "description", "parameters", "nodes", "elements", "simulation", "metrics", "transforms"];
+pub const CIRCUIT_KEYS: &[&str] = &["name", "description", "parameters", "nodes", "elements", "simulation", "metrics", "transforms", "roles"];
 
 /// Read a YAML circuit file's text.
 pub fn parse_circuit_yaml(file: &Arc<SourceFile>) -> Result<CircuitAst, Diagnostic> {
@@ -114,6 +118,7 @@ pub fn circuit_from_tree(file: &Arc<SourceFile>, tree: &Spanned<Tree>, extra_key
                 ast.metrics = entries.to_vec();
             }
             "transforms" => ast.transforms = expect_list(value, "`transforms`")?.to_vec(),
+            "roles" => ast.roles = scalar_entries(value, "`roles`", "role")?,
             other if extra_keys.contains(&other) => {}
             other => {
                 let all: Vec<&str> = CIRCUIT_KEYS.iter().chain(extra_keys).copied().collect();

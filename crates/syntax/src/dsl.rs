@@ -38,6 +38,7 @@
 //! | `KIND NAME [node \| from -> to] key=VALUE ... [init state=VALUE ...]` | one entry of `elements:` |
 //! | `simulation key=VALUE ...` | `simulation:` |
 //! | `metrics key=VALUE ...` | `metrics:` |
+//! | `roles role=NAME ...` | `roles:` (`roles left_ventricle=LV systemic_artery=ao`) |
 //! | `transform NAME key=VALUE ...` | one `transforms:` entry `{NAME: {key: VALUE, ...}}`; `transform [..]`, `transform {..}` or `transform "text"` for any other shape |
 //! | `include "file"` | splice another `.cir` (or YAML) circuit file in here |
 //! | `study NAME ["description"] key=VALUE ...` | one entry of a study file's `studies:` (below) |
@@ -158,7 +159,7 @@ pub const MAX_ELEMENTS: usize = 100_000;
 /// Statement keywords, for "did you mean" suggestions and for the writer (an element kind
 /// spelled like one must be quoted).
 pub const KEYWORDS: &[&str] =
-    &["circuit", "description", "param", "params", "node", "nodes", "simulation", "metrics", "transform", "include", "study"];
+    &["circuit", "description", "param", "params", "node", "nodes", "simulation", "metrics", "roles", "transform", "include", "study"];
 
 /// A `key=value` setting; the value is any tree (a scalar, a list, a mapping).
 pub type Field = (Spanned<String>, Spanned<Tree>);
@@ -199,6 +200,7 @@ pub enum StatementKind {
     Element(ElementStmt),
     Simulation(Vec<Field>),
     Metrics(Vec<Field>),
+    Roles(Vec<Field>),
     Transform(Spanned<Tree>),
     Include(Spanned<String>),
     /// `study NAME ["description"] key=value ...`: one study of a study file.
@@ -479,6 +481,7 @@ fn statement(file: &Arc<SourceFile>, p: Pair<Rule>) -> Result<Statement, Diagnos
         Rule::param_stmt => StatementKind::Params(fields(file, parts)?),
         Rule::simulation_stmt => StatementKind::Simulation(fields(file, parts)?),
         Rule::metrics_stmt => StatementKind::Metrics(fields(file, parts)?),
+        Rule::roles_stmt => StatementKind::Roles(fields(file, parts)?),
         Rule::node_stmt => {
             StatementKind::Nodes(parts.filter(|n| n.as_rule() == Rule::node_name).map(|n| name(file, n)).collect::<Result<_, _>>()?)
         }
@@ -706,9 +709,9 @@ impl Expected {
 fn classify(rule: Rule) -> Option<Expected> {
     use Rule::*;
     Some(match rule {
-        statement | kind | keyword | circuit_kw | description_kw | param_kw | node_kw | simulation_kw | metrics_kw | transform_kw
-        | include_kw | study_kw | element | circuit_stmt | description_stmt | param_stmt | node_stmt | simulation_stmt | metrics_stmt
-        | transform_stmt | include_stmt | study_stmt => Expected::Statement,
+        statement | kind | keyword | circuit_kw | description_kw | param_kw | node_kw | simulation_kw | metrics_kw | roles_kw
+        | transform_kw | include_kw | study_kw | element | circuit_stmt | description_stmt | param_stmt | node_stmt | simulation_stmt
+        | metrics_stmt | roles_stmt | transform_stmt | include_stmt | study_stmt => Expected::Statement,
         circuit_name | circuit_tok => Expected::CircuitName,
         element_name | element_tok => Expected::ElementName,
         node_name | node_tok | port | ports => Expected::Node,
@@ -1021,6 +1024,11 @@ fn add_document(doc: &Document, ctx: &mut Includes, ast: &mut CircuitAst, mut he
                 }
             }
             StatementKind::Metrics(fs) => ast.metrics.extend(fs.iter().cloned()),
+            StatementKind::Roles(fs) => {
+                for (k, v) in fs {
+                    ast.roles.push((k.clone(), expect_scalar(v, &format!("role `{}`", k.value))?));
+                }
+            }
             StatementKind::Transform(t) => ast.transforms.push(t.clone()),
             StatementKind::Include(path) => include(doc, ctx, ast, path)?,
             StatementKind::Study(study) => match header.as_deref_mut() {
@@ -1098,6 +1106,7 @@ fn include(doc: &Document, ctx: &mut Includes, ast: &mut CircuitAst, path: &Span
         ast.elements.extend(sub.elements);
         ast.simulation.extend(sub.simulation);
         ast.metrics.extend(sub.metrics);
+        ast.roles.extend(sub.roles);
         ast.transforms.extend(sub.transforms);
         return Ok(());
     }
@@ -1137,6 +1146,7 @@ fn check_circuit(ast: &CircuitAst) -> Result<(), Diagnostic> {
     }
     check_unique_names(ast.simulation.iter().map(|(k, _)| k), "simulation setting")?;
     check_unique_keys(&ast.metrics, "metrics setting")?;
+    check_unique_names(ast.roles.iter().map(|(k, _)| k), "role")?;
     Ok(())
 }
 

@@ -213,6 +213,7 @@ pub fn circuit_eq(a: &CircuitAst, b: &CircuitAst) -> bool {
         && a.elements.iter().zip(&b.elements).all(|(x, y)| element_eq(x, y))
         && a.simulation == b.simulation
         && a.metrics == b.metrics
+        && a.roles == b.roles
         && a.transforms == b.transforms
 }
 
@@ -542,6 +543,13 @@ pub fn to_yaml_study(ast: &CircuitAst, studies: &[(Spanned<String>, Spanned<Tree
         out.header("metrics:", Some(&k.span));
         for (k, v) in &ast.metrics {
             let lines = block_entry(&k.value, yaml_flow(&v.value));
+            out.item(Some(&join_span(&k.span, &v.span)), "  ", &lines, false);
+        }
+    }
+    if let Some((k, _)) = ast.roles.first() {
+        out.header("roles:", Some(&k.span));
+        for (k, v) in &ast.roles {
+            let lines = block_entry(&k.value, yaml_block_scalar(&v.value));
             out.item(Some(&join_span(&k.span, &v.span)), "  ", &lines, false);
         }
     }
@@ -893,6 +901,10 @@ pub fn statements_of(ast: &CircuitAst) -> Vec<Statement> {
     if !ast.metrics.is_empty() {
         out.push(Statement { span: fields_span(&ast.metrics), kind: StatementKind::Metrics(ast.metrics.clone()) });
     }
+    if !ast.roles.is_empty() {
+        let fs: Vec<Field> = ast.roles.iter().map(|(k, v)| scalar_field(k, v)).collect();
+        out.push(Statement { span: fields_span(&fs), kind: StatementKind::Roles(fs) });
+    }
     for t in &ast.transforms {
         out.push(Statement { span: t.span.clone(), kind: StatementKind::Transform(t.clone()) });
     }
@@ -911,7 +923,7 @@ fn group(kind: &StatementKind) -> u8 {
         StatementKind::Params(_) => 1,
         StatementKind::Nodes(_) => 2,
         StatementKind::Element(_) => 3,
-        StatementKind::Simulation(_) | StatementKind::Metrics(_) => 4,
+        StatementKind::Simulation(_) | StatementKind::Metrics(_) | StatementKind::Roles(_) => 4,
         StatementKind::Transform(_) => 5,
         StatementKind::Include(_) => 6,
         StatementKind::Study(_) => 7,
@@ -1001,6 +1013,10 @@ fn statement_lines(kind: &StatementKind) -> Vec<String> {
         StatementKind::Metrics(fs) => {
             let tokens: Vec<String> = fs.iter().map(cir_field).collect();
             pack_fields("metrics", &tokens)
+        }
+        StatementKind::Roles(fs) => {
+            let tokens: Vec<String> = fs.iter().map(cir_field).collect();
+            pack_fields("roles", &tokens)
         }
         StatementKind::Transform(t) => match &t.value {
             Tree::Map(m) if m.len() == 1 && m[0].0.value != "null" && is_ident(&m[0].0.value) && matches!(m[0].1.value, Tree::Map(_)) => {

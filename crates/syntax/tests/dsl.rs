@@ -172,6 +172,25 @@ fn lists_and_maps_may_span_lines() {
     assert_eq!(ast.metrics[1].0.value, "cardiac_output");
 }
 
+#[test]
+fn roles_read_the_same_from_both_formats_and_write_back() {
+    let c = ok("node lv ao\nroles left_ventricle=Lv  systemic_artery=ao\n");
+    let roles: Vec<(&str, &str)> = c.roles.iter().map(|(k, v)| (k.value.as_str(), v.value.as_str())).collect();
+    assert_eq!(roles, [("left_ventricle", "Lv"), ("systemic_artery", "ao")]);
+    let y = parse_circuit_yaml(&SourceFile::new("t.yaml", "nodes: [lv, ao]\nroles: {left_ventricle: Lv, systemic_artery: ao}\n")).unwrap();
+    assert!(circuit_eq(&c, &y));
+    for text in [to_yaml(&c), to_cir(&y)] {
+        let back = if text.contains("roles:") {
+            parse_circuit_yaml(&SourceFile::new("t.yaml", text.as_str())).unwrap()
+        } else {
+            ok(&text)
+        };
+        assert!(circuit_eq(&c, &back), "{text}");
+    }
+    let d = err("roles left_ventricle=A left_ventricle=B\n");
+    assert!(d.message.contains("duplicate role"), "{}", d.message);
+}
+
 // ---- spans -----------------------------------------------------------------------------------
 
 #[test]
@@ -391,6 +410,7 @@ fn awkward_names_and_values_are_quoted() {
         simulation: vec![(s("rtol"), s(".inf"))],
         metrics: vec![(s("m"), t(Tree::List(vec![sc("a, b"), sc(""), sc("min(a, b)")])))],
         transforms: vec![t(Tree::Map(vec![(s("null"), t(Tree::Map(vec![])))])), sc("resect"), t(Tree::Null)],
+        roles: vec![(s("left_ventricle"), s("LV"))],
     };
     let c = to_cir(&ast);
     let back =

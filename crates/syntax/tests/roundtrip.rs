@@ -174,6 +174,7 @@ fn build(g: &GCircuit) -> CircuitAst {
         simulation: g.simulation.iter().map(|(k, v)| (s(k), s(v))).collect(),
         metrics: g.metrics.iter().map(|(k, v)| (s(k), tree(v, &sp))).collect(),
         transforms: g.transforms.iter().map(|t| tree(t, &sp)).collect(),
+        roles: Vec::new(),
     }
 }
 

@@ -6,10 +6,12 @@ pub mod elements;
 pub mod netlist;
 pub mod primitive;
 pub mod registry;
+pub mod roles;
 pub mod transform;
 
 pub use builder::{element, CircuitBuilder};
 pub use netlist::{Element, Netlist, Resolved, ResolvedElement, Setting, SimulationSettings, Value};
 pub use primitive::{Elastance, FlowLaw, Primitive, PrimitiveKind, GROUND};
 pub use registry::{ElementKind, KINDS};
+pub use roles::{Role, Roles};
 pub use transform::Transform;

@@ -3,8 +3,9 @@
 //! everything that depends on it follow. [`Netlist::resolve`] turns it into numbers in
 //! internal units (mmHg, ml, s) and expands the elements into primitives.
 
-use crate::primitive::{Primitive, GROUND};
+use crate::primitive::{Primitive, PrimitiveKind, GROUND};
 use crate::registry::{self, Constraint, ElementKind, Expansion};
+use crate::roles::{self, ElementShape, Role, Roles};
 use crate::transform::Transform;
 use circuitc_expr::{Dim, Expr, ExprError, Quantity, TimeFn};
 use circuitc_syntax::{CircuitAst, Diagnostic, Diagnostics, ElementAst, SourceFile, Span, Spanned, Tree};
@@ -73,8 +74,13 @@ pub struct Netlist {
     pub simulation: Vec<(Spanned<String>, Setting)>,
     /// Node names whose pressures are reported as metrics (`PASP`, `PADP`, `mPAP` for `pa`).
     pub pressure_metrics: Vec<Spanned<String>>,
-    /// Chamber whose stroke volume gives the cardiac output.
+    /// Chamber whose stroke volume gives the cardiac output: `metrics: {cardiac_output: X}`,
+    /// else the left ventricle.
     pub cardiac_output: Option<Spanned<String>>,
+    /// Elements (or primitives, `systemic.R`) whose mean, max and min flow are metrics.
+    pub flow_metrics: Vec<Spanned<String>>,
+    /// Declared or inferred once from the file, so that `--set` and sweeps never rename metrics.
+    pub roles: Roles,
     /// Transforms applied in order after the values are resolved (`resect`).
     pub transforms: Vec<Transform>,
     /// Merge identical parallel branches into one (on by default).
@@ -147,6 +153,9 @@ pub struct Resolved {
     pub pressure_metrics: Vec<String>,
     pub chambers: Vec<String>,
     pub cardiac_output: Option<String>,
+    /// (metric suffix: the name as written, label of the primitive whose flow it is).
+    pub flow_metrics: Vec<(String, String)>,
+    pub roles: Roles,
 }
 
 pub fn expr_diagnostic(span: &Span, e: &ExprError) -> Diagnostic {
@@ -238,17 +247,29 @@ impl Netlist {
                 Err(d) => errors.push(d),
             }
         }
-        let (pressure_metrics, cardiac_output) = match metrics_from_ast(ast, &elements) {
+        let (pressure_metrics, cardiac_output, flow_metrics) = match metrics_from_ast(ast, &elements) {
             Ok(m) => m,
             Err(d) => {
                 errors.push(d);
-                (Vec::new(), None)
+                (Vec::new(), None, Vec::new())
+            }
+        };
+        let declared_roles = if ast.roles.is_empty() {
+            None
+        } else {
+            let chambers: Vec<&str> = elements.iter().filter(|e| e.kind.name == "chamber").map(|e| e.name.value.as_str()).collect();
+            match roles::declared(&ast.roles, &chambers, &node_names) {
+                Ok(r) => Some(r),
+                Err(d) => {
+                    errors.push(d);
+                    None
+                }
             }
         };
         if !errors.is_empty() {
             return Err(Diagnostics(errors));
         }
-        Ok(Netlist {
+        let mut netlist = Netlist {
             file: ast.file.clone(),
             name: ast.name.as_ref().map_or_else(|| "circuit".to_string(), |n| n.value.clone()),
             globals,
@@ -257,9 +278,77 @@ impl Netlist {
             simulation,
             pressure_metrics,
             cardiac_output,
+            flow_metrics,
+            roles: Roles::default(),
             transforms,
             merge_parallel: true,
-        })
+        };
+        netlist.roles = declared_roles.unwrap_or_else(|| netlist.infer_roles());
+        netlist.check_metric_names()?;
+        if netlist.cardiac_output.is_none() {
+            let lv = netlist.roles.holder(Role::LeftVentricle).and_then(|n| netlist.element(n)).map(|e| e.name.clone());
+            netlist.cardiac_output = lv;
+        }
+        Ok(netlist)
+    }
+
+    /// Roles from the structure ([`roles::infer`]), with each chamber's `Emax` as the file
+    /// gives it.
+    fn infer_roles(&self) -> Roles {
+        let globals = self.eval_globals().ok();
+        let emax = |el: &Element| -> Option<f64> {
+            let globals = globals.as_ref()?;
+            let i = el.kind.param_index("Emax")?;
+            eval_setting(&el.params[i], &|n| globals.get(n).copied(), el.kind.params[i].dim, "Emax").ok()
+        };
+        let shapes: Vec<ElementShape> = self
+            .elements
+            .iter()
+            .map(|el| {
+                let port = |p: &str| el.kind.ports.iter().position(|q| *q == p).map(|i| el.ports[i].value.as_str());
+                let chamber = el.kind.name == "chamber";
+                ElementShape {
+                    name: &el.name.value,
+                    chamber,
+                    node: port("node"),
+                    branch: port("from").zip(port("to")),
+                    emax: if chamber { emax(el) } else { None },
+                }
+            })
+            .collect();
+        roles::infer(&shapes)
+    }
+
+    /// Roles rename metrics (`LVEDV` for the left ventricle, whatever it is called): no
+    /// chamber without that role may then be called the same (`LV`).
+    fn check_metric_names(&self) -> Result<(), Diagnostics> {
+        for el in self.elements.iter().filter(|e| e.kind.name == "chamber") {
+            let prefix = self.roles.chamber_prefix(&el.name.value);
+            if let Some(role) = Role::ALL.into_iter().filter(|r| r.is_chamber()).find(|r| r.prefix() == prefix) {
+                let holder = self.roles.holder(role).filter(|h| *h != el.name.value);
+                if let Some(holder) = holder {
+                    return Err(Diagnostic::at(
+                        &el.name.span,
+                        format!("chamber `{}` would report the {} metrics (`{prefix}EDV`, ...)", el.name.value, role.name().replace('_', " ")),
+                    )
+                    .label(format!("the {} is `{holder}`: give this chamber its role under `roles:` or another name", role.name()))
+                    .into());
+                }
+            }
+        }
+        // A node without a role may not report as an artery's role does (`pa` beside a
+        // `pulmonary_artery: p_tv`).
+        let mut seen: Vec<(String, &Spanned<String>)> = Vec::new();
+        for n in &self.pressure_metrics {
+            let prefix = self.roles.node_prefix(&n.value);
+            if let Some((_, first)) = seen.iter().find(|(p, _)| *p == prefix) {
+                return Err(Diagnostic::at(&n.span, format!("nodes `{}` and `{}` would both report as `{prefix}SP`, ...", first.value, n.value))
+                    .label("expected one of them under `roles:` (or a node renamed)")
+                    .into());
+            }
+            seen.push((prefix, n));
+        }
+        Ok(())
     }
 
     pub fn element(&self, name: &str) -> Option<&Element> {
@@ -408,6 +497,32 @@ impl Netlist {
         }
         let simulation = self.eval_simulation(&lookup_globals)?;
         let chambers = self.elements.iter().filter(|e| e.kind.name == "chamber").map(|e| e.name.value.clone()).collect();
+        let mut flow_metrics = Vec::new();
+        for f in &self.flow_metrics {
+            let carries = |p: &&Primitive| {
+                matches!(
+                    p.kind,
+                    PrimitiveKind::Resistor { .. }
+                        | PrimitiveKind::Flow { .. }
+                        | PrimitiveKind::FlowSource { .. }
+                        | PrimitiveKind::PressureSource { .. }
+                        | PrimitiveKind::FlowControlledPressure { .. }
+                )
+            };
+            // A primitive by its label, else an element's first flow (an RCR's inflow).
+            let found = primitives.iter().filter(carries).find(|p| p.label == f.value).or_else(|| {
+                primitives.iter().filter(carries).find(|p| p.element == f.value)
+            });
+            match found {
+                Some(p) => flow_metrics.push((f.value.clone(), p.label.clone())),
+                None => {
+                    let labels: Vec<&str> = primitives.iter().filter(carries).map(|p| p.label.as_str()).collect();
+                    return Err(Diagnostic::at(&f.span, format!("`{}` carries no flow of its own", f.value))
+                        .label("expected an element with a branch flow (resistor, valve, rcr, source, ...) or a part of one (`systemic.R`)")
+                        .suggest(&f.value, labels.iter().copied()));
+                }
+            }
+        }
         Ok(Resolved {
             elements,
             primitives,
@@ -416,6 +531,8 @@ impl Netlist {
             pressure_metrics: self.pressure_metrics.iter().map(|n| n.value.clone()).collect(),
             chambers,
             cardiac_output: self.cardiac_output.as_ref().map(|c| c.value.clone()),
+            flow_metrics,
+            roles: self.roles.clone(),
         })
     }
 
@@ -675,11 +792,14 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
     })
 }
 
-fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<(Vec<Spanned<String>>, Option<Spanned<String>>), Diagnostic> {
+type MetricsSection = (Vec<Spanned<String>>, Option<Spanned<String>>, Vec<Spanned<String>>);
+
+fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<MetricsSection, Diagnostic> {
     let chamber_nodes: Vec<&str> =
         elements.iter().filter(|e| e.kind.name == "chamber").flat_map(|e| e.ports.iter().map(|p| p.value.as_str())).collect();
     let mut pressures: Vec<Spanned<String>> = ast.nodes.iter().filter(|n| !chamber_nodes.contains(&n.value.as_str())).cloned().collect();
-    let mut co = elements.iter().find(|e| e.kind.name == "chamber" && e.name.value == "LV").map(|e| e.name.clone());
+    let mut co = None;
+    let mut flows: Vec<Spanned<String>> = Vec::new();
     for (key, value) in &ast.metrics {
         match key.value.as_str() {
             "pressures" => {
@@ -703,14 +823,30 @@ fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<(Vec<Spann
                 }
                 co = Some(c);
             }
+            "flows" => {
+                flows = circuitc_syntax::circuit::expect_list(value, "`flows`")?
+                    .iter()
+                    .map(|n| circuitc_syntax::circuit::expect_scalar(n, "an element name"))
+                    .collect::<Result<_, _>>()?;
+                circuitc_syntax::circuit::check_unique_names(flows.iter(), "flow metric")?;
+                for f in &flows {
+                    // `systemic.R` names a part of `systemic`; the part is checked once expanded.
+                    let element = f.value.split_once('.').map_or(f.value.as_str(), |(e, _)| e);
+                    if !elements.iter().any(|e| e.name.value == element) {
+                        return Err(Diagnostic::at(&f.span, format!("unknown element `{}`", f.value))
+                            .label("expected the name of an element whose flow to report")
+                            .suggest(&f.value, elements.iter().map(|e| e.name.value.as_str())));
+                    }
+                }
+            }
             other => {
                 return Err(Diagnostic::at(&key.span, format!("unknown metrics setting `{other}`"))
-                    .label("expected `pressures` or `cardiac_output`")
-                    .suggest(other, ["pressures", "cardiac_output"]));
+                    .label("expected `pressures`, `cardiac_output` or `flows`")
+                    .suggest(other, ["pressures", "cardiac_output", "flows"]));
             }
         }
     }
-    Ok((pressures, co))
+    Ok((pressures, co, flows))
 }
 
 fn eval_quantity(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, what: &str) -> Result<Quantity, Diagnostic> {

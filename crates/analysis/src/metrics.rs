@@ -3,6 +3,10 @@
 //! For a chamber X: XEDV = max V, XESV = min V, XSV = XEDV - XESV, XEF = 100 XSV / XEDV (%),
 //! XSP = max P, XDP = min P. For a reported node N: NSP = max P, NDP = min P, mNP = mean P
 //! (trapezoidal over the cycle). CO = SV of the cardiac-output chamber x 60 / T / 1000 (l/min).
+//! For an element F under `metrics: {flows: [F]}`: Qmean_F, Qmax_F, Qmin_F (ml/s, from -> to).
+//!
+//! A chamber's or node's prefix is its role's (`LV`, `RV`, `LA`, `RA`, `AO`, `PA`), else the
+//! chamber's element name or the node's name in capitals.
 
 use serde::ser::{Serialize, SerializeMap, Serializer};
 
@@ -71,6 +75,8 @@ pub struct MetricPlan {
     pub chambers: Vec<(String, usize, usize)>,
     /// (prefix, node index)
     pub pressures: Vec<(String, usize)>,
+    /// (name as written, index into the system's flows)
+    pub flows: Vec<(String, usize)>,
     /// Index into `chambers` of the cardiac-output chamber.
     pub cardiac_output: Option<usize>,
     pub period: f64,
@@ -81,6 +87,7 @@ pub struct MetricAccumulator {
     volumes: Vec<Extremes>,
     chamber_p: Vec<Extremes>,
     node_p: Vec<Extremes>,
+    flow: Vec<Extremes>,
 }
 
 impl MetricPlan {
@@ -89,17 +96,22 @@ impl MetricPlan {
             volumes: vec![Extremes::default(); self.chambers.len()],
             chamber_p: vec![Extremes::default(); self.chambers.len()],
             node_p: vec![Extremes::default(); self.pressures.len()],
+            flow: vec![Extremes::default(); self.flows.len()],
         }
     }
 
-    /// Feed one grid point: the state and all node pressures.
-    pub fn push(&self, acc: &mut MetricAccumulator, t: f64, y: &[f64], pressures: &[f64]) {
+    /// Feed one grid point: the state, all node pressures and all flows (may be empty when
+    /// the plan has no flow metrics).
+    pub fn push(&self, acc: &mut MetricAccumulator, t: f64, y: &[f64], pressures: &[f64], flows: &[f64]) {
         for (i, (_, state, node)) in self.chambers.iter().enumerate() {
             acc.volumes[i].push(t, y[*state]);
             acc.chamber_p[i].push(t, pressures[*node]);
         }
         for (i, (_, node)) in self.pressures.iter().enumerate() {
             acc.node_p[i].push(t, pressures[*node]);
+        }
+        for (i, (_, k)) in self.flows.iter().enumerate() {
+            acc.flow[i].push(t, flows[*k]);
         }
     }
 
@@ -124,6 +136,12 @@ impl MetricPlan {
         if let Some(c) = self.cardiac_output {
             let v = &acc.volumes[c];
             out.push(("CO".to_string(), (v.max - v.min) * 60.0 / self.period / 1000.0));
+        }
+        for (i, (name, _)) in self.flows.iter().enumerate() {
+            let q = &acc.flow[i];
+            out.push((format!("Qmean_{name}"), q.mean()));
+            out.push((format!("Qmax_{name}"), q.max));
+            out.push((format!("Qmin_{name}"), q.min));
         }
         Metrics(out)
     }

@@ -3,7 +3,7 @@
 
 use crate::metrics::{MetricPlan, Metrics};
 use circuitc_compile::System;
-use circuitc_model::{Netlist, PrimitiveKind, Resolved};
+use circuitc_model::{Netlist, PrimitiveKind, Resolved, Role, Roles};
 use circuitc_solve::{run_periodic, sample_range, Cvode, PeriodicOptions, SolveError, SolverOptions, SolverStats};
 use circuitc_syntax::Diagnostics;
 use serde::Serialize;
@@ -13,7 +13,7 @@ use serde::Serialize;
 pub struct RunOptions {
     /// Override the file's cycle count (`--cycles N`).
     pub cycles: Option<u32>,
-    /// Keep the sampled waveforms (time, node pressures, states).
+    /// Keep the sampled waveforms (time, node pressures, states, flows).
     pub waveforms: bool,
     /// Sample every cycle, not only the final one.
     pub whole_run: bool,
@@ -86,6 +86,7 @@ impl std::error::Error for RunFailure {}
 pub struct Simulator {
     cvode: Option<Cvode<System>>,
     plan: MetricPlan,
+    roles: Roles,
     settings: circuitc_model::SimulationSettings,
     /// Where a warm start begins: the first cycle boundary after every activation delay, so
     /// a state saved at any cycle boundary of a periodic run continues exactly on its orbit.
@@ -99,26 +100,35 @@ fn warm_start_time(resolved: &Resolved) -> f64 {
     period * (td / period).ceil().max(1.0)
 }
 
-/// The metric plan of a compiled system: which state and node feed which metric.
+/// The metric plan of a compiled system: which state and node feed which metric. Metrics are
+/// named by role (`LVEDV` for the left ventricle, whatever the chamber is called).
 pub fn metric_plan(system: &System, resolved: &Resolved) -> MetricPlan {
-    let mut chambers: Vec<(String, usize, usize)> = Vec::new();
+    let roles = &resolved.roles;
+    let mut found: Vec<(String, usize, usize)> = Vec::new();
     for p in &resolved.primitives {
         if let PrimitiveKind::Chamber { node, state, .. } = &p.kind {
             if let (Some(s), Some(n)) = (system.state_index(state), system.node_index(node)) {
-                chambers.push((p.element.clone(), s, n));
+                found.push((p.element.clone(), s, n));
             }
         }
     }
     // Ventricles first: the metrics researchers read first.
-    let rank = |name: &str| match name {
-        "LV" => 0,
-        "RV" => 1,
+    let rank = |element: &str| match roles.role_of(element, true) {
+        Some(Role::LeftVentricle) => 0,
+        Some(Role::RightVentricle) => 1,
         _ => 2,
     };
-    chambers.sort_by_key(|c| rank(&c.0));
-    let pressures = resolved.pressure_metrics.iter().filter_map(|n| system.node_index(n).map(|i| (n.to_uppercase(), i))).collect();
-    let cardiac_output = resolved.cardiac_output.as_ref().and_then(|c| chambers.iter().position(|x| &x.0 == c));
-    MetricPlan { chambers, pressures, cardiac_output, period: resolved.simulation.period }
+    found.sort_by_key(|c| rank(&c.0));
+    let cardiac_output = resolved.cardiac_output.as_ref().and_then(|c| found.iter().position(|x| &x.0 == c));
+    let chambers = found.into_iter().map(|(element, s, n)| (roles.chamber_prefix(&element), s, n)).collect();
+    let pressures =
+        resolved.pressure_metrics.iter().filter_map(|n| system.node_index(n).map(|i| (roles.node_prefix(n), i))).collect();
+    let flows = resolved
+        .flow_metrics
+        .iter()
+        .filter_map(|(name, label)| system.flow_labels.iter().position(|l| l == label).map(|k| (name.clone(), k)))
+        .collect();
+    MetricPlan { chambers, pressures, flows, cardiac_output, period: resolved.simulation.period }
 }
 
 impl Simulator {
@@ -128,7 +138,7 @@ impl Simulator {
         let options = SolverOptions { rtol: s.rtol, atol: s.atol, max_steps: 500_000, ..SolverOptions::default() };
         let y0 = system.y0.clone();
         let cvode = Cvode::new(system, 0.0, &y0, &options).map_err(|error| RunFailure { cycle: 0, error })?;
-        Ok(Simulator { cvode: Some(cvode), plan, settings: s.clone(), warm_t0: warm_start_time(resolved) })
+        Ok(Simulator { cvode: Some(cvode), plan, roles: resolved.roles.clone(), settings: s.clone(), warm_t0: warm_start_time(resolved) })
     }
 
     /// Compile and prepare a netlist in one call.
@@ -140,7 +150,8 @@ impl Simulator {
     }
 
     /// Which waveform columns hold each chamber's volume and pressure and each reported
-    /// node's pressure (for plots and reports), and the period.
+    /// node's pressure (for plots and reports), which of them has which role
+    /// (`"roles": {"left_ventricle": "LV"}`), and the period.
     pub fn model_info(&self, name: &str) -> serde_json::Value {
         let sys = self.system();
         let chambers: serde_json::Map<String, serde_json::Value> = self
@@ -153,7 +164,15 @@ impl Simulator {
             .collect();
         let pressures: serde_json::Map<String, serde_json::Value> =
             self.plan.pressures.iter().map(|(p, node)| (p.clone(), serde_json::json!(format!("P[{}]", sys.node_names[*node])))).collect();
-        serde_json::json!({"name": name, "period": self.settings.period, "chambers": chambers, "pressures": pressures})
+        let roles: serde_json::Map<String, serde_json::Value> = self
+            .roles
+            .assigned
+            .iter()
+            .map(|(role, _)| (role.name(), role.prefix()))
+            .filter(|(_, key)| chambers.contains_key(*key) || pressures.contains_key(*key))
+            .map(|(role, key)| (role.to_string(), serde_json::json!(key)))
+            .collect();
+        serde_json::json!({"name": name, "period": self.settings.period, "chambers": chambers, "pressures": pressures, "roles": roles})
     }
 
     pub fn system(&self) -> &System {
@@ -165,6 +184,7 @@ impl Simulator {
     pub fn replace(&mut self, system: System, resolved: &Resolved) -> Result<(), RunFailure> {
         let same_size = self.system().len() == system.len();
         self.plan = metric_plan(&system, resolved);
+        self.roles = resolved.roles.clone();
         self.settings = resolved.simulation.clone();
         self.warm_t0 = warm_start_time(resolved);
         if same_size {
@@ -202,25 +222,34 @@ impl Simulator {
         let plan = &self.plan;
         let s = &self.settings;
         let nodes = cv.system().node_names.len();
+        let n = cv.system().len();
         let mut pressures = vec![0.0; nodes];
+        // Flows are computed only when something reads them.
+        let need_flows = opts.waveforms || !plan.flows.is_empty();
+        let mut flows = vec![0.0; if need_flows { cv.system().flow_labels.len() } else { 0 }];
         let mut acc = plan.start();
         let mut waves = opts.waveforms.then(|| {
             let sys = cv.system();
             let mut columns = vec!["t".to_string()];
             columns.extend(sys.node_names.iter().map(|n| format!("P[{n}]")));
             columns.extend(sys.state_names.iter().cloned());
+            columns.extend(sys.flow_labels.iter().map(|l| format!("Q[{l}]")));
             Waveforms { columns, rows: Vec::new() }
         });
         let mut sample = |sys: &mut System, t: f64, y: &[f64]| {
             sys.node_pressures(t, y, &mut pressures);
+            if need_flows {
+                sys.flows(t, y, &mut flows);
+            }
             if let Some(w) = waves.as_mut() {
-                let mut row = Vec::with_capacity(1 + pressures.len() + y.len());
+                let mut row = Vec::with_capacity(1 + pressures.len() + y.len() + flows.len());
                 row.push(t);
                 row.extend_from_slice(&pressures);
                 row.extend_from_slice(y);
+                row.extend_from_slice(&flows);
                 w.rows.push(row);
             }
-            plan.push(&mut acc, t, y, &pressures);
+            plan.push(&mut acc, t, y, &pressures, &flows);
         };
         let whole_run = opts.whole_run && opts.waveforms;
         let (cycles, converged, residual, final_start) = if let Some(duration) = s.duration {
@@ -246,7 +275,7 @@ impl Simulator {
             acc = plan.start();
             if let Some(w) = &waves {
                 for row in w.rows.iter().filter(|r| r[0] >= final_start - 1e-12) {
-                    plan.push(&mut acc, row[0], &row[1 + nodes..], &row[1..1 + nodes]);
+                    plan.push(&mut acc, row[0], &row[1 + nodes..1 + nodes + n], &row[1..1 + nodes], &row[1 + nodes + n..]);
                 }
             }
         }

@@ -75,7 +75,9 @@ fn print_metrics(name: &str, o: &Outcome, elapsed: std::time::Duration) {
 
 /// The unit a metric is reported in, from its name.
 pub fn unit_of(metric: &str) -> &'static str {
-    if metric == "CO" {
+    if ["Qmean_", "Qmax_", "Qmin_"].iter().any(|q| metric.starts_with(q)) {
+        "ml/s"
+    } else if metric == "CO" {
         "l/min"
     } else if metric.ends_with("EF") {
         "%"

@@ -92,14 +92,16 @@ pub(crate) struct ModelInfo {
     pub chambers: Vec<Chamber>,
     /// Vessel name and pressure column (AO, PA, ...).
     pub vessels: Vec<(String, String)>,
+    /// Role of a chamber or vessel by its name here (`LV` -> `left_ventricle`): the circuit
+    /// declared or inferred them; names alone never give a role.
+    pub roles: BTreeMap<String, String>,
 }
 
-fn chamber_rank(name: &str) -> usize {
-    ["LV", "RV", "LA", "RA"].iter().position(|c| c.eq_ignore_ascii_case(name)).unwrap_or(4)
-}
+pub(crate) const CHAMBER_ROLES: [&str; 4] = ["left_ventricle", "right_ventricle", "left_atrium", "right_atrium"];
+pub(crate) const VESSEL_ROLES: [&str; 2] = ["systemic_artery", "pulmonary_artery"];
 
-fn vessel_rank(name: &str) -> usize {
-    ["AO", "PA"].iter().position(|c| c.eq_ignore_ascii_case(name)).unwrap_or(2)
+fn rank(roles: &BTreeMap<String, String>, order: &[&str], name: &str) -> usize {
+    roles.get(name).and_then(|r| order.iter().position(|o| o == r)).unwrap_or(order.len())
 }
 
 impl ModelInfo {
@@ -120,23 +122,29 @@ impl ModelInfo {
                     .collect()
             })
             .unwrap_or_default();
-        chambers.sort_by_key(|c| chamber_rank(&c.name));
+        let roles: BTreeMap<String, String> = v
+            .get("roles")
+            .and_then(Value::as_object)
+            .map(|m| m.iter().filter_map(|(role, name)| name.as_str().map(|n| (n.to_string(), role.clone()))).collect())
+            .unwrap_or_default();
+        chambers.sort_by_key(|c| rank(&roles, &CHAMBER_ROLES, &c.name));
         let mut vessels: Vec<(String, String)> = v
             .get("pressures")
             .and_then(Value::as_object)
             .map(|m| m.iter().filter_map(|(k, c)| c.as_str().map(|c| (k.clone(), c.to_string()))).collect())
             .unwrap_or_default();
-        vessels.sort_by_key(|(n, _)| vessel_rank(n));
+        vessels.sort_by_key(|(n, _)| rank(&roles, &VESSEL_ROLES, n));
         ModelInfo {
             name: v.get("name").and_then(Value::as_str).map(String::from),
             period: v.get("period").and_then(num),
             chambers,
             vessels,
+            roles,
         }
     }
 
     /// Fills chambers and vessels from a waveform header (`LV.V`, `P[lv]`) when the model
-    /// summary did not list them.
+    /// summary did not list them (in header order, without roles).
     pub fn complete_from(&mut self, table: &Table) {
         if !self.chambers.is_empty() || !self.vessels.is_empty() {
             return;
@@ -159,12 +167,35 @@ impl ModelInfo {
                 }
             }
         }
-        self.chambers.sort_by_key(|c| chamber_rank(&c.name));
-        self.vessels.sort_by_key(|(n, _)| vessel_rank(n));
     }
 
-    pub fn chamber(&self, name: &str) -> Option<&Chamber> {
-        self.chambers.iter().find(|c| c.name.eq_ignore_ascii_case(name))
+    /// The role of a chamber or vessel, by its name here.
+    pub fn role(&self, name: &str) -> Option<&str> {
+        self.roles.get(name).map(String::as_str)
+    }
+
+    /// The chamber that has a role.
+    pub fn chamber_with_role(&self, role: &str) -> Option<&Chamber> {
+        self.chambers.iter().find(|c| self.role(&c.name) == Some(role))
+    }
+
+    /// The chamber or vessel a metric is of (`LVEDV` -> `LV`, `mPAP` -> `PA`), by the names
+    /// here and the metric suffixes of analysis/src/metrics.rs.
+    pub fn metric_compartment(&self, metric: &str) -> Option<&str> {
+        let chamber = self.chambers.iter().map(|c| c.name.as_str()).find(|c| {
+            metric.strip_prefix(c).is_some_and(|rest| ["EDV", "ESV", "SV", "EF", "SP", "DP"].contains(&rest))
+        });
+        chamber.or_else(|| {
+            self.vessels.iter().map(|v| v.0.as_str()).find(|v| {
+                metric.strip_prefix(v).is_some_and(|rest| rest == "SP" || rest == "DP")
+                    || metric.strip_prefix('m').and_then(|m| m.strip_prefix(v)) == Some("P")
+            })
+        })
+    }
+
+    /// The role of the compartment a metric is of.
+    pub fn metric_role(&self, metric: &str) -> Option<&str> {
+        self.metric_compartment(metric).and_then(|c| self.role(c))
     }
 }
 

@@ -28,7 +28,9 @@ pub(crate) fn sort_metrics(v: &mut Vec<String>) {
 
 /// Unit of a metric by its name.
 pub(crate) fn metric_unit(m: &str) -> &'static str {
-    if m.ends_with("EF") {
+    if ["Qmean_", "Qmax_", "Qmin_"].iter().any(|q| m.starts_with(q)) {
+        "ml/s"
+    } else if m.ends_with("EF") {
         "%"
     } else if m == "CO" {
         "l/min"
@@ -41,25 +43,20 @@ pub(crate) fn metric_unit(m: &str) -> &'static str {
     }
 }
 
-/// Which side of the circulation a chamber or vessel is on (0 left/systemic, 1 right/pulmonary,
-/// 2 neither).
-fn side(name: &str, vessel: bool) -> usize {
-    let u = name.to_ascii_uppercase();
-    if vessel {
-        if u == "AO" || u.starts_with("SYS") || u.starts_with("AORT") {
-            0
-        } else if u == "PA" || u.starts_with("PUL") {
-            1
-        } else {
-            2
-        }
-    } else if u.starts_with('L') {
-        0
-    } else if u.starts_with('R') {
-        1
-    } else {
-        2
+/// Which side of the circulation a chamber or vessel is on by its role (0 left/systemic,
+/// 1 right/pulmonary, 2 neither or no role).
+fn side(model: &ModelInfo, name: &str) -> usize {
+    match model.role(name) {
+        Some("left_ventricle" | "left_atrium" | "systemic_artery") => 0,
+        Some("right_ventricle" | "right_atrium" | "pulmonary_artery") => 1,
+        _ => 2,
     }
+}
+
+/// The roles whose metrics the paper's percent-change figures show: ventricles and great
+/// arteries, not the atria.
+fn shown_in_change(model: &ModelInfo, metric: &str) -> bool {
+    matches!(model.metric_role(metric), Some("left_ventricle" | "right_ventricle" | "systemic_artery" | "pulmonary_artery"))
 }
 
 const SIDE_NAMES: [&str; 3] = ["Left heart and aorta", "Right heart and pulmonary artery", "Other"];
@@ -107,7 +104,7 @@ fn color_of(model: &ModelInfo, name: &str) -> RGBColor {
         .chain(model.vessels.iter().map(|v| v.0.as_str()))
         .position(|n| n == name)
         .unwrap_or(0);
-    style::compartment(name, i)
+    style::compartment(model.role(name), i)
 }
 
 fn grid_dims(n: usize, max_cols: usize) -> (usize, usize) {
@@ -134,7 +131,7 @@ impl Waveforms {
         let mut pressure: [Vec<Series>; 3] = Default::default();
         let mut volume: [Vec<Series>; 3] = Default::default();
         for c in &self.model.chambers {
-            let s = side(&c.name, false);
+            let s = side(&self.model, &c.name);
             let color = color_of(&self.model, &c.name);
             if let Some(p) = c.pressure.as_deref().and_then(|p| self.table.get(p)) {
                 let mut ser = Series::line(c.name.clone(), color, decimate(column_points(t, p, t0), buckets));
@@ -152,7 +149,7 @@ impl Waveforms {
                 let mut ser = Series::line(name.clone(), color_of(&self.model, name), decimate(column_points(t, p, t0), buckets));
                 ser.width = width;
                 ser.dashed = false;
-                pressure[side(name, true)].push(ser);
+                pressure[side(&self.model, name)].push(ser);
             }
         }
         let sides: Vec<usize> = (0..3).filter(|&s| !pressure[s].is_empty() || !volume[s].is_empty()).collect();
@@ -374,7 +371,7 @@ fn short_param(p: &str) -> &str {
 
 impl SweepOverlay {
     fn ventricles(&self) -> Vec<&Chamber> {
-        let mut v: Vec<&Chamber> = ["LV", "RV"].iter().filter_map(|n| self.model.chamber(n)).collect();
+        let mut v: Vec<&Chamber> = ["left_ventricle", "right_ventricle"].iter().filter_map(|r| self.model.chamber_with_role(r)).collect();
         if v.is_empty() {
             v = self.model.chambers.iter().take(2).collect();
         }
@@ -557,6 +554,7 @@ pub(crate) struct Change {
     pub kind: ChangeKind,
     pub sweeps: Vec<Study>,
     pub baseline: BTreeMap<String, f64>,
+    pub model: ModelInfo,
 }
 
 impl Change {
@@ -565,9 +563,7 @@ impl Change {
         for s in &self.sweeps {
             for k in 0..s.points.len() {
                 for m in change_of(s, &self.baseline, k).keys() {
-                    // The paper's figures: ventricles and great arteries, not the atria.
-                    let shown = matches!(style::metric_compartment(m), Some("LV" | "RV" | "PA" | "AO"));
-                    if shown && metric_kind(m).map(|x| x.0) == Some(self.kind) {
+                    if shown_in_change(&self.model, m) && metric_kind(m).map(|x| x.0) == Some(self.kind) {
                         ms.push(m.clone());
                     }
                 }
@@ -624,7 +620,7 @@ impl Figure for Change {
             let changes: Vec<BTreeMap<String, f64>> = (0..s.points.len()).map(|k| change_of(s, &self.baseline, k)).collect();
             for m in &metrics {
                 let Some((_, kind)) = metric_kind(m) else { continue };
-                let base = style::metric_compartment(m).and_then(style::named).unwrap_or(style::PALETTE[7]);
+                let base = style::role_color(self.model.metric_role(m)).unwrap_or(style::PALETTE[7]);
                 let pts: Vec<(f64, f64)> = xs
                     .iter()
                     .zip(&changes)
@@ -679,6 +675,7 @@ impl Figure for Change {
 pub(crate) struct Scenarios {
     pub study: Study,
     pub baseline: BTreeMap<String, f64>,
+    pub model: ModelInfo,
 }
 
 impl Figure for Scenarios {
@@ -702,7 +699,7 @@ impl Figure for Scenarios {
             .collect();
         let mut metrics: Vec<String> = changes.iter().flat_map(|(_, c)| c.keys().cloned()).collect();
         sort_metrics(&mut metrics);
-        metrics.retain(|m| metric_kind(m).is_some() && matches!(style::metric_compartment(m), Some("LV" | "RV" | "PA" | "AO")));
+        metrics.retain(|m| metric_kind(m).is_some() && shown_in_change(&self.model, m));
         if metrics.is_empty() || changes.is_empty() {
             return Ok(());
         }

@@ -234,14 +234,19 @@ fn build(results: &Results) -> Result<Vec<AnyFigure>, PlotError> {
             out.push(AnyFigure::SweepOverlay(SweepOverlay { sweeps: curves, model: model.clone() }));
         }
         for kind in [ChangeKind::Volumes, ChangeKind::Pressures] {
-            let ch = Change { kind, sweeps: sweeps.iter().map(|s| (*s).clone()).collect(), baseline: study.baseline.clone() };
+            let ch = Change {
+                kind,
+                sweeps: sweeps.iter().map(|s| (*s).clone()).collect(),
+                baseline: study.baseline.clone(),
+                model: model.clone(),
+            };
             if !ch.metrics().is_empty() {
                 out.push(AnyFigure::Change(ch));
             }
         }
         for s in study.studies.iter().filter(|s| s.kind == StudyKind::Scenario) {
             if s.points.iter().any(|p| p.ok()) {
-                out.push(AnyFigure::Scenarios(Scenarios { study: s.clone(), baseline: study.baseline.clone() }));
+                out.push(AnyFigure::Scenarios(Scenarios { study: s.clone(), baseline: study.baseline.clone(), model: model.clone() }));
             }
         }
     }

@@ -1,7 +1,7 @@
 //! Colours, ramps and text sizes shared by every figure.
 //!
-//! Each chamber and vessel keeps one colour in every figure: the left heart and the systemic
-//! side are reds (oxygenated blood), the right heart and the pulmonary side are blues
+//! Each chamber and vessel keeps one colour in every figure, by its role: the left heart and
+//! the systemic side are reds (oxygenated blood), the right heart and the pulmonary side are blues
 //! (deoxygenated), as in the paper's circuit drawing.
 
 use crate::fonts::FAMILY;
@@ -32,28 +32,22 @@ pub(crate) const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
-/// The fixed colour of a chamber or vessel by its usual name (`LV`, `pa`, ...), if it has one.
-pub(crate) fn named(name: &str) -> Option<RGBColor> {
-    match name.to_ascii_uppercase().as_str() {
-        "LV" => Some(LV),
-        "LA" => Some(LA),
-        "AO" | "AORTA" | "SYSTEMIC" | "SYS" => Some(AO),
-        "RV" => Some(RV),
-        "RA" => Some(RA),
-        "PA" | "PULMONARY" | "PUL" => Some(PA),
+/// The fixed colour of a role (`left_ventricle`, ...), if it has one.
+pub(crate) fn role_color(role: Option<&str>) -> Option<RGBColor> {
+    match role? {
+        "left_ventricle" => Some(LV),
+        "left_atrium" => Some(LA),
+        "systemic_artery" => Some(AO),
+        "right_ventricle" => Some(RV),
+        "right_atrium" => Some(RA),
+        "pulmonary_artery" => Some(PA),
         _ => None,
     }
 }
 
-/// The colour of a compartment: its fixed colour, or a palette entry by its position.
-pub(crate) fn compartment(name: &str, index: usize) -> RGBColor {
-    named(name).unwrap_or(PALETTE[(index + 4) % PALETTE.len()])
-}
-
-/// The compartment a metric belongs to (`LVEDV` -> `LV`, `mPAP` -> `PA`, `AOSP` -> `AO`).
-pub(crate) fn metric_compartment(metric: &str) -> Option<&'static str> {
-    let m = metric.trim_start_matches('m');
-    ["LV", "RV", "LA", "RA", "AO", "PA"].into_iter().find(|c| m.starts_with(c))
+/// The colour of a compartment: its role's, or a palette entry by its position.
+pub(crate) fn compartment(role: Option<&str>, index: usize) -> RGBColor {
+    role_color(role).unwrap_or(PALETTE[(index + 4) % PALETTE.len()])
 }
 
 pub(crate) fn mix(a: RGBColor, b: RGBColor, t: f64) -> RGBColor {

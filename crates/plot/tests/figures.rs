@@ -125,8 +125,13 @@ fn waveform_columns_are_found_without_a_model_summary() {
     std::fs::write(dir.join("metrics.json"), v.to_string()).unwrap();
     let set = plot_dir(&dir).unwrap();
     assert_eq!(names(&set.files), expected(&RUN_FIGURES));
-    // Same columns, same colours: the figures equal those drawn with the summary.
+    // Same columns: the figures equal those drawn with a summary that gives no roles (roles
+    // come only from the circuit, never from names such as `LV`).
     let with_model = scratch("run", "with_model");
+    let text = std::fs::read_to_string(with_model.join("metrics.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["model"].as_object_mut().unwrap().remove("roles");
+    std::fs::write(with_model.join("metrics.json"), v.to_string()).unwrap();
     let a = snapshot(&plot_dir(&with_model).unwrap().files);
     let b = snapshot(&set.files);
     for ((p, x), (_, y)) in a.iter().zip(&b) {

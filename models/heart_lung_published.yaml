@@ -95,6 +95,16 @@ simulation:
   rtol: 1e-6
   atol: 1e-8
 
+# The right ventricle ejects into pa_tv, but the reported pulmonary artery is the read-out
+# probe pa: declared, since inference would take the node the ventricle ejects into.
+roles:
+  left_ventricle: LV
+  right_ventricle: RV
+  left_atrium: LA
+  right_atrium: RA
+  systemic_artery: ao
+  pulmonary_artery: pa
+
 metrics:
   pressures: [pa, ao]
   cardiac_output: LV

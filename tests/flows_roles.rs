@@ -106,7 +106,7 @@ fn a_flow_metric_of_something_without_a_flow_is_a_located_error() {
     let n = Netlist::from_yaml_str("t.yaml", &driven(1.0, 0.0, "Ca")).unwrap();
     let d = n.resolve().err().expect("a compliance's flow accepted");
     assert!(d.message.contains("`Ca` carries no flow"), "{}", d.message);
-    assert_eq!(d.span.as_ref().map(|s| s.line_col().0), Some(7), "{}", d.render());
+    assert_eq!(d.span.as_ref().map(|s| s.line_col().0), Some(8), "{}", d.render());
 }
 
 #[test]

@@ -80,7 +80,9 @@ fn print_metrics(name: &str, o: &Outcome, duration: f64, elapsed: std::time::Dur
 
 /// The unit a metric is reported in, from its name.
 pub fn unit_of(metric: &str) -> &'static str {
-    if metric == "CO" {
+    if ["Qmean_", "Qmax_", "Qmin_"].iter().any(|q| metric.starts_with(q)) {
+        "ml/s"
+    } else if metric == "CO" {
         "l/min"
     } else if metric.ends_with("EF") {
         "%"

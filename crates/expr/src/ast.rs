@@ -7,6 +7,7 @@ use pest::iterators::Pair;
 use crate::dim::Dim;
 use crate::error::{ErrorKind, ExprError, Span};
 use crate::parser::Rule;
+use crate::table::Interp;
 use crate::units::{find_unit, known_units};
 
 /// Deepest syntax tree accepted. Parentheses are limited to 64 levels before parsing; each level
@@ -42,6 +43,40 @@ pub(crate) enum NodeKind {
     },
     Pow(Box<Node>, Box<Node>),
     Call(Func, Vec<Node>),
+    /// `table(...)`: a tabulated function of `t`.
+    Table(Box<TableCall>),
+}
+
+/// The arguments of a `table(...)` call, checked for shape but not yet evaluated.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct TableCall {
+    pub source: TableSource,
+    pub period: Option<Node>,
+    pub interp: Interp,
+    /// The value column of a file (1-based; the time is column 1).
+    pub column: Option<Node>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum TableSource {
+    /// A CSV file, relative to the file the expression was written in.
+    File {
+        path: String,
+        span: Span,
+    },
+    Inline {
+        times: List,
+        values: List,
+    },
+}
+
+/// `[a, b, c] unit`.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct List {
+    pub items: Vec<Node>,
+    /// The unit as written, its factor to internal units and its dimension.
+    pub unit: Option<(String, f64, Dim)>,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -275,13 +310,137 @@ fn build_operand_inner(pair: Pair<'_, Rule>) -> Result<Node, ExprError> {
     }
 }
 
+/// A call argument as written.
+enum Arg {
+    Expr(Node),
+    Str(String, Span),
+    List(List),
+    Keyword(String, Span, Node),
+}
+
+impl Arg {
+    fn span(&self) -> Span {
+        match self {
+            Arg::Expr(n) => n.span.clone(),
+            Arg::Str(_, s) => s.clone(),
+            Arg::List(l) => l.span.clone(),
+            Arg::Keyword(_, s, n) => s.start..n.span.end,
+        }
+    }
+}
+
+fn build_arg(p: Pair<'_, Rule>) -> Result<Arg, ExprError> {
+    let span = span_of(&p);
+    match p.as_rule() {
+        Rule::expr => Ok(Arg::Expr(build_expr(p)?)),
+        Rule::string => {
+            let inner = p.into_inner().find(|q| q.as_rule() == Rule::string_inner).map_or("", |q| q.as_str());
+            Ok(Arg::Str(inner.to_string(), span))
+        }
+        Rule::list => {
+            let mut items = Vec::new();
+            let mut unit = None;
+            for q in p.into_inner() {
+                match q.as_rule() {
+                    Rule::expr => items.push(build_expr(q)?),
+                    Rule::unit_tail => {
+                        let text: String = q.as_str().chars().filter(|c| !c.is_whitespace()).collect();
+                        let (factor, dim) = unit_tail(q)?;
+                        unit = Some((text, factor, dim));
+                    }
+                    _ => {}
+                }
+            }
+            Ok(Arg::List(List { items, unit, span }))
+        }
+        Rule::kwarg => {
+            let mut inner = p.into_inner();
+            let name = inner.next().expect("kwarg has a name");
+            let value = inner.find(|q| q.as_rule() == Rule::expr).expect("kwarg has a value");
+            Ok(Arg::Keyword(name.as_str().to_string(), span_of(&name), build_expr(value)?))
+        }
+        r => unreachable!("unexpected argument rule {r:?}"),
+    }
+}
+
+fn depth_of(n: &Node) -> u32 {
+    n.depth
+}
+
+/// `table(FILE, ...)` or `table(TIMES, VALUES, ...)` with the keywords `period`, `interp`
+/// (`linear` or `spline`) and, for a file, `column`.
+fn build_table(args: Vec<Arg>, span: Span) -> Result<Node, ExprError> {
+    let usage = "expected `table(\"file.csv\", period = T)` or `table([t1, t2, ...] s, [v1, v2, ...] unit)`";
+    let err = |span: Span, message: String| ExprError { span, message, expected: Some(usage.to_string()), kind: ErrorKind::Syntax };
+    let mut positional = Vec::new();
+    let (mut period, mut interp, mut column) = (None, None, None);
+    for a in args {
+        match a {
+            Arg::Keyword(name, name_span, value) => {
+                let slot = match name.as_str() {
+                    "period" => &mut period,
+                    "interp" => &mut interp,
+                    "column" => &mut column,
+                    _ => {
+                        return Err(err(name_span, format!("`table` has no keyword `{name}` (it takes `period`, `interp` and `column`)")));
+                    }
+                };
+                if slot.is_some() {
+                    return Err(err(name_span, format!("`{name}` is given twice")));
+                }
+                *slot = Some(value);
+            }
+            other => positional.push(other),
+        }
+    }
+    let interp = match interp {
+        None => Interp::Linear,
+        Some(n) => match &n.kind {
+            NodeKind::Name(x) if x == "linear" => Interp::Linear,
+            NodeKind::Name(x) if x == "spline" => Interp::Spline,
+            _ => return Err(err(n.span.clone(), "`interp` is `linear` or `spline`".to_string())),
+        },
+    };
+    let mut positional = positional.into_iter();
+    let source = match (positional.next(), positional.next()) {
+        (Some(Arg::Str(path, span)), None) => TableSource::File { path, span },
+        (Some(Arg::List(times)), Some(Arg::List(values))) => {
+            if let Some(c) = &column {
+                return Err(err(c.span.clone(), "`column` picks a column of a file; an inline table has one value list".to_string()));
+            }
+            TableSource::Inline { times, values }
+        }
+        (Some(Arg::Str(_, _)), Some(a)) => return Err(err(a.span(), "a table from a file takes no other data".to_string())),
+        (Some(Arg::List(_)), None) => return Err(err(span, "an inline table needs a list of times and a list of values".to_string())),
+        (Some(a), _) | (None, Some(a)) => return Err(err(a.span(), "expected a file name in quotes or a list of times".to_string())),
+        (None, None) => return Err(err(span, "`table` needs data".to_string())),
+    };
+    if let Some(a) = positional.next() {
+        return Err(err(a.span(), "too many arguments to `table`".to_string()));
+    }
+    let mut depth = [&period, &column].into_iter().flatten().map(depth_of).max().unwrap_or(0);
+    if let TableSource::Inline { times, values } = &source {
+        depth = depth.max(times.items.iter().chain(&values.items).map(depth_of).max().unwrap_or(0));
+    }
+    node(NodeKind::Table(Box::new(TableCall { source, period, interp, column })), span, depth + 1)
+}
+
 fn build_call(pair: Pair<'_, Rule>) -> Result<Node, ExprError> {
     let span = span_of(&pair);
     let mut inner = pair.into_inner();
     let ident = inner.next().expect("call has a name");
     let fname = ident.as_str();
+    let mut raw = Vec::new();
+    for p in inner {
+        if matches!(p.as_rule(), Rule::expr | Rule::string | Rule::list | Rule::kwarg) {
+            raw.push(build_arg(p)?);
+        }
+    }
+    if fname == "table" {
+        return build_table(raw, span);
+    }
     let Some(&(func, _, arity)) = FUNCS.iter().find(|(_, n, _)| *n == fname) else {
-        let known: Vec<&str> = FUNCS.iter().map(|(_, n, _)| *n).collect();
+        let known: Vec<&str> = FUNCS.iter().map(|(_, n, _)| *n).chain(["table"]).collect();
         return Err(ExprError::new(
             ErrorKind::UnknownName,
             span_of(&ident),
@@ -290,11 +449,20 @@ fn build_call(pair: Pair<'_, Rule>) -> Result<Node, ExprError> {
     };
     let mut args = Vec::new();
     let mut depth = 0;
-    for p in inner {
-        if p.as_rule() == Rule::expr {
-            let a = build_expr(p)?;
-            depth = depth.max(a.depth);
-            args.push(a);
+    for a in raw {
+        match a {
+            Arg::Expr(n) => {
+                depth = depth.max(n.depth);
+                args.push(n);
+            }
+            other => {
+                return Err(ExprError {
+                    span: other.span(),
+                    message: format!("`{fname}` takes plain values; strings, lists and keywords are for `table(...)`"),
+                    expected: Some("a number, a name or `(`".to_string()),
+                    kind: ErrorKind::Syntax,
+                })
+            }
         }
     }
     if args.len() != arity {
@@ -508,6 +676,7 @@ fn write_node_inner(f: &mut fmt::Formatter<'_>, n: &Node) -> fmt::Result {
             // Right-associative, and `2^-x` is valid.
             write_child(f, exp, 3)
         }
+        NodeKind::Table(call) => write_table(f, call),
         NodeKind::Call(func, args) => {
             write!(f, "{}(", func.name())?;
             for (i, a) in args.iter().enumerate() {
@@ -519,4 +688,43 @@ fn write_node_inner(f: &mut fmt::Formatter<'_>, n: &Node) -> fmt::Result {
             f.write_str(")")
         }
     }
+}
+
+fn write_list(f: &mut fmt::Formatter<'_>, l: &List) -> fmt::Result {
+    f.write_str("[")?;
+    for (i, x) in l.items.iter().enumerate() {
+        if i > 0 {
+            f.write_str(", ")?;
+        }
+        write_node(f, x)?;
+    }
+    f.write_str("]")?;
+    if let Some((unit, _, _)) = &l.unit {
+        write!(f, " {unit}")?;
+    }
+    Ok(())
+}
+
+fn write_table(f: &mut fmt::Formatter<'_>, call: &TableCall) -> fmt::Result {
+    f.write_str("table(")?;
+    match &call.source {
+        TableSource::File { path, .. } => write!(f, "\"{path}\"")?,
+        TableSource::Inline { times, values } => {
+            write_list(f, times)?;
+            f.write_str(", ")?;
+            write_list(f, values)?;
+        }
+    }
+    if let Some(c) = &call.column {
+        f.write_str(", column = ")?;
+        write_node(f, c)?;
+    }
+    if let Some(p) = &call.period {
+        f.write_str(", period = ")?;
+        write_node(f, p)?;
+    }
+    if call.interp != Interp::Linear {
+        write!(f, ", interp = {}", call.interp.name())?;
+    }
+    f.write_str(")")
 }

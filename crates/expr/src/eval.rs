@@ -7,9 +7,13 @@
 //! always a single constant; when `t` stays a variable the result is a small tree whose
 //! evaluation is a few arithmetic operations, without allocation or name lookups.
 
-use crate::ast::{BinOp, Func, Node, NodeKind};
+use std::path::Path;
+use std::sync::Arc;
+
+use crate::ast::{BinOp, Func, List, Node, NodeKind, TableCall, TableSource};
 use crate::dim::{describe, Dim};
 use crate::error::{ErrorKind, ExprError, Span};
+use crate::table::{parse_csv, Table, TableError};
 use crate::Quantity;
 
 /// Compiled expression tree. Subtrees without `t` are folded into `Const`, so in practice these
@@ -29,6 +33,8 @@ pub(crate) enum TNode {
     F1(F1, Box<TNode>),
     Min(Box<TNode>, Box<TNode>),
     Max(Box<TNode>, Box<TNode>),
+    /// A tabulated waveform at `t`.
+    Table(Arc<Table>),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -108,6 +114,7 @@ impl TNode {
             TNode::F1(f, x) => f.apply(x.eval(t)),
             TNode::Min(a, b) => a.eval(t).min(b.eval(t)),
             TNode::Max(a, b) => a.eval(t).max(b.eval(t)),
+            TNode::Table(table) => table.eval(t),
         }
     }
 
@@ -131,6 +138,8 @@ pub(crate) struct Lowering<'a, 'src> {
     /// `t` is looked up like any name.
     pub time_is_variable: bool,
     pub src: &'src str,
+    /// Where a table's relative file name is read from (`None`: the working directory).
+    pub base_dir: Option<&'a Path>,
 }
 
 impl Lowering<'_, '_> {
@@ -210,7 +219,198 @@ impl Lowering<'_, '_> {
                 self.power(b, e, &exp.span, &n.span)
             }
             NodeKind::Call(func, args) => self.lower_call(*func, args, &n.span),
+            NodeKind::Table(call) => self.lower_table(call, &n.span),
         }
+    }
+
+    /// A table's time argument is always `t`: folded at once when `t` is a known constant.
+    fn lower_table(&mut self, call: &TableCall, span: &Span) -> Result<Low, ExprError> {
+        let at = if self.time_is_variable {
+            None
+        } else {
+            match (self.lookup)("t") {
+                Some(q) => Some(q.value),
+                None => {
+                    return Err(ExprError::new(
+                        ErrorKind::UnknownName,
+                        span.clone(),
+                        "`table(...)` is a function of the time `t`, which is not available here: the value must be a constant",
+                    ))
+                }
+            }
+        };
+        let period = match &call.period {
+            None => None,
+            Some(p) => {
+                let v = self.constant(p, "the period of a table")?;
+                if v.dim.is_some_and(|d| d != Dim::TIME) {
+                    return Err(self.dim_error(&p.span, "the period of a table", Dim::TIME, v.dim));
+                }
+                if v.value <= 0.0 {
+                    return Err(ExprError::new(
+                        ErrorKind::NonFinite,
+                        p.span.clone(),
+                        format!("the period of a table must be > 0, not {}", v.value),
+                    ));
+                }
+                Some(v.value)
+            }
+        };
+        // Points, and where to point at the i-th point's time.
+        let (t, y, dim, point_span): (Vec<f64>, Vec<f64>, Option<Dim>, Box<dyn Fn(usize) -> (Span, String)>) = match &call.source {
+            TableSource::Inline { times, values } => {
+                let (t, tdim) = self.list(times, "a table's times")?;
+                if tdim.is_some_and(|d| d != Dim::TIME) {
+                    return Err(self.dim_error(&times.span, "a table's times", Dim::TIME, tdim));
+                }
+                let (y, dim) = self.list(values, "a table's values")?;
+                if t.len() != y.len() {
+                    return Err(ExprError::new(
+                        ErrorKind::Syntax,
+                        values.span.clone(),
+                        format!("a table needs one value per time: {} times but {} values", t.len(), y.len()),
+                    ));
+                }
+                let spans: Vec<Span> = times.items.iter().map(|x| x.span.clone()).collect();
+                (t, y, dim, Box::new(move |i| (spans[i.min(spans.len() - 1)].clone(), String::new())))
+            }
+            TableSource::File { path, span: path_span } => {
+                let column = match &call.column {
+                    None => 2,
+                    Some(c) => {
+                        let v = self.constant(c, "a table's column")?.value;
+                        if v.fract() != 0.0 || v < 2.0 || v > 1000.0 {
+                            return Err(ExprError::new(
+                                ErrorKind::Syntax,
+                                c.span.clone(),
+                                format!("`column` is the number of the value column, 2 or more (column 1 holds the times), not {v}"),
+                            ));
+                        }
+                        v as usize
+                    }
+                };
+                let (t, y, dim, lines) = self.read_table_file(path, path_span, column)?;
+                let path = path.clone();
+                let path_span = path_span.clone();
+                (t, y, dim, Box::new(move |i| (path_span.clone(), format!("{path}:{}: ", lines[i.min(lines.len() - 1)]))))
+            }
+        };
+        let table = Table::new(t, y, period, call.interp).map_err(|e| {
+            let (at_span, prefix) = match &e {
+                TableError::NotIncreasing { index, .. } | TableError::NonFinite { index } => point_span(*index),
+                TableError::LongerThanPeriod { .. } | TableError::OpenPeriod { .. } => {
+                    (call.period.as_ref().map_or_else(|| span.clone(), |p| p.span.clone()), String::new())
+                }
+                TableError::TooFew { .. } => (span.clone(), String::new()),
+            };
+            ExprError::new(ErrorKind::Syntax, at_span, format!("{prefix}{e}"))
+        })?;
+        let node = match at {
+            Some(t) => self.finite(table.eval(t), span)?,
+            None => TNode::Table(Arc::new(table)),
+        };
+        Ok(Low { node, dim })
+    }
+
+    fn dim_error(&self, span: &Span, what: &str, expected: Dim, found: Option<Dim>) -> ExprError {
+        ExprError::new(
+            ErrorKind::DimensionMismatch,
+            span.clone(),
+            format!("{what} must be {}, but `{}` is {}", describe(Some(expected)), self.text(span), describe(found)),
+        )
+    }
+
+    /// A subexpression that must not depend on `t`.
+    fn constant(&mut self, n: &Node, what: &str) -> Result<Quantity, ExprError> {
+        let low = self.lower_node(n)?;
+        match low.node.as_const() {
+            Some(value) => Ok(Quantity { value, dim: low.dim }),
+            None => Err(ExprError::new(ErrorKind::Syntax, n.span.clone(), format!("{what} must not depend on `t`"))),
+        }
+    }
+
+    /// A list's values in internal units and their common dimension. A unit after the list
+    /// applies to every entry, which must then be plain numbers.
+    fn list(&mut self, l: &List, what: &str) -> Result<(Vec<f64>, Option<Dim>), ExprError> {
+        let mut out = Vec::with_capacity(l.items.len());
+        let mut dim: Option<Dim> = l.unit.as_ref().map(|u| u.2);
+        let mut first_dim: Option<(Dim, Span)> = None;
+        for x in &l.items {
+            let q = self.constant(x, &format!("each of {what}"))?;
+            match (&l.unit, q.dim) {
+                (Some((_, factor, _)), None) => out.push(q.value * factor),
+                (Some((unit, _, _)), Some(_)) => {
+                    return Err(ExprError::new(
+                        ErrorKind::DimensionMismatch,
+                        x.span.clone(),
+                        format!("the list's unit `{unit}` applies to every entry, so `{}` must be a plain number", self.text(&x.span)),
+                    ))
+                }
+                (None, Some(d)) => {
+                    match &first_dim {
+                        Some((d0, s0)) if *d0 != d => {
+                            return Err(ExprError::new(
+                                ErrorKind::DimensionMismatch,
+                                x.span.clone(),
+                                format!(
+                                    "{what} mix units: `{}` is {}, `{}` {}",
+                                    self.text(s0),
+                                    describe(Some(*d0)),
+                                    self.text(&x.span),
+                                    describe(Some(d))
+                                ),
+                            ))
+                        }
+                        Some(_) => {}
+                        None => first_dim = Some((d, x.span.clone())),
+                    }
+                    dim = Some(d);
+                    out.push(q.value);
+                }
+                (None, None) => out.push(q.value),
+            }
+        }
+        Ok((out, dim))
+    }
+
+    /// Read a CSV table: times from column 1 and values from `column`, converted by the units
+    /// of a `t [ms], Q [ml/s]` header. Returns the points, the values' dimension and each
+    /// point's line.
+    fn read_table_file(&self, path: &str, span: &Span, column: usize) -> Result<(Vec<f64>, Vec<f64>, Option<Dim>, Vec<usize>), ExprError> {
+        let full = match self.base_dir {
+            Some(dir) => dir.join(path),
+            None => Path::new(path).to_path_buf(),
+        };
+        let text = std::fs::read_to_string(&full).map_err(|e| {
+            ExprError::new(ErrorKind::UnknownName, span.clone(), format!("cannot read the table `{path}` ({}): {e}", full.display()))
+        })?;
+        let at = |line: usize, col: usize, message: String| {
+            ExprError::new(ErrorKind::Syntax, span.clone(), format!("{path}:{line}:{col}: {message}"))
+        };
+        let csv = parse_csv(&text).map_err(|(line, col, m)| at(line, col, m))?;
+        let Some((_, first)) = csv.rows.first() else {
+            return Err(at(1, 1, "the file holds no rows of numbers".to_string()));
+        };
+        if first.len() < column {
+            return Err(at(csv.rows[0].0, 1, format!("expected at least {column} columns (time, then values), found {}", first.len())));
+        }
+        let unit = |i: usize, expected: Option<Dim>| -> Result<(f64, Option<Dim>), ExprError> {
+            match csv.units.get(i).and_then(|u| u.as_ref()) {
+                None => Ok((1.0, None)),
+                Some(u) => {
+                    let (factor, dim) = crate::unit_factor(u).map_err(|e| at(1, 1, format!("unit `{u}` in the header: {}", e.message)))?;
+                    if expected.is_some_and(|d| d != dim) {
+                        return Err(at(1, 1, format!("the time column's unit `{u}` is {}, not a time", describe(Some(dim)))));
+                    }
+                    Ok((factor, Some(dim)))
+                }
+            }
+        };
+        let (tf, _) = unit(0, Some(Dim::TIME))?;
+        let (yf, dim) = unit(column - 1, None)?;
+        let t = csv.rows.iter().map(|(_, r)| r[0] * tf).collect();
+        let y = csv.rows.iter().map(|(_, r)| r[column - 1] * yf).collect();
+        Ok((t, y, dim, csv.rows.iter().map(|(l, _)| *l).collect()))
     }
 
     fn lookup_name(&mut self, name: &str, span: &Span) -> Result<Low, ExprError> {

@@ -84,6 +84,7 @@ mod error;
 mod eval;
 mod parser;
 mod stack;
+mod table;
 mod units;
 
 use std::fmt;
@@ -100,7 +101,7 @@ use parser::Rule;
 
 /// The names of the built-in functions, for documentation.
 pub fn function_names() -> impl Iterator<Item = &'static str> {
-    ast::FUNCS.iter().map(|(_, name, _)| *name)
+    ast::FUNCS.iter().map(|(_, name, _)| *name).chain(["table"])
 }
 
 /// A parsed expression: the syntax tree with the span of every node, and its source.
@@ -150,7 +151,7 @@ impl Expr {
     /// [`ErrorKind::DivisionByZero`] at the divisor's span, and an infinite or NaN intermediate
     /// result [`ErrorKind::NonFinite`] at the span of the operation that produced it.
     pub fn eval(&self, lookup: &mut dyn FnMut(&str) -> Option<Quantity>) -> Result<Quantity, ExprError> {
-        let mut lowering = Lowering { lookup, time_is_variable: false, src: &self.src };
+        let mut lowering = Lowering { lookup, time_is_variable: false, src: &self.src, base_dir: None };
         let (node, dim) = lowering.lower(&self.root)?;
         let value = TimeFn { root: node }.as_constant().expect("an expression without a time variable folds to a constant");
         Ok(Quantity { value, dim })
@@ -162,7 +163,17 @@ impl Expr {
     /// everything that does not depend on `t`; in addition, a quantity with units cannot be
     /// raised to a power that depends on `t`.
     pub fn compile_time_fn(&self, lookup: &mut dyn FnMut(&str) -> Option<Quantity>) -> Result<(TimeFn, Option<Dim>), ExprError> {
-        let mut lowering = Lowering { lookup, time_is_variable: true, src: &self.src };
+        self.compile_time_fn_in(lookup, None)
+    }
+
+    /// [`Expr::compile_time_fn`], reading the files of `table("...")` relative to `base_dir`
+    /// (the directory of the file the expression was written in; `None`: the working directory).
+    pub fn compile_time_fn_in(
+        &self,
+        lookup: &mut dyn FnMut(&str) -> Option<Quantity>,
+        base_dir: Option<&std::path::Path>,
+    ) -> Result<(TimeFn, Option<Dim>), ExprError> {
+        let mut lowering = Lowering { lookup, time_is_variable: true, src: &self.src, base_dir };
         let (root, dim) = lowering.lower(&self.root)?;
         Ok((TimeFn { root }, dim))
     }
@@ -191,6 +202,16 @@ fn visit_inner(n: &Node, f: &mut dyn FnMut(&Node)) {
         NodeKind::Call(_, args) => {
             for a in args {
                 visit(a, f);
+            }
+        }
+        NodeKind::Table(call) => {
+            if let ast::TableSource::Inline { times, values } = &call.source {
+                for x in times.items.iter().chain(&values.items) {
+                    visit(x, f);
+                }
+            }
+            for x in [&call.column, &call.period].into_iter().flatten() {
+                visit(x, f);
             }
         }
     }

@@ -71,6 +71,8 @@ enum Expected {
     Value,
     Operator,
     Close,
+    CloseBracket,
+    Quote,
     Comma,
     End,
     Unit,
@@ -83,6 +85,8 @@ impl Expected {
             Expected::Value => "a number, a name or `(`",
             Expected::Operator => "an operator",
             Expected::Close => "`)`",
+            Expected::CloseBracket => "`]`",
+            Expected::Quote => "a closing `\"`",
             Expected::Comma => "`,`",
             Expected::End => "the end of the expression",
             Expected::Unit => "a unit",
@@ -94,9 +98,14 @@ impl Expected {
 fn classify(rule: Rule) -> Option<Expected> {
     use Rule::*;
     Some(match rule {
-        expr | product | factor | power | quantity | number | call | paren | bare_unit | name | ident | neg => Expected::Value,
+        expr | product | factor | power | quantity | number | call | paren | bare_unit | name | ident | neg | kwarg | string | list => {
+            Expected::Value
+        }
         add_op | mul_op | pow_op => Expected::Operator,
         close => Expected::Close,
+        close_bracket => Expected::CloseBracket,
+        string_end => Expected::Quote,
+        equals => Expected::Operator,
         comma => Expected::Comma,
         EOI => Expected::End,
         unit_tail | unit_expr | unit_factor | unit_name | unit_recip | unit_op | unit_one => Expected::Unit,

@@ -5,7 +5,9 @@ use circuitc_model::registry::{Constraint, KINDS};
 pub fn render() -> String {
     let mut out = String::from("circuitc element catalog (internal units: pressure mmHg, volume ml, time s)\n");
     for k in KINDS {
-        out.push_str(&format!("\n{}  ({})\n  {}\n", k.name, k.ports.join(", "), k.summary));
+        let ports: Vec<String> =
+            k.ports.iter().map(|p| if k.optional_ports.iter().any(|o| o.port == *p) { format!("[{p}]") } else { p.to_string() }).collect();
+        out.push_str(&format!("\n{}  ({})\n  {}\n", k.name, ports.join(", "), k.summary));
         for line in k.equations.lines() {
             out.push_str(&format!("    {}\n", line.trim()));
         }

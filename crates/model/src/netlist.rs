@@ -371,6 +371,7 @@ impl Netlist {
                     waveforms.push(None);
                 }
             }
+            check_optional_ports(el, &values)?;
             let mut init = Vec::with_capacity(el.init.len());
             for (spec, setting) in el.kind.states.iter().zip(&el.init) {
                 let what = format!("initial `{}` of `{}`", spec.name, el.name.value);
@@ -407,7 +408,7 @@ impl Netlist {
             primitives.extend((el.kind.expand)(&expansion));
         }
         let simulation = self.eval_simulation(&lookup_globals)?;
-        let chambers = self.elements.iter().filter(|e| e.kind.name == "chamber").map(|e| e.name.value.clone()).collect();
+        let chambers = self.elements.iter().filter(|e| e.kind.is_chamber()).map(|e| e.name.value.clone()).collect();
         Ok(Resolved {
             elements,
             primitives,
@@ -628,7 +629,7 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
         Diagnostic::at(&el.name.span, format!("element `{}` ({}) is missing its {what} `{name}`", el.name.value, kind.name)).label(extra)
     };
     for (i, p) in kind.ports.iter().enumerate() {
-        if ports[i].is_none() {
+        if ports[i].is_none() && !kind.optional_ports.iter().any(|o| o.port == *p) {
             errors.push(missing("node", p, format!("expected `{p}: <node name>`")));
         }
     }
@@ -676,10 +677,10 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
 }
 
 fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<(Vec<Spanned<String>>, Option<Spanned<String>>), Diagnostic> {
-    let chamber_nodes: Vec<&str> =
-        elements.iter().filter(|e| e.kind.name == "chamber").flat_map(|e| e.ports.iter().map(|p| p.value.as_str())).collect();
+    // A chamber's own node (not the outlet behind its outflow inertance).
+    let chamber_nodes: Vec<&str> = elements.iter().filter(|e| e.kind.is_chamber()).map(|e| e.ports[0].value.as_str()).collect();
     let mut pressures: Vec<Spanned<String>> = ast.nodes.iter().filter(|n| !chamber_nodes.contains(&n.value.as_str())).cloned().collect();
-    let mut co = elements.iter().find(|e| e.kind.name == "chamber" && e.name.value == "LV").map(|e| e.name.clone());
+    let mut co = elements.iter().find(|e| e.kind.is_chamber() && e.name.value == "LV").map(|e| e.name.clone());
     for (key, value) in &ast.metrics {
         match key.value.as_str() {
             "pressures" => {
@@ -697,7 +698,7 @@ fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<(Vec<Spann
             }
             "cardiac_output" => {
                 let c = circuitc_syntax::circuit::expect_scalar(value, "`cardiac_output`")?;
-                if !elements.iter().any(|e| e.kind.name == "chamber" && e.name.value == c.value) {
+                if !elements.iter().any(|e| e.kind.is_chamber() && e.name.value == c.value) {
                     return Err(Diagnostic::at(&c.span, format!("`{}` is not a chamber of this circuit", c.value))
                         .label("expected the name of the chamber whose stroke volume is the cardiac output"));
                 }
@@ -758,7 +759,10 @@ fn eval_waveform(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, 
         Value::Number(v) => Ok((TimeFn::constant(*v), *v)),
         Value::Expr(e) => {
             let mut lookup = |n: &str| globals(n);
-            let (f, d) = e.compile_time_fn(&mut lookup).map_err(|err| expr_diagnostic(&setting.span, &err))?;
+            // `table("inflow.csv")` is read relative to the file the value was written in (a
+            // `--set` argument's "file" has no directory: the working directory).
+            let base_dir = std::path::Path::new(&setting.span.file.name).parent();
+            let (f, d) = e.compile_time_fn_in(&mut lookup, base_dir).map_err(|err| expr_diagnostic(&setting.span, &err))?;
             check_dim(setting, d, dim, what)?;
             let v0 = f.eval(0.0);
             if !v0.is_finite() {
@@ -767,6 +771,31 @@ fn eval_waveform(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, 
             Ok((f, v0))
         }
     }
+}
+
+/// An optional port and its parameter come together: the parameter is > 0 with the port and 0
+/// without it.
+fn check_optional_ports(el: &Element, values: &[f64]) -> Result<(), Diagnostic> {
+    for o in el.kind.optional_ports {
+        let i = el.kind.param_index(o.param).expect("an optional port's parameter is declared (registry test)");
+        let given = el.ports.len() > el.kind.ports.iter().position(|p| *p == o.port).expect("an optional port is a port");
+        let setting = &el.params[i];
+        if given && values[i] <= 0.0 {
+            return Err(Diagnostic::at(
+                &setting.span,
+                format!("element `{}` connects its port `{}`, which needs `{}` > 0", el.name.value, o.port, o.param),
+            )
+            .label(format!("expected `{}: <value greater than zero>`, or no `{}`", o.param, o.port)));
+        }
+        if !given && values[i] != 0.0 {
+            return Err(Diagnostic::at(
+                &setting.span,
+                format!("`{}.{}` is {}, but the port `{}` it leads to is not connected", el.name.value, o.param, values[i], o.port),
+            )
+            .label(format!("expected `{}: <node name>` too, or no `{}`", o.port, o.param)));
+        }
+    }
+    Ok(())
 }
 
 fn check_constraint(setting: &Setting, constraint: Constraint, v: f64, what: &str) -> Result<(), Diagnostic> {

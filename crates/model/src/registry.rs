@@ -21,6 +21,10 @@ pub struct ElementKind {
     pub states: &'static [StateSpec],
     /// Fields naming another element (the controlling flow of a controlled source).
     pub references: &'static [RefSpec],
+    /// Ports that may be left out, each with the parameter that switches it on (a chamber's
+    /// outlet behind its outflow inertance). They come last in `ports`; an element without one
+    /// has fewer nodes (see [`Expansion::has_port`]).
+    pub optional_ports: &'static [OptionalPort],
     pub expand: fn(&Expansion) -> Vec<Primitive>,
     /// How k identical copies in parallel combine into one (values and initial states in
     /// place); `None` for kinds that are never merged.
@@ -62,6 +66,15 @@ pub struct StateSpec {
 pub struct RefSpec {
     pub name: &'static str,
     pub doc: &'static str,
+}
+
+/// A port that may be left out, and the parameter that comes with it: the parameter must be
+/// > 0 when the port is given and 0 (its default) when it is not, so a file cannot say one
+/// without the other.
+#[derive(Debug)]
+pub struct OptionalPort {
+    pub port: &'static str,
+    pub param: &'static str,
 }
 
 /// What the physics allows a parameter to be.
@@ -111,7 +124,15 @@ pub static KINDS: &[&ElementKind] = &[
     &elements::stenosis::KIND,
     &elements::two_terminal_compliance::KIND,
     &elements::pressure_controlled_pressure::KIND,
+    &elements::chamber_cosine::KIND,
+    &elements::chamber_two_hill::KIND,
+    &elements::chamber_waveform::KIND,
 ];
+
+/// The kinds that are heart chambers (a volume state under a pressure-volume law): their
+/// volumes and pressures make the chamber metrics, and one may give the cardiac output.
+static CHAMBERS: &[&ElementKind] =
+    &[&elements::chamber::KIND, &elements::chamber_cosine::KIND, &elements::chamber_two_hill::KIND, &elements::chamber_waveform::KIND];
 
 pub fn lookup(name: &str) -> Option<&'static ElementKind> {
     KINDS.iter().copied().find(|k| k.name == name)
@@ -128,6 +149,10 @@ impl ElementKind {
                 values[i] *= k;
             }
         }
+    }
+
+    pub fn is_chamber(&self) -> bool {
+        CHAMBERS.iter().any(|k| std::ptr::eq(*k, self))
     }
 
     pub fn param_index(&self, name: &str) -> Option<usize> {
@@ -172,6 +197,10 @@ impl Expansion<'_> {
     pub fn port(&self, i: usize) -> String {
         self.nodes[i].clone()
     }
+    /// Whether port `i` is connected (optional ports may be left out).
+    pub fn has_port(&self, i: usize) -> bool {
+        i < self.nodes.len()
+    }
     /// The name of a node private to this element (the compliance node inside an RCR).
     pub fn internal_node(&self, suffix: &str) -> String {
         format!("{}.{}", self.name, suffix)
@@ -182,5 +211,60 @@ impl Expansion<'_> {
     /// The whole element as one primitive under its own name (errors and `--set` paths name it).
     pub fn single(&self, kind: PrimitiveKind) -> Vec<Primitive> {
         vec![Primitive { label: self.name.to_string(), element: self.name.to_string(), kind }]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every kind expanded with all values 1 and every port connected, or the optional ones
+    /// left out (their parameter then 0).
+    fn expand_sample(kind: &'static ElementKind, with_optional: bool) -> Vec<Primitive> {
+        let mut nodes: Vec<String> = kind.ports.iter().map(|p| p.to_string()).collect();
+        let mut values = vec![1.0; kind.params.len()];
+        if !with_optional {
+            for o in kind.optional_ports {
+                nodes.retain(|n| n != o.port);
+                values[kind.param_index(o.param).unwrap()] = 0.0;
+            }
+        }
+        let waveforms: Vec<_> = kind.params.iter().map(|p| p.time_varying.then(|| circuitc_expr::TimeFn::constant(1.0))).collect();
+        let init = vec![0.0; kind.states.len()];
+        let refs: Vec<String> = kind.references.iter().map(|r| r.name.to_string()).collect();
+        let e = Expansion { name: "X", kind, nodes: &nodes, values: &values, waveforms: &waveforms, init: &init, refs: &refs };
+        (kind.expand)(&e)
+    }
+
+    #[test]
+    fn kinds_are_consistent() {
+        for kind in KINDS {
+            for p in kind.params {
+                if let Some(d) = p.default {
+                    assert!(circuitc_expr::parse(d).is_ok(), "{}.{}: bad default `{d}`", kind.name, p.name);
+                }
+            }
+            // One optional port at most, last, switched by a declared parameter defaulting to 0.
+            assert!(kind.optional_ports.len() <= 1, "{}", kind.name);
+            for o in kind.optional_ports {
+                assert_eq!(kind.ports.last(), Some(&o.port), "{}: optional port not last", kind.name);
+                let p = &kind.params[kind.param_index(o.param).expect("optional port parameter")];
+                assert_eq!(p.default, Some("0"), "{}.{}", kind.name, p.name);
+            }
+            for with_optional in [true, false] {
+                let prims = expand_sample(kind, with_optional);
+                let chambers = prims.iter().filter(|p| matches!(p.kind, PrimitiveKind::Chamber { .. })).count();
+                assert_eq!(chambers, usize::from(kind.is_chamber()), "{}: chamber primitives", kind.name);
+                assert!(prims.iter().all(|p| p.element == "X"), "{}", kind.name);
+            }
+        }
+    }
+
+    #[test]
+    fn outflow_inertance_only_with_its_port() {
+        let kind = lookup("chamber_cosine").unwrap();
+        let flows = |with| expand_sample(kind, with).iter().filter(|p| matches!(p.kind, PrimitiveKind::Flow { .. })).count();
+        assert_eq!(flows(true), 1);
+        assert_eq!(flows(false), 0);
     }
 }

@@ -97,6 +97,7 @@ pub static KIND: ElementKind = ElementKind {
     ],
     states: &[StateSpec { name: "V", dim: Dim::VOLUME, default_init: 0.0, doc: "chamber volume" }],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: None,
 };

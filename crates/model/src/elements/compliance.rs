@@ -19,6 +19,7 @@ pub static KIND: ElementKind = ElementKind {
     }],
     states: &[StateSpec { name: "P", dim: Dim::PRESSURE, default_init: 0.0, doc: "node pressure" }],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &[], &["C"], k)),
 };

@@ -21,6 +21,7 @@ pub static KIND: ElementKind = ElementKind {
     }],
     states: &[],
     references: &[RefSpec { name: "control", doc: "element whose flow controls the drop (for a composite, its first branch)" }],
+    optional_ports: &[],
     expand,
     merge_parallel: None,
 };

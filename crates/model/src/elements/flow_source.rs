@@ -19,6 +19,7 @@ pub static KIND: ElementKind = ElementKind {
     }],
     states: &[],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: None,
 };

@@ -20,6 +20,7 @@ pub static KIND: ElementKind = ElementKind {
     }],
     states: &[StateSpec { name: "q", dim: Dim::FLOW, default_init: 0.0, doc: "flow from -> to" }],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: Some(|v, init, k, kind| {
         kind.scale_params(v, &["L"], &[], k);
@@ -27,9 +28,16 @@ pub static KIND: ElementKind = ElementKind {
     }),
 };
 
+/// L dq/dt = dp (also a chamber's outflow inertance).
 #[derive(Debug)]
-struct Inertance {
+pub struct Inertance {
     inv_l: f64,
+}
+
+impl Inertance {
+    pub fn new(l: f64) -> Inertance {
+        Inertance { inv_l: 1.0 / l }
+    }
 }
 
 impl FlowLaw for Inertance {
@@ -48,7 +56,7 @@ fn expand(e: &Expansion) -> Vec<Primitive> {
     e.single(PrimitiveKind::Flow {
         from: e.port(0),
         to: e.port(1),
-        law: Arc::new(Inertance { inv_l: 1.0 / e.value("L") }),
+        law: Arc::new(Inertance::new(e.value("L"))),
         states: vec![e.label("q")],
         init: vec![e.init("q")],
     })

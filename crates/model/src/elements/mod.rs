@@ -1,7 +1,11 @@
 //! One file per element kind; each is registered in [`crate::registry::KINDS`].
 
 pub mod chamber;
+pub mod chamber_cosine;
+pub mod chamber_two_hill;
+pub mod chamber_waveform;
 pub mod compliance;
+pub mod elastance;
 pub mod flow_controlled_pressure;
 pub mod flow_source;
 pub mod inertance;

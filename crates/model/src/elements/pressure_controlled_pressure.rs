@@ -13,6 +13,7 @@ pub static KIND: ElementKind = ElementKind {
     params: &[ParamSpec::new("gain", Dim::DIMENSIONLESS, Constraint::Any, "pressure gain")],
     states: &[],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: None,
 };

@@ -38,6 +38,7 @@ pub static KIND: ElementKind = ElementKind {
     ],
     states: &[StateSpec { name: "Pc", dim: Dim::PRESSURE, default_init: 0.0, doc: "pressure of the compliance" }],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &["Za", "R"], &["C"], k)),
 };

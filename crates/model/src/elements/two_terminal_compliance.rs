@@ -13,6 +13,7 @@ pub static KIND: ElementKind = ElementKind {
     params: &[ParamSpec::new("C", Dim::COMPLIANCE, Constraint::Positive, "compliance")],
     states: &[StateSpec { name: "dP", dim: Dim::PRESSURE, default_init: 0.0, doc: "transmural pressure P_from - P_to" }],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &[], &["C"], k)),
 };

@@ -76,6 +76,7 @@ pub static KIND: ElementKind = ElementKind {
         StateSpec { name: "xi", dim: Dim::DIMENSIONLESS, default_init: 0.0, doc: "opening state, 0 closed to 1 open" },
     ],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: None,
 };

@@ -1,0 +1,201 @@
+//! The shared core of the activated chamber kinds (`chamber_cosine`, `chamber_two_hill`,
+//! `chamber_waveform`): one pressure-volume law driven by an activation a(t), a passive law
+//! that is linear, exponential or both, and an optional outflow inertance. Each kind file only
+//! defines its activation.
+//!
+//! ```text
+//! P = a Emax x + (1 - a) Ppass(x),   x = V - Vr,   Vr = V0 + a dV0
+//! Ppass(x) = Emin x + A (exp(B x) - 1)
+//! ```
+//!
+//! With A = 0 this is P = E(t) (V - Vr), E(t) = Emin + (Emax - Emin) a(t). How svZeroDSolver's
+//! chamber blocks map onto it (their sources, `src/model/`):
+//!
+//! - `LinearElastanceChamber` (Regazzoni et al. 2022): E(t) = (Emax - Epass) a + Epass,
+//!   P = E (V - Vrest). Here Emin = Epass, V0 = Vrest, A = 0, dV0 = 0; the same law exactly.
+//! - `ChamberElastanceInductor`: E(t) = (Emax - Emin) a + Emin, Vrest = (1 - a)(Vrd - Vrs) + Vrs,
+//!   P_in = E (V - Vrest), L dQ_out/dt = P_in - P_out. Here V0 = Vrd, dV0 = Vrs - Vrd, A = 0,
+//!   L = Impedance with the port `out`; the same law exactly.
+//! - `ChamberElastanceInductorExponential`: P = a Emax (V - Vaso) + (1 - a) Kxp (exp(Kxv (V - Vaso))
+//!   - 1). Here Emin = 0, A = Kxp, B = Kxv, V0 = Vaso; the same law exactly.
+//! - Smith et al. 2004 write P = e(t) Ees (V - Vd) + (1 - e(t)) P0 (exp(lambda (V - V0)) - 1)
+//!   with two dead volumes, Vd for the end-systolic and V0 for the end-diastolic relation; here
+//!   (as in svZeroDSolver) both are V0. Their Gaussian e(t) is a `chamber_waveform` expression.
+
+use crate::elements::inertance::Inertance;
+use crate::primitive::{ChamberLaw, Primitive, PrimitiveKind};
+use crate::registry::{Constraint, Expansion, OptionalPort, ParamSpec, StateSpec};
+use circuitc_expr::Dim;
+use std::fmt;
+use std::sync::Arc;
+
+/// 1 / volume: the stiffness of the exponential passive law.
+const PER_VOLUME: Dim = Dim::new(0, -3, 0);
+
+pub const EMAX: ParamSpec = ParamSpec::new("Emax", Dim::ELASTANCE, Constraint::Positive, "elastance at full activation (a = 1)");
+pub const EMIN: ParamSpec = ParamSpec::new(
+    "Emin",
+    Dim::ELASTANCE,
+    Constraint::NonNegative,
+    "linear passive elastance (a = 0); 0 for a purely exponential passive law",
+);
+pub const V0: ParamSpec = ParamSpec::new("V0", Dim::VOLUME, Constraint::NonNegative, "unstressed volume").or("0");
+pub const DV0: ParamSpec =
+    ParamSpec::new("dV0", Dim::VOLUME, Constraint::Any, "change of the unstressed volume at full activation (svZeroDSolver's Vrs - Vrd)")
+        .or("0");
+pub const A: ParamSpec = ParamSpec::new("A", Dim::PRESSURE, Constraint::NonNegative, "exponential passive law: pressure scale").or("0");
+pub const B: ParamSpec = ParamSpec::new("B", PER_VOLUME, Constraint::NonNegative, "exponential passive law: stiffness").or("0");
+pub const L: ParamSpec = ParamSpec::new(
+    "L",
+    Dim::INERTANCE,
+    Constraint::NonNegative,
+    "outflow inertance from node to out (> 0 exactly when `out` is connected)",
+)
+.or("0");
+pub const PERIOD: ParamSpec =
+    ParamSpec::new("T", Dim::TIME, Constraint::Positive, "cardiac period (default: the global parameter T)").or("T");
+
+pub const PORTS: &[&str] = &["node", "out"];
+pub const OPTIONAL_PORTS: &[OptionalPort] = &[OptionalPort { port: "out", param: "L" }];
+pub const STATES: &[StateSpec] = &[
+    StateSpec { name: "V", dim: Dim::VOLUME, default_init: 0.0, doc: "chamber volume" },
+    StateSpec { name: "q", dim: Dim::FLOW, default_init: 0.0, doc: "outflow through L, node -> out (with `out` only)" },
+];
+
+/// The equations every activated chamber shares, for the kinds' `equations` text.
+#[macro_export]
+#[doc(hidden)]
+macro_rules! elastance_equations {
+    () => {
+        "P = a(t) Emax x + (1 - a(t)) (Emin x + A (exp(B x) - 1)),  x = V - V0 - a(t) dV0\n\
+         dV/dt = sum of flows into the node;  with `out`: L dq/dt = P - P_out (q leaves the node)\n"
+    };
+}
+
+/// The time-only part of an activated chamber: a(t), 0 at rest and 1 at full activation.
+pub trait Activation: Send + Sync + fmt::Debug {
+    fn at(&self, t: f64) -> f64;
+}
+
+/// The pressure-volume law at a given activation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElastanceLaw {
+    pub emax: f64,
+    pub emin: f64,
+    pub v0: f64,
+    pub dv0: f64,
+    pub a: f64,
+    pub b: f64,
+}
+
+impl ElastanceLaw {
+    pub fn from_expansion(e: &Expansion) -> ElastanceLaw {
+        ElastanceLaw {
+            emax: e.value("Emax"),
+            emin: e.value("Emin"),
+            v0: e.value("V0"),
+            dv0: e.value("dV0"),
+            a: e.value("A"),
+            b: e.value("B"),
+        }
+    }
+
+    /// P and dP/dV at activation `act` and volume `v`.
+    pub fn pressure(&self, act: f64, v: f64) -> (f64, f64) {
+        let x = v - self.v0 - act * self.dv0;
+        let (passive, d_passive) = if self.a != 0.0 {
+            let ex = (self.b * x).exp();
+            (self.emin * x + self.a * (ex - 1.0), self.emin + self.a * self.b * ex)
+        } else {
+            (self.emin * x, self.emin)
+        };
+        (act * self.emax * x + (1.0 - act) * passive, act * self.emax + (1.0 - act) * d_passive)
+    }
+}
+
+/// An activation driving the shared law: what the compiler sees as the chamber's law.
+#[derive(Debug)]
+pub struct ActivatedChamber<F> {
+    pub activation: F,
+    pub law: ElastanceLaw,
+}
+
+impl<F: Activation> ChamberLaw for ActivatedChamber<F> {
+    fn activation(&self, t: f64) -> f64 {
+        self.activation.at(t)
+    }
+    fn pressure(&self, a: f64, v: f64) -> (f64, f64) {
+        self.law.pressure(a, v)
+    }
+}
+
+/// The chamber at its node and, with the port `out`, the outflow inertance to it.
+pub fn expand<F: Activation + 'static>(e: &Expansion, activation: F) -> Vec<Primitive> {
+    let law = ElastanceLaw::from_expansion(e);
+    let v0 = law.v0;
+    let chamber = PrimitiveKind::Chamber {
+        node: e.port(0),
+        law: Arc::new(ActivatedChamber { activation, law }),
+        v0,
+        state: e.label("V"),
+        volume0: e.init("V"),
+    };
+    let mut out = vec![Primitive { label: e.name.to_string(), element: e.name.to_string(), kind: chamber }];
+    if e.has_port(1) {
+        out.push(Primitive {
+            label: e.label("L"),
+            element: e.name.to_string(),
+            kind: PrimitiveKind::Flow {
+                from: e.port(0),
+                to: e.port(1),
+                law: Arc::new(Inertance::new(e.value("L"))),
+                states: vec![e.label("q")],
+                init: vec![e.init("q")],
+            },
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fd(law: &ElastanceLaw, act: f64, v: f64) -> f64 {
+        let h = 1e-5 * v.abs().max(1.0);
+        (law.pressure(act, v + h).0 - law.pressure(act, v - h).0) / (2.0 * h)
+    }
+
+    #[test]
+    fn linear_law_is_the_time_varying_elastance() {
+        // A = 0: P = (Emin + (Emax - Emin) a) (V - V0 - a dV0), svZeroDSolver's
+        // ChamberElastanceInductor with Vrd = V0, Vrs = V0 + dV0.
+        let law = ElastanceLaw { emax: 2.5, emin: 0.1, v0: 10.0, dv0: -4.0, a: 0.0, b: 0.0 };
+        for (act, v) in [(0.0, 120.0), (0.3, 80.0), (1.0, 50.0), (0.75, 5.0)] {
+            let e = 0.1 + (2.5 - 0.1) * act;
+            let vrest = (1.0 - act) * (10.0 - 6.0) + 6.0;
+            let (p, dp) = law.pressure(act, v);
+            assert!((p - e * (v - vrest)).abs() < 1e-12 * p.abs().max(1.0), "a {act}, V {v}");
+            assert_eq!(dp, e);
+        }
+    }
+
+    #[test]
+    fn exponential_law_matches_svzerodsolver_and_its_slope() {
+        // svZeroDSolver's ChamberElastanceInductorExponential, with the LA of its
+        // closedLoopHeart_singleVessel_decomposed case: Emax, Kxp, Kxv, Vaso.
+        let (emax, kxp, kxv, vaso) = (0.303119, 9.194992, 0.008067, 9.355754);
+        let law = ElastanceLaw { emax, emin: 0.0, v0: vaso, dv0: 0.0, a: kxp, b: kxv };
+        for (act, v) in [(0.0, 60.0), (0.4, 30.0), (1.0, 12.0), (0.9, 200.0)] {
+            let exact = act * emax * (v - vaso) + (1.0 - act) * kxp * ((kxv * (v - vaso)).exp() - 1.0);
+            let (p, dp) = law.pressure(act, v);
+            assert!((p - exact).abs() < 1e-12 * exact.abs().max(1.0), "a {act}, V {v}: {p} vs {exact}");
+            assert!((dp - fd(&law, act, v)).abs() < 1e-7 * dp.abs(), "a {act}, V {v}");
+        }
+        // Both passive parts at once.
+        let law = ElastanceLaw { emax: 3.0, emin: 0.05, v0: 5.0, dv0: 2.0, a: 0.4, b: 0.03 };
+        for (act, v) in [(0.0, 90.0), (0.5, 40.0), (1.0, 20.0)] {
+            assert!((law.pressure(act, v).1 - fd(&law, act, v)).abs() < 1e-7 * law.pressure(act, v).1, "a {act}, V {v}");
+        }
+    }
+}

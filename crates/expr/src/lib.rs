@@ -21,14 +21,44 @@
 //! - Operators, loosest first: `+ -`, then `* /`, then unary `-`, then `^`. `^` is
 //!   right-associative and binds tighter than unary minus, as in mathematics: `2^3^2` is 512
 //!   and `-2^2` is -4. Parentheses group.
-//! - Functions: `sin cos tan exp log sqrt abs` (one argument; `log` is natural) and
-//!   `min max pow` (two arguments).
+//! - Functions: `sin cos tan exp log sqrt abs` (one argument; `log` is natural),
+//!   `min max pow` (two arguments) and `table(...)` (below).
 //! - Units follow a **number literal**, with or without a space: `800 ms`, `5cm^2`,
 //!   `1.06 g/cm^3`, `0.5/s`, `2 /(mmHg*s)`. A unit is names from the table below joined by `*`
 //!   and `/`, each with an optional integer power (`cm^-2`), with parentheses to group. A unit
 //!   binds to its number, so `100 ml / 2 s` is 50 ml/s, and `0.8 mmHg/ml * T` multiplies the
 //!   quantity 0.8 mmHg/ml by the parameter `T`. Unit names are reserved: `2*L` is an error
 //!   ("expected a number before the unit `L`"), never a parameter named `L`.
+//!
+//! # Tables
+//!
+//! `table(...)` is a tabulated function of the time `t` (a measured inflow, an activation
+//! curve), usable wherever a value may depend on `t`:
+//!
+//! ```text
+//! Q: table([0, 0.1, 0.3] s, [0, 50, 0] ml/s, period = T)      inline: times, then values
+//! Q: table([0, 100, 300] ms, [0, 3, 0] l/min)                  units after each list
+//! Q: table("inflow.csv", period = T, interp = spline)           a CSV file
+//! Q: table("mri.csv", column = 3, period = T) * 80 %            the third column, scaled
+//! ```
+//!
+//! - Data: two lists of the same length, times then values (each entry an expression without
+//!   `t`; a unit after a list applies to all its entries, which are then plain numbers), or a
+//!   file in quotes, read relative to the file the expression was written in. A CSV file holds
+//!   one point per row (comma, semicolon, tab or space separated; `#` starts a comment; blank
+//!   lines are skipped), the time in column 1 and the value in column 2 or `column = N`. An
+//!   optional first row names the columns with units in brackets, `time [ms], Q [ml/s]`; without
+//!   it times are in s and values plain numbers (taken in the internal unit).
+//! - `period = P`: the table repeats with period P. Its times must lie within one period; a last
+//!   point exactly one period after the first must repeat the first value (it is then dropped),
+//!   and between the last point and the next period's first the curve closes the loop. Without
+//!   a period the first and last values hold beyond the ends.
+//! - `interp = linear` (default) joins the points by straight lines; `interp = spline` by a cubic
+//!   spline, periodic with a period (smooth across the wrap), natural (zero curvature at the
+//!   ends) without one. Its error on smooth data falls as the fourth power of the spacing.
+//! - Times must be strictly increasing; a repeated or decreasing time, lists of different
+//!   lengths, an unreadable file, a bad row (reported as `file.csv:LINE:COLUMN`) or points that
+//!   span more than the period are errors at the offending entry, list, file name or period.
 //!
 //! # Units and dimensions
 //!

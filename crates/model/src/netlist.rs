@@ -283,7 +283,7 @@ impl Netlist {
         let declared_roles = if ast.roles.is_empty() {
             None
         } else {
-            let chambers: Vec<&str> = elements.iter().filter(|e| e.kind.name == "chamber").map(|e| e.name.value.as_str()).collect();
+            let chambers: Vec<&str> = elements.iter().filter(|e| e.kind.is_chamber()).map(|e| e.name.value.as_str()).collect();
             match roles::declared(&ast.roles, &chambers, &node_names) {
                 Ok(r) => Some(r),
                 Err(d) => {
@@ -332,7 +332,7 @@ impl Netlist {
             .iter()
             .map(|el| {
                 let port = |p: &str| el.kind.ports.iter().position(|q| *q == p).map(|i| el.ports[i].value.as_str());
-                let chamber = el.kind.name == "chamber";
+                let chamber = el.kind.is_chamber();
                 ElementShape {
                     name: &el.name.value,
                     chamber,
@@ -348,7 +348,7 @@ impl Netlist {
     /// Roles rename metrics (`LVEDV` for the left ventricle, whatever it is called): no
     /// chamber without that role may then be called the same (`LV`).
     fn check_metric_names(&self) -> Result<(), Diagnostics> {
-        for el in self.elements.iter().filter(|e| e.kind.name == "chamber") {
+        for el in self.elements.iter().filter(|e| e.kind.is_chamber()) {
             let prefix = self.roles.chamber_prefix(&el.name.value);
             if let Some(role) = Role::ALL.into_iter().filter(|r| r.is_chamber()).find(|r| r.prefix() == prefix) {
                 let holder = self.roles.holder(role).filter(|h| *h != el.name.value);
@@ -491,6 +491,7 @@ impl Netlist {
                     waveforms.push(None);
                 }
             }
+            check_optional_ports(el, &values)?;
             let mut init = Vec::with_capacity(el.init.len());
             for (spec, setting) in el.kind.states.iter().zip(&el.init) {
                 let what = format!("initial `{}` of `{}`", spec.name, el.name.value);
@@ -527,7 +528,7 @@ impl Netlist {
             primitives.extend((el.kind.expand)(&expansion));
         }
         let simulation = self.eval_simulation(&lookup_globals)?;
-        let chambers = self.elements.iter().filter(|e| e.kind.name == "chamber").map(|e| e.name.value.clone()).collect();
+        let chambers = self.elements.iter().filter(|e| e.kind.is_chamber()).map(|e| e.name.value.clone()).collect();
         let mut flow_metrics = Vec::new();
         for f in &self.flow_metrics {
             let carries = |p: &&Primitive| {
@@ -538,6 +539,9 @@ impl Netlist {
                         | PrimitiveKind::FlowSource { .. }
                         | PrimitiveKind::PressureSource { .. }
                         | PrimitiveKind::FlowControlledPressure { .. }
+                        | PrimitiveKind::PressureControlledPressure { .. }
+                        | PrimitiveKind::NonlinearResistor { .. }
+                        | PrimitiveKind::Capacitor { .. }
                 )
             };
             // A primitive by its label, else an element's first flow (an RCR's inflow).
@@ -784,7 +788,7 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
         Diagnostic::at(&el.name.span, format!("element `{}` ({}) is missing its {what} `{name}`", el.name.value, kind.name)).label(extra)
     };
     for (i, p) in kind.ports.iter().enumerate() {
-        if ports[i].is_none() {
+        if ports[i].is_none() && !kind.optional_ports.iter().any(|o| o.port == *p) {
             errors.push(missing("node", p, format!("expected `{p}: <node name>`")));
         }
     }
@@ -834,8 +838,8 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
 type MetricsSection = (Vec<Spanned<String>>, Option<Spanned<String>>, Vec<Spanned<String>>);
 
 fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<MetricsSection, Diagnostic> {
-    let chamber_nodes: Vec<&str> =
-        elements.iter().filter(|e| e.kind.name == "chamber").flat_map(|e| e.ports.iter().map(|p| p.value.as_str())).collect();
+    // A chamber's own node (not the outlet behind its outflow inertance).
+    let chamber_nodes: Vec<&str> = elements.iter().filter(|e| e.kind.is_chamber()).map(|e| e.ports[0].value.as_str()).collect();
     let mut pressures: Vec<Spanned<String>> = ast.nodes.iter().filter(|n| !chamber_nodes.contains(&n.value.as_str())).cloned().collect();
     let mut co = None;
     let mut flows: Vec<Spanned<String>> = Vec::new();
@@ -856,7 +860,7 @@ fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<MetricsSec
             }
             "cardiac_output" => {
                 let c = circuitc_syntax::circuit::expect_scalar(value, "`cardiac_output`")?;
-                if !elements.iter().any(|e| e.kind.name == "chamber" && e.name.value == c.value) {
+                if !elements.iter().any(|e| e.kind.is_chamber() && e.name.value == c.value) {
                     return Err(Diagnostic::at(&c.span, format!("`{}` is not a chamber of this circuit", c.value))
                         .label("expected the name of the chamber whose stroke volume is the cardiac output"));
                 }
@@ -933,7 +937,10 @@ fn eval_waveform(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, 
         Value::Number(v) => Ok((TimeFn::constant(*v), *v)),
         Value::Expr(e) => {
             let mut lookup = |n: &str| globals(n);
-            let (f, d) = e.compile_time_fn(&mut lookup).map_err(|err| expr_diagnostic(&setting.span, &err))?;
+            // `table("inflow.csv")` is read relative to the file the value was written in (a
+            // `--set` argument's "file" has no directory: the working directory).
+            let base_dir = std::path::Path::new(&setting.span.file.name).parent();
+            let (f, d) = e.compile_time_fn_in(&mut lookup, base_dir).map_err(|err| expr_diagnostic(&setting.span, &err))?;
             check_dim(setting, d, dim, what)?;
             let v0 = f.eval(0.0);
             if !v0.is_finite() {
@@ -942,6 +949,31 @@ fn eval_waveform(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, 
             Ok((f, v0))
         }
     }
+}
+
+/// An optional port and its parameter come together: the parameter is > 0 with the port and 0
+/// without it.
+fn check_optional_ports(el: &Element, values: &[f64]) -> Result<(), Diagnostic> {
+    for o in el.kind.optional_ports {
+        let i = el.kind.param_index(o.param).expect("an optional port's parameter is declared (registry test)");
+        let given = el.ports.len() > el.kind.ports.iter().position(|p| *p == o.port).expect("an optional port is a port");
+        let setting = &el.params[i];
+        if given && values[i] <= 0.0 {
+            return Err(Diagnostic::at(
+                &setting.span,
+                format!("element `{}` connects its port `{}`, which needs `{}` > 0", el.name.value, o.port, o.param),
+            )
+            .label(format!("expected `{}: <value greater than zero>`, or no `{}`", o.param, o.port)));
+        }
+        if !given && values[i] != 0.0 {
+            return Err(Diagnostic::at(
+                &setting.span,
+                format!("`{}.{}` is {}, but the port `{}` it leads to is not connected", el.name.value, o.param, values[i], o.port),
+            )
+            .label(format!("expected `{}: <node name>` too, or no `{}`", o.port, o.param)));
+        }
+    }
+    Ok(())
 }
 
 fn check_constraint(setting: &Setting, constraint: Constraint, v: f64, what: &str) -> Result<(), Diagnostic> {

@@ -82,6 +82,7 @@ mod ast;
 mod dim;
 mod error;
 mod eval;
+mod function;
 mod parser;
 mod stack;
 mod units;
@@ -91,6 +92,7 @@ use std::fmt;
 pub use dim::{Dim, Quantity};
 pub use error::{ErrorKind, ExprError, Span};
 pub use eval::TimeFn;
+pub use function::{Function, FunctionBuilder, MAX_LOCALS, MAX_VARIABLES};
 pub use parser::{MAX_NESTING, MAX_SOURCE_LEN};
 pub use units::{find_unit, known_units, UnitDef, MMHG_IN_DYN_PER_CM2, MMHG_IN_PA};
 

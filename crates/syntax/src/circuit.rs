@@ -19,6 +19,9 @@ pub struct CircuitAst {
     /// Global parameters, in file order.
     pub parameters: Vec<Entry>,
     pub nodes: Vec<Spanned<String>>,
+    /// User-defined element kinds (`kinds:`), each name with its definition as written; the
+    /// model crate reads the definitions.
+    pub kinds: Vec<(Spanned<String>, Spanned<Tree>)>,
     pub elements: Vec<ElementAst>,
     pub simulation: Vec<Entry>,
     /// Which metrics to report (`pressures: [pa, ao]`, `cardiac_output: LV`).
@@ -36,6 +39,7 @@ impl CircuitAst {
             description: None,
             parameters: Vec::new(),
             nodes: Vec::new(),
+            kinds: Vec::new(),
             elements: Vec::new(),
             simulation: Vec::new(),
             metrics: Vec::new(),
@@ -50,6 +54,7 @@ impl CircuitAst {
             && self.description.is_none()
             && self.parameters.is_empty()
             && self.nodes.is_empty()
+            && self.kinds.is_empty()
             && self.elements.is_empty()
             && self.simulation.is_empty()
             && self.metrics.is_empty()
@@ -77,7 +82,7 @@ impl ElementAst {
 /// next to them).
 pub const STUDY_KEYS: &[&str] = &["circuit", "studies", "set"];
 
-pub const CIRCUIT_KEYS: &[&str] = &["name", "description", "parameters", "nodes", "elements", "simulation", "metrics", "transforms"];
+pub const CIRCUIT_KEYS: &[&str] = &["name", "description", "parameters", "nodes", "kinds", "elements", "simulation", "metrics", "transforms"];
 
 /// Read a YAML circuit file's text.
 pub fn parse_circuit_yaml(file: &Arc<SourceFile>) -> Result<CircuitAst, Diagnostic> {
@@ -99,6 +104,11 @@ pub fn circuit_from_tree(file: &Arc<SourceFile>, tree: &Spanned<Tree>, extra_key
             "nodes" => {
                 ast.nodes = expect_list(value, "`nodes`")?.iter().map(|n| expect_scalar(n, "a node name")).collect::<Result<_, _>>()?;
                 check_unique_nodes(&ast.nodes)?;
+            }
+            "kinds" => {
+                let entries = expect_map(value, "`kinds`", "a mapping from kind names to their terminals, parameters, states and laws")?;
+                check_unique_keys(entries, "element kind")?;
+                ast.kinds = entries.to_vec();
             }
             "elements" => {
                 let entries = expect_map(value, "`elements`", "a mapping from element names to their kind, nodes and parameters")?;

@@ -158,7 +158,7 @@ pub const MAX_ELEMENTS: usize = 100_000;
 /// Statement keywords, for "did you mean" suggestions and for the writer (an element kind
 /// spelled like one must be quoted).
 pub const KEYWORDS: &[&str] =
-    &["circuit", "description", "param", "params", "node", "nodes", "simulation", "metrics", "transform", "include", "study"];
+    &["circuit", "description", "param", "params", "node", "nodes", "simulation", "metrics", "transform", "include", "study", "kind"];
 
 /// A `key=value` setting; the value is any tree (a scalar, a list, a mapping).
 pub type Field = (Spanned<String>, Spanned<Tree>);
@@ -203,6 +203,9 @@ pub enum StatementKind {
     Include(Spanned<String>),
     /// `study NAME ["description"] key=value ...`: one study of a study file.
     Study(StudyStmt),
+    /// `kind NAME ["description"] key=value ...`: one user-defined element kind, the entry
+    /// `NAME: {description: ..., key: value, ...}` of `kinds:`.
+    Kind(StudyStmt),
 }
 
 /// A study declaration: the entry `NAME: {description: ..., key: value, ...}` of a study
@@ -504,9 +507,9 @@ fn statement(file: &Arc<SourceFile>, p: Pair<Rule>) -> Result<Statement, Diagnos
             parts.next();
             StatementKind::Include(name(file, parts.next().expect("include path"))?)
         }
-        Rule::study_stmt => {
+        Rule::study_stmt | Rule::kinddef_stmt => {
             parts.next(); // keyword
-            let sname = name(file, parts.next().expect("study name"))?;
+            let sname = name(file, parts.next().expect("study or kind name"))?;
             let mut description = None;
             let mut flds = Vec::new();
             for p in parts {
@@ -516,7 +519,12 @@ fn statement(file: &Arc<SourceFile>, p: Pair<Rule>) -> Result<Statement, Diagnos
                     other => unreachable!("study part {other:?}"),
                 }
             }
-            StatementKind::Study(StudyStmt { name: sname, description, fields: flds })
+            let st = StudyStmt { name: sname, description, fields: flds };
+            if rule == Rule::study_stmt {
+                StatementKind::Study(st)
+            } else {
+                StatementKind::Kind(st)
+            }
         }
         Rule::element => StatementKind::Element(element(file, parts)?),
         other => unreachable!("statement kind {other:?}"),
@@ -671,6 +679,7 @@ enum Expected {
     CloseBrace,
     Transform,
     StudyName,
+    KindName,
     Description,
     FileName,
     QuoteEnd,
@@ -695,6 +704,7 @@ impl Expected {
             Expected::CloseBrace => "`}`",
             Expected::Transform => "a transform (`NAME key=value ...`)",
             Expected::StudyName => "the study's name",
+            Expected::KindName => "the kind's name",
             Expected::Description => "a description in double quotes",
             Expected::FileName => "a file name in double quotes",
             Expected::QuoteEnd => "a closing `\"`",
@@ -707,8 +717,8 @@ fn classify(rule: Rule) -> Option<Expected> {
     use Rule::*;
     Some(match rule {
         statement | kind | keyword | circuit_kw | description_kw | param_kw | node_kw | simulation_kw | metrics_kw | transform_kw
-        | include_kw | study_kw | element | circuit_stmt | description_stmt | param_stmt | node_stmt | simulation_stmt | metrics_stmt
-        | transform_stmt | include_stmt | study_stmt => Expected::Statement,
+        | include_kw | study_kw | kinddef_kw | element | circuit_stmt | description_stmt | param_stmt | node_stmt | simulation_stmt
+        | metrics_stmt | transform_stmt | include_stmt | study_stmt | kinddef_stmt => Expected::Statement,
         circuit_name | circuit_tok => Expected::CircuitName,
         element_name | element_tok => Expected::ElementName,
         node_name | node_tok | port | ports => Expected::Node,
@@ -719,6 +729,7 @@ fn classify(rule: Rule) -> Option<Expected> {
         value | item | list | map | text | btext => Expected::Value,
         entry | entry_key | path_name => Expected::Entry,
         study_name | study_tok => Expected::StudyName,
+        kinddef_name | kinddef_tok => Expected::KindName,
         comma => Expected::Comma,
         close_bracket => Expected::CloseBracket,
         close_brace => Expected::CloseBrace,
@@ -1023,6 +1034,7 @@ fn add_document(doc: &Document, ctx: &mut Includes, ast: &mut CircuitAst, mut he
             StatementKind::Metrics(fs) => ast.metrics.extend(fs.iter().cloned()),
             StatementKind::Transform(t) => ast.transforms.push(t.clone()),
             StatementKind::Include(path) => include(doc, ctx, ast, path)?,
+            StatementKind::Kind(k) => ast.kinds.push((k.name.clone(), k.body(&st.span))),
             StatementKind::Study(study) => match header.as_deref_mut() {
                 Some(h) => h.studies.push((study.name.clone(), study.body(&st.span))),
                 None => {
@@ -1095,6 +1107,7 @@ fn include(doc: &Document, ctx: &mut Includes, ast: &mut CircuitAst, path: &Span
         }
         ast.parameters.extend(sub.parameters);
         ast.nodes.extend(sub.nodes);
+        ast.kinds.extend(sub.kinds);
         ast.elements.extend(sub.elements);
         ast.simulation.extend(sub.simulation);
         ast.metrics.extend(sub.metrics);
@@ -1113,6 +1126,11 @@ fn check_circuit(ast: &CircuitAst) -> Result<(), Diagnostic> {
     check_unique_names(ast.parameters.iter().map(|(k, _)| k), "parameter")?;
     check_unique_nodes(&ast.nodes)?;
     check_unique_names(ast.elements.iter().map(|e| &e.name), "element")?;
+    check_unique_names(ast.kinds.iter().map(|(k, _)| k), "element kind")?;
+    // A kind's definition is level 2 of a YAML circuit file (`kinds:` is level 1).
+    for (_, body) in &ast.kinds {
+        check_depth(body, 2)?;
+    }
     for el in &ast.elements {
         check_unique_keys(&el.fields, "field")?;
         // As in YAML, where `kind:` says what the element is and so cannot be a setting too.

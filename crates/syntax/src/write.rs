@@ -209,6 +209,7 @@ pub fn circuit_eq(a: &CircuitAst, b: &CircuitAst) -> bool {
         && a.description == b.description
         && a.parameters == b.parameters
         && a.nodes == b.nodes
+        && a.kinds == b.kinds
         && a.elements.len() == b.elements.len()
         && a.elements.iter().zip(&b.elements).all(|(x, y)| element_eq(x, y))
         && a.simulation == b.simulation
@@ -501,6 +502,13 @@ pub fn to_yaml_study(ast: &CircuitAst, studies: &[(Spanned<String>, Spanned<Tree
         let items: Vec<String> = ast.nodes.iter().map(|n| yaml_scalar(&n.value)).collect();
         let lines = flow_lines("nodes: [", &items, "]", 0);
         out.item(Some(&join_span(&first.span, &last.span)), "", &lines, true);
+    }
+    if let Some((k, _)) = ast.kinds.first() {
+        out.header("kinds:", Some(&k.span));
+        for (i, (name, body)) in ast.kinds.iter().enumerate() {
+            let lines = yaml_block_lines(&yaml_scalar(&name.value), &body.value, 2);
+            out.item(Some(&join_span(&name.span, &body.span)), "  ", &lines, i > 0);
+        }
     }
     if let Some(first) = ast.elements.first() {
         out.header("elements:", Some(&first.span));
@@ -879,6 +887,12 @@ pub fn statements_of(ast: &CircuitAst) -> Vec<Statement> {
     if let (Some(a), Some(b)) = (ast.nodes.first(), ast.nodes.last()) {
         out.push(Statement { span: join_span(&a.span, &b.span), kind: StatementKind::Nodes(ast.nodes.clone()) });
     }
+    for (name, body) in &ast.kinds {
+        // A definition that is not a mapping is refused by the model crate; written as an
+        // empty one, the round-trip check of the writer reports the loss.
+        let st = StudyStmt::from_tree(name, body).unwrap_or(StudyStmt { name: name.clone(), description: None, fields: Vec::new() });
+        out.push(Statement { span: join_span(&name.span, &body.span), kind: StatementKind::Kind(st) });
+    }
     for el in &ast.elements {
         out.push(Statement { span: el.span.clone(), kind: StatementKind::Element(ElementStmt::from_ast(el)) });
     }
@@ -915,6 +929,7 @@ fn group(kind: &StatementKind) -> u8 {
         StatementKind::Transform(_) => 5,
         StatementKind::Include(_) => 6,
         StatementKind::Study(_) => 7,
+        StatementKind::Kind(_) => 8,
     }
 }
 
@@ -931,7 +946,7 @@ fn write_statements(file: &Arc<SourceFile>, statements: &[Statement], groups: bo
     );
     for (i, st) in statements.iter().enumerate() {
         // Studies are long statements: a blank line between any two.
-        let study = matches!(st.kind, StatementKind::Study(_));
+        let study = matches!(st.kind, StatementKind::Study(_) | StatementKind::Kind(_));
         let blank = groups && i > 0 && (group(&st.kind) != group(&statements[i - 1].kind) || study);
         let lines = match &st.kind {
             StatementKind::Element(el) => element_lines(el, widths[i]),
@@ -1016,15 +1031,16 @@ fn statement_lines(kind: &StatementKind) -> Vec<String> {
             other => vec![format!("transform {}", cir_item(other))],
         },
         StatementKind::Include(p) => vec![format!("include {}", cir_quoted(&p.value))],
-        StatementKind::Study(st) => study_lines(st),
+        StatementKind::Study(st) => study_lines("study", st),
+        StatementKind::Kind(st) => study_lines("kind", st),
         StatementKind::Element(el) => element_lines(el, 0),
     }
 }
 
 /// `study NAME "description"` and its settings, packed like an element's; a mapping or list
 /// too long for a line of its own is written one entry per line.
-fn study_lines(st: &StudyStmt) -> Vec<String> {
-    let mut lines = vec![format!("study {}", cir_name(&st.name.value))];
+fn study_lines(keyword: &str, st: &StudyStmt) -> Vec<String> {
+    let mut lines = vec![format!("{keyword} {}", cir_name(&st.name.value))];
     if let Some(d) = &st.description {
         lines[0].push(' ');
         lines[0].push_str(&cir_quoted(&d.value));

@@ -376,6 +376,7 @@ fn awkward_names_and_values_are_quoted() {
         description: Some(s("x: y, [z] # not a comment")),
         parameters: vec![(s("p"), s("null")), (s("q-r"), s("1 # 2")), (s("n"), s("0x10"))],
         nodes: vec![s("init"), s("x y")],
+        kinds: vec![],
         elements: vec![ElementAst {
             name: s("e-1"),
             kind: s("node"),

@@ -36,6 +36,7 @@ struct GCircuit {
     description: Option<String>,
     parameters: Vec<(String, String)>,
     nodes: Vec<String>,
+    kinds: Vec<(String, G)>,
     elements: Vec<GElement>,
     simulation: Vec<(String, String)>,
     metrics: Vec<(String, G)>,
@@ -114,6 +115,7 @@ fn circuit() -> impl Strategy<Value = GCircuit> {
         prop::option::of(scalar()),
         prop::collection::vec((name(), scalar()), 0..4),
         prop::collection::vec(name(), 0..5),
+        prop::collection::vec((name(), prop::collection::vec((name(), tree()), 0..4)), 0..3),
         prop::collection::vec(
             (
                 prop_oneof![
@@ -130,11 +132,13 @@ fn circuit() -> impl Strategy<Value = GCircuit> {
         prop::collection::vec((name(), tree()), 0..3),
         prop::collection::vec(tree(), 0..3),
     )
-        .prop_map(|(name, description, parameters, nodes, elements, simulation, metrics, transforms)| GCircuit {
+        .prop_map(|(name, description, parameters, nodes, kinds, elements, simulation, metrics, transforms)| GCircuit {
             name,
             description,
             parameters: unique_by(parameters, |p| p.0.clone()),
             nodes: unique_by(nodes, |n| n.clone()),
+            // A kind's definition is a mapping (the only shape a `kind` statement can write).
+            kinds: unique_by(kinds, |k| k.0.clone()).into_iter().map(|(k, body)| (k, G::M(unique_by(body, |e| e.0.clone())))).collect(),
             elements: unique_by(elements, |e| e.1.clone()),
             simulation: unique_by(simulation, |s| s.0.clone()),
             metrics: unique_by(metrics, |m| m.0.clone()),
@@ -161,6 +165,7 @@ fn build(g: &GCircuit) -> CircuitAst {
         description: g.description.as_deref().map(s),
         parameters: g.parameters.iter().map(|(k, v)| (s(k), s(v))).collect(),
         nodes: g.nodes.iter().map(|n| s(n)).collect(),
+        kinds: g.kinds.iter().map(|(k, body)| (s(k), tree(body, &sp))).collect(),
         elements: g
             .elements
             .iter()
@@ -192,6 +197,7 @@ fn nonempty(mut g: GCircuit) -> GCircuit {
         && g.description.is_none()
         && g.parameters.is_empty()
         && g.nodes.is_empty()
+        && g.kinds.is_empty()
         && g.elements.is_empty()
         && g.simulation.is_empty()
         && g.metrics.is_empty()

@@ -7,6 +7,7 @@ pub mod netlist;
 pub mod primitive;
 pub mod registry;
 pub mod transform;
+pub mod user;
 
 pub use builder::{element, CircuitBuilder};
 pub use netlist::{Element, Netlist, Resolved, ResolvedElement, Setting, SimulationSettings, Value};

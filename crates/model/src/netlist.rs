@@ -194,12 +194,20 @@ impl Netlist {
             }
         }
         let node_names: Vec<&str> = ast.nodes.iter().map(|n| n.value.as_str()).collect();
+        let user_kinds = crate::user::kinds_from_ast(&ast.kinds).unwrap_or_else(|mut ds| {
+            errors.append(&mut ds);
+            HashMap::new()
+        });
         let mut elements = Vec::new();
         for el in &ast.elements {
             if let Some(node) = ast.nodes.iter().find(|n| n.value == el.name.value) {
                 let _ = node; // element and node names live in different namespaces; allowed
             }
-            match element_from_ast(el, &node_names) {
+            // An element of a user kind whose definition has errors is not checked further.
+            if ast.kinds.iter().any(|(k, _)| k.value == el.kind.value) && !user_kinds.contains_key(&el.kind.value) {
+                continue;
+            }
+            match element_from_ast(el, &node_names, &user_kinds) {
                 Ok(e) => elements.push(e),
                 Err(mut ds) => errors.append(&mut ds.0),
             }
@@ -367,9 +375,20 @@ impl Netlist {
                 } else {
                     let v = eval_setting(setting, &lookup_globals, spec.dim, &what)?;
                     check_constraint(setting, spec.constraint, v, &what)?;
+                    if let Some(user) = el.kind.user {
+                        user.check_param(values.len(), v).map_err(|expected| {
+                            Diagnostic::at(&setting.span, format!("{what} is {v}, outside the bounds kind `{}` declares", el.kind.name))
+                                .label(format!("expected {expected}"))
+                        })?;
+                    }
                     values.push(v);
                     waveforms.push(None);
                 }
+            }
+            if let Some(user) = el.kind.user {
+                user.check_values(&values).map_err(|m| {
+                    Diagnostic::at(&el.name.span, format!("element `{}` of kind `{}`: {m}", el.name.value, el.kind.name))
+                })?;
             }
             let mut init = Vec::with_capacity(el.init.len());
             for (spec, setting) in el.kind.states.iter().zip(&el.init) {
@@ -532,16 +551,22 @@ fn check_identifier(name: &Spanned<String>, what: &str) -> Result<(), Diagnostic
     }
 }
 
-fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Diagnostics> {
+fn element_from_ast(
+    el: &ElementAst,
+    node_names: &[&str],
+    user_kinds: &HashMap<String, &'static ElementKind>,
+) -> Result<Element, Diagnostics> {
     let mut errors = Vec::new();
     if let Err(d) = check_identifier(&el.name, "element") {
         return Err(d.into());
     }
-    let Some(kind) = registry::lookup(&el.kind.value) else {
-        let names = registry::KINDS.iter().map(|k| k.name);
+    let Some(kind) = registry::lookup(&el.kind.value).or_else(|| user_kinds.get(&el.kind.value).copied()) else {
+        let mut user: Vec<&str> = user_kinds.keys().map(String::as_str).collect();
+        user.sort_unstable();
+        let names: Vec<&str> = registry::KINDS.iter().map(|k| k.name).chain(user).collect();
         return Err(Diagnostic::at(&el.kind.span, format!("unknown element kind `{}`", el.kind.value))
-            .label(format!("expected one of: {}", registry::KINDS.iter().map(|k| k.name).collect::<Vec<_>>().join(", ")))
-            .suggest(&el.kind.value, names)
+            .label(format!("expected one of: {}", names.join(", ")))
+            .suggest(&el.kind.value, names.iter().copied())
             .into());
     };
     let mut ports: Vec<Option<Spanned<String>>> = vec![None; kind.ports.len()];

@@ -25,6 +25,8 @@ pub struct ElementKind {
     /// How k identical copies in parallel combine into one (values and initial states in
     /// place); `None` for kinds that are never merged.
     pub merge_parallel: Option<fn(&mut [f64], &mut [f64], f64, &ElementKind)>,
+    /// The compiled laws of a kind defined in a circuit file (`kinds:`); `None` for built-ins.
+    pub user: Option<&'static crate::user::UserKind>,
 }
 
 #[derive(Debug)]

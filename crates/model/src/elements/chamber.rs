@@ -99,6 +99,7 @@ pub static KIND: ElementKind = ElementKind {
     references: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 /// The double-Hill elastance curve, normalised once per parameter set.

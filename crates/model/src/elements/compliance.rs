@@ -21,6 +21,7 @@ pub static KIND: ElementKind = ElementKind {
     references: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &[], &["C"], k)),
+    user: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

@@ -23,6 +23,7 @@ pub static KIND: ElementKind = ElementKind {
     references: &[RefSpec { name: "control", doc: "element whose flow controls the drop (for a composite, its first branch)" }],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

@@ -25,6 +25,7 @@ pub static KIND: ElementKind = ElementKind {
         kind.scale_params(v, &["L"], &[], k);
         init[0] *= k;
     }),
+    user: None,
 };
 
 #[derive(Debug)]

@@ -19,6 +19,7 @@ pub static KIND: ElementKind = ElementKind {
     references: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &["Rmin", "Rmax"], &[], k)),
+    user: None,
 };
 
 /// q = dP / Rmin forward, dP / Rmax backward: continuous, with a kink at dP = 0.

@@ -15,6 +15,7 @@ pub static KIND: ElementKind = ElementKind {
     references: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

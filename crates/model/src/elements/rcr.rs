@@ -40,6 +40,7 @@ pub static KIND: ElementKind = ElementKind {
     references: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &["Za", "R"], &["C"], k)),
+    user: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

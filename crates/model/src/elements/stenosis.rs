@@ -22,6 +22,7 @@ pub static KIND: ElementKind = ElementKind {
     references: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 #[derive(Debug, Clone)]

@@ -23,6 +23,7 @@ pub static KIND: ElementKind = ElementKind {
     references: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &["Rmin", "Rmax"], &[], k)),
+    user: None,
 };
 
 #[derive(Debug, Clone)]

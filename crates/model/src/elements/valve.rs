@@ -78,6 +78,7 @@ pub static KIND: ElementKind = ElementKind {
     references: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 /// The valve law with its constants folded: dq/dt = A dP / (rho leff) - q|q| / (2 leff A).

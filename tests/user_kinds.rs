@@ -1,0 +1,156 @@
+//! User-defined element kinds (`kinds:`) against the built-in kinds they restate: the seed
+//! circuit with its four Mynard valves written as a user kind, and with an aortic stenosis
+//! (between two non-state nodes, so the network's Newton solve runs through the user law),
+//! give every waveform of the built-in run to 1e-10 relative to each column's range.
+
+use circuitc_analysis::{RunOptions, Simulator};
+use circuitc_model::Netlist;
+
+const MYNARD: &str = "
+kinds:
+  mynard:
+    description: Mynard valve as a user kind
+    terminals: [from, to]
+    parameters:
+      leff: {unit: cm, above: 0}
+      Aann: {unit: cm^2, above: 0}
+      Kvo: {unit: 1/(mmHg*s), above: 0}
+      Kvc: {unit: 1/(mmHg*s), above: 0}
+      Mst: {default: 1, above: 0, max: 1}
+      Mrg: {default: 1e-6, above: 0, max: 1}
+      rho: {unit: g/cm^3, default: 1.06 g/cm^3, above: 0}
+    states:
+      q: {unit: ml/s, doc: flow from -> to}
+      xi: {init: 0, doc: opening state}
+    let:
+      Amax: Mst*Aann
+      Amin: Mrg*Aann
+      A: max(Amin, (Amax - Amin)*xi + Amin)
+    flow: q
+    derivatives:
+      q: A*dP/(rho*leff) - q*abs(q)/(2*leff*A)
+      xi: (1 - xi)*Kvo*max(dP, 0) + xi*Kvc*(dP - max(dP, 0))
+  narrowing:
+    terminals: [from, to]
+    parameters:
+      R: {unit: mmHg*s/ml, above: 0}
+      K: {unit: mmHg*s^2/ml^2, min: 0}
+    flow: 2*dP/(R + sqrt(R*R + 4*K*abs(dP)))
+";
+
+fn seed() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/heart_lung.yaml")).expect("the seed model")
+}
+
+/// The seed at tight tolerances, with `edit` applied to its text.
+fn variant(edit: impl Fn(String) -> String) -> String {
+    let text = edit(seed()).replace("rtol: 1e-6", "rtol: 1e-9").replace("atol: 1e-8", "atol: 1e-10").replace("steady_tol: 1e-5", "steady_tol: 1e-9");
+    assert!(text.contains("rtol: 1e-9"), "the seed's settings moved");
+    text
+}
+
+fn run(name: &str, yaml: &str) -> (Vec<String>, Vec<Vec<f64>>, u32) {
+    let netlist = Netlist::from_yaml_str(name, yaml).unwrap_or_else(|d| panic!("{d}"));
+    let (mut sim, _) = Simulator::from_netlist(&netlist).unwrap_or_else(|_| panic!("setup failed"));
+    let out = sim.run(&RunOptions { waveforms: true, ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
+    let w = out.waveforms.expect("waveforms");
+    (w.columns, w.rows, out.cycles)
+}
+
+/// Largest difference of any column, relative to that column's range over the cycle.
+fn compare(a: &(Vec<String>, Vec<Vec<f64>>, u32), b: &(Vec<String>, Vec<Vec<f64>>, u32)) -> f64 {
+    assert_eq!(a.0, b.0, "same columns");
+    assert_eq!(a.1.len(), b.1.len(), "same grid");
+    assert_eq!(a.2, b.2, "same number of cycles");
+    let mut worst: f64 = 0.0;
+    for c in 0..a.0.len() {
+        let (lo, hi) = a.1.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| (lo.min(r[c]), hi.max(r[c])));
+        let scale = (hi - lo).max(hi.abs()).max(1e-300);
+        for (ra, rb) in a.1.iter().zip(&b.1) {
+            worst = worst.max((ra[c] - rb[c]).abs() / scale);
+        }
+    }
+    worst
+}
+
+#[test]
+fn mynard_valve_as_a_user_kind_gives_the_builtin_waveforms() {
+    let builtin = run("builtin.yaml", &variant(|s| s));
+    let user = run(
+        "user.yaml",
+        &variant(|s| {
+            let s = s.replace("kind: valve", "kind: mynard");
+            assert_eq!(s.matches("kind: mynard").count(), 4);
+            format!("{s}\n{MYNARD}")
+        }),
+    );
+    let worst = compare(&builtin, &user);
+    eprintln!("Mynard valves: worst relative difference {worst:e} over {} columns", builtin.0.len());
+    assert!(worst <= 1e-10, "{worst:e}");
+}
+
+#[test]
+fn stenosis_as_a_user_kind_gives_the_builtin_waveforms() {
+    // An aortic narrowing between the aortic root and the systemic Windkessel's input: both
+    // nodes are non-state, so the flow balance is solved by Newton's method through the law.
+    let with = |kind: &str| {
+        move |s: String| {
+            let s = s.replace("nodes: [la, lv, ao, ra, rv, pa]", "nodes: [la, lv, ao, ao2, ra, rv, pa]").replace(
+                "systemic:  {kind: rcr, from: ao,",
+                &format!("AS: {{kind: {kind}, from: ao, to: ao2, R: 0.01, K: 0.0004}}\n  systemic:  {{kind: rcr, from: ao2,"),
+            );
+            assert!(s.contains("AS:"), "the seed's systemic line moved");
+            format!("{s}\n{MYNARD}")
+        }
+    };
+    let builtin = run("builtin.yaml", &variant(with("stenosis")));
+    let user = run("user.yaml", &variant(with("narrowing")));
+    let worst = compare(&builtin, &user);
+    eprintln!("stenosis: worst relative difference {worst:e} over {} columns", builtin.0.len());
+    assert!(worst <= 1e-10, "{worst:e}");
+}
+
+/// Every mistake in a definition is an error at its place in the file.
+#[test]
+fn bad_definitions_are_located() {
+    let base = "nodes: [a, b]\nelements:\n  X: {kind: k, from: a, to: b, R: 1}\nsimulation: {duration: 1 s}\nkinds:\n  k:\n    terminals: [from, to]\n";
+    let cases: &[(&str, &str, &str)] = &[
+        ("    parameters: {R: mmHg*s/ml}\n    flow: dP - R\n", "cannot subtract", "dP - R"),
+        ("    parameters: {R: mmHg*s/ml}\n    flow: dP/R*2 ml\n", "wrong unit", "dP/R*2 ml"),
+        ("    parameters: {R: mmHg*s/ml}\n    flow: dP/Q\n", "unknown name `Q`", "Q"),
+        ("    parameters: {R: mmHg*s/ml}\n    flow: dP/R*sin(t)\n", "time `t`", "t"),
+        ("    parameters: {R: mmHg*s/ml}\n    flow: P_from/R\n", "`P_from` alone", "P_from"),
+        ("    parameters: {R: mmHg*s/ml}\n    flow: R/R*1 ml/s\n", "does not depend on the pressure drop", "R/R*1 ml/s"),
+        ("    parameters: {R: mmHg*s/ml}\n    states: {V: ml}\n    flow: dP/R\n    derivatives: {V: 0}\n", "not one of its states", "dP/R"),
+        ("    parameters: {R: mmHg*s/ml}\n    states: {q: ml/s}\n    flow: q\n    derivatives: {q: dP/R}\n", "wrong unit", "dP/R"),
+        ("    parameters: {R: {unit: mmHg*s/ml, above: 0, min: 1}}\n    flow: dP/R\n", "two lower", "min"),
+        ("    parameters: {R: {unit: mmHg*s/ml, default: -1, above: 0}}\n    flow: dP/R\n", "outside its bounds", "-1"),
+        ("    parameters: {L: mmHg*s/ml}\n    flow: dP/R\n", "unit name", "L"),
+        ("    parameters: {R: mmHg*s/ml}\n    flow: dP/R\n    rate: 1\n", "no key `rate`", "rate"),
+        ("    parameters: {R: mmHg*s/ml}\n    flow: dP/R\n  valve:\n    terminals: [a]\n    flow: dP\n", "built-in element kind", "valve"),
+        ("    parameters: {R: {unit: mmHg*s/ml, above: 2}}\n    flow: dP/R\n", "outside the bounds", "1"),
+        ("    parameters: {R: mmHg*s/ml}\n    flow: min(dP, 0)/R\n", "reference conductance", "X"),
+    ];
+    for (tail, message, at) in cases {
+        let text = format!("{base}{tail}");
+        let err = match Netlist::from_yaml_str("k.yaml", &text).and_then(|n| n.resolve().map(|_| ()).map_err(Into::into)) {
+            Ok(()) => panic!("accepted:\n{text}"),
+            Err(d) => d,
+        };
+        let d = err.0.iter().find(|d| d.message.contains(message)).unwrap_or_else(|| panic!("no `{message}` in\n{err}\nfor\n{text}"));
+        let span = d.span.as_ref().expect("located");
+        assert_eq!(span.text(), *at, "{message}: {}", err);
+    }
+}
+
+/// The same definition read twice is one kind (interned, not leaked per read), and a
+/// different one is another.
+#[test]
+fn equal_definitions_share_one_kind() {
+    let text = format!("nodes: [a]\nelements:\n  X: {{kind: narrowing, from: a, to: ground, R: 1, K: 0}}\nsimulation: {{duration: 1 s}}\n{MYNARD}");
+    let a = Netlist::from_yaml_str("a.yaml", &text).unwrap();
+    let b = Netlist::from_yaml_str("b.yaml", &text).unwrap();
+    assert!(std::ptr::eq(a.elements[0].kind, b.elements[0].kind));
+    let c = Netlist::from_yaml_str("c.yaml", &text.replace("4*K", "4.0*K")).unwrap();
+    assert!(!std::ptr::eq(a.elements[0].kind, c.elements[0].kind));
+}

@@ -44,7 +44,10 @@ fn seed() -> String {
 
 /// The seed at tight tolerances, with `edit` applied to its text.
 fn variant(edit: impl Fn(String) -> String) -> String {
-    let text = edit(seed()).replace("rtol: 1e-6", "rtol: 1e-9").replace("atol: 1e-8", "atol: 1e-10").replace("steady_tol: 1e-5", "steady_tol: 1e-9");
+    let text = edit(seed())
+        .replace("rtol: 1e-6", "rtol: 1e-9")
+        .replace("atol: 1e-8", "atol: 1e-10")
+        .replace("steady_tol: 1e-5", "steady_tol: 1e-9");
     assert!(text.contains("rtol: 1e-9"), "the seed's settings moved");
     text
 }
@@ -97,7 +100,7 @@ fn stenosis_as_a_user_kind_gives_the_builtin_waveforms() {
         move |s: String| {
             let s = s.replace("nodes: [la, lv, ao, ra, rv, pa]", "nodes: [la, lv, ao, ao2, ra, rv, pa]").replace(
                 "systemic:  {kind: rcr, from: ao,",
-                &format!("AS: {{kind: {kind}, from: ao, to: ao2, R: 0.01, K: 0.0004}}\n  systemic:  {{kind: rcr, from: ao2,"),
+                &format!("AS: {{kind: {kind}, from: ao, to: ao2, R: 0.01, K: 0.00004}}\n  systemic:  {{kind: rcr, from: ao2,"),
             );
             assert!(s.contains("AS:"), "the seed's systemic line moved");
             format!("{s}\n{MYNARD}")
@@ -129,7 +132,9 @@ fn bad_definitions_are_located() {
         ("    parameters: {R: mmHg*s/ml}\n    flow: dP/R\n    rate: 1\n", "no key `rate`", "rate"),
         ("    parameters: {R: mmHg*s/ml}\n    flow: dP/R\n  valve:\n    terminals: [a]\n    flow: dP\n", "built-in element kind", "valve"),
         ("    parameters: {R: {unit: mmHg*s/ml, above: 2}}\n    flow: dP/R\n", "outside the bounds", "1"),
-        ("    parameters: {R: mmHg*s/ml}\n    flow: min(dP, 0)/R\n", "reference conductance", "X"),
+        // An ideal diode: slope 0 at dP = 0 (the tie takes the first argument), so no default
+        // reference conductance.
+        ("    parameters: {R: mmHg*s/ml}\n    flow: max(0, dP)/R\n", "reference conductance", "X"),
     ];
     for (tail, message, at) in cases {
         let text = format!("{base}{tail}");
@@ -147,7 +152,9 @@ fn bad_definitions_are_located() {
 /// different one is another.
 #[test]
 fn equal_definitions_share_one_kind() {
-    let text = format!("nodes: [a]\nelements:\n  X: {{kind: narrowing, from: a, to: ground, R: 1, K: 0}}\nsimulation: {{duration: 1 s}}\n{MYNARD}");
+    let text = format!(
+        "nodes: [a]\nelements:\n  X: {{kind: narrowing, from: a, to: ground, R: 1, K: 0}}\nsimulation: {{duration: 1 s}}\n{MYNARD}"
+    );
     let a = Netlist::from_yaml_str("a.yaml", &text).unwrap();
     let b = Netlist::from_yaml_str("b.yaml", &text).unwrap();
     assert!(std::ptr::eq(a.elements[0].kind, b.elements[0].kind));

@@ -443,13 +443,7 @@ impl FunctionBuilder {
     }
 
     pub fn finish(self) -> Function {
-        Function {
-            n_vars: self.n_vars,
-            n_params: self.n_params,
-            locals: self.locals,
-            outputs: self.outputs,
-            output_deps: self.output_deps,
-        }
+        Function { n_vars: self.n_vars, n_params: self.n_params, locals: self.locals, outputs: self.outputs, output_deps: self.output_deps }
     }
 
     fn compile(&self, expr: &Expr) -> Result<(Code, Option<Dim>), ExprError> {
@@ -535,7 +529,13 @@ impl Compiler<'_> {
         }
     }
 
-    fn same(&self, a: Option<Dim>, b: Option<Dim>, span: &Span, what: impl FnOnce(String, String) -> String) -> Result<Option<Dim>, ExprError> {
+    fn same(
+        &self,
+        a: Option<Dim>,
+        b: Option<Dim>,
+        span: &Span,
+        what: impl FnOnce(String, String) -> String,
+    ) -> Result<Option<Dim>, ExprError> {
         match (a, b) {
             (None, x) | (x, None) => Ok(x),
             (Some(x), Some(y)) if x == y => Ok(Some(x)),
@@ -605,11 +605,8 @@ impl Compiler<'_> {
 
     fn unknown(&self, name: &str, span: &Span) -> ExprError {
         let known: Vec<&str> = self.inputs.iter().map(|i| i.name.as_str()).collect();
-        let message = if name == "t" {
-            "time `t` is not available in this expression".to_string()
-        } else {
-            format!("unknown name `{name}`")
-        };
+        let message =
+            if name == "t" { "time `t` is not available in this expression".to_string() } else { format!("unknown name `{name}`") };
         ExprError { kind: ErrorKind::UnknownName, span: span.clone(), message, expected: Some(format!("one of: {}", known.join(", "))) }
     }
 
@@ -623,15 +620,17 @@ impl Compiler<'_> {
             Some(d) if d.is_dimensionless() => Some(d),
             Some(d) => {
                 let Some(p) = konst else {
-                    return Err(self.mismatch(
-                        &exp.span,
-                        format!("the exponent of a quantity with units ({}) must be a constant", describe(bd)),
-                    ));
+                    return Err(
+                        self.mismatch(&exp.span, format!("the exponent of a quantity with units ({}) must be a constant", describe(bd)))
+                    );
                 };
                 Some(d.checked_powf(p).ok_or_else(|| {
                     self.mismatch(
                         span,
-                        format!("`{}` would have units {d} to the power {p}, which is not a whole power of the base units", self.text(span)),
+                        format!(
+                            "`{}` would have units {d} to the power {p}, which is not a whole power of the base units",
+                            self.text(span)
+                        ),
                     )
                 })?)
             }
@@ -682,13 +681,7 @@ impl Compiler<'_> {
             }
             Func::Pow => self.power(&args[0], &args[1], span)?,
             #[allow(unreachable_patterns)]
-            _ => {
-                return Err(ExprError::new(
-                    ErrorKind::UnknownName,
-                    span.clone(),
-                    format!("`{name}` cannot be used in an element law"),
-                ))
-            }
+            _ => return Err(ExprError::new(ErrorKind::UnknownName, span.clone(), format!("`{name}` cannot be used in an element law"))),
         })
     }
 }

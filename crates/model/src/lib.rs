@@ -1,5 +1,6 @@
 //! The model layer of circuitc: what elements exist (the registry), what a circuit is (the
-//! netlist, with values as expressions with units), and transforms of netlists.
+//! netlist, with values as expressions with units), and transforms of netlists. Besides the
+//! built-in kinds of the registry, a circuit file may define its own ([`user`]: `kinds:`).
 
 pub mod builder;
 pub mod elements;
@@ -11,6 +12,6 @@ pub mod user;
 
 pub use builder::{element, CircuitBuilder};
 pub use netlist::{Element, Netlist, Resolved, ResolvedElement, Setting, SimulationSettings, Value};
-pub use primitive::{ChamberLaw, FlowLaw, ResistiveLaw, Primitive, PrimitiveKind, GROUND};
+pub use primitive::{ChamberLaw, FlowLaw, Primitive, PrimitiveKind, ResistiveLaw, GROUND};
 pub use registry::{ElementKind, KINDS};
 pub use transform::Transform;

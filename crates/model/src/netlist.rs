@@ -386,9 +386,8 @@ impl Netlist {
                 }
             }
             if let Some(user) = el.kind.user {
-                user.check_values(&values).map_err(|m| {
-                    Diagnostic::at(&el.name.span, format!("element `{}` of kind `{}`: {m}", el.name.value, el.kind.name))
-                })?;
+                user.check_values(&values)
+                    .map_err(|m| Diagnostic::at(&el.name.span, format!("element `{}` of kind `{}`: {m}", el.name.value, el.kind.name)))?;
             }
             let mut init = Vec::with_capacity(el.init.len());
             for (spec, setting) in el.kind.states.iter().zip(&el.init) {

@@ -302,8 +302,8 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
         return Err(one(Diagnostic::at(&name.span, format!("`{}` is a built-in element kind", name.value))
             .label("expected a new name for a user-defined kind")));
     }
-    let entries = expect_map(body, &format!("kind `{}`", name.value), "a mapping with `terminals`, `parameters`, `states`, `flow`")
-        .map_err(one)?;
+    let entries =
+        expect_map(body, &format!("kind `{}`", name.value), "a mapping with `terminals`, `parameters`, `states`, `flow`").map_err(one)?;
     check_unique_keys(entries, "key").map_err(one)?;
     let get = |key: &str| entries.iter().find(|(k, _)| k.value == key).map(|(_, v)| v);
     let mut errors = Vec::new();
@@ -330,8 +330,9 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
         .and_then(|l| l.iter().map(|t| expect_scalar(t, "a terminal name")).collect())
         .map_err(one)?;
     if terminals.is_empty() || terminals.len() > 2 {
-        return Err(one(Diagnostic::at(&terminals_tree.span, format!("kind `{}` has {} terminals", name.value, terminals.len()))
-            .label("expected one terminal (a branch to ground) or two (a branch from the first to the second); more are not supported yet")));
+        return Err(one(Diagnostic::at(&terminals_tree.span, format!("kind `{}` has {} terminals", name.value, terminals.len())).label(
+            "expected one terminal (a branch to ground) or two (a branch from the first to the second); more are not supported yet",
+        )));
     }
     for t in &terminals {
         check_name(t, "terminal").map_err(one)?;
@@ -350,8 +351,10 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
         }
     }
     if states.len() + 1 > MAX_VARIABLES {
-        errors.push(Diagnostic::at(&name.span, format!("kind `{}` has {} states", name.value, states.len()))
-            .label(format!("at most {} states are supported", MAX_VARIABLES - 1)));
+        errors.push(
+            Diagnostic::at(&name.span, format!("kind `{}` has {} states", name.value, states.len()))
+                .label(format!("at most {} states are supported", MAX_VARIABLES - 1)),
+        );
     }
     if !errors.is_empty() {
         return Err(errors);
@@ -369,11 +372,12 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
     let order: Vec<usize> = match flow_state {
         Some(f) => std::iter::once(f).chain((0..states.len()).filter(|&i| i != f)).collect(),
         None if !states.is_empty() => {
-            return Err(one(Diagnostic::at(&flow.span, format!("the flow of kind `{}` is not one of its states", name.value))
-                .label(format!(
+            return Err(one(Diagnostic::at(&flow.span, format!("the flow of kind `{}` is not one of its states", name.value)).label(
+                format!(
                     "expected the name of the state that is the flow (one of: {}); a flow computed from states is not supported yet",
                     states.iter().map(|s| s.name.value.as_str()).collect::<Vec<_>>().join(", ")
-                ))))
+                ),
+            )))
         }
         None => Vec::new(),
     };
@@ -407,8 +411,11 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
             let d = b.output(&flow_expr).map_err(|err| one(expr_diagnostic(&flow.span, &err)))?;
             expect_dim(&flow, d, Dim::FLOW, "the flow").map_err(one)?;
             if !b.depends_on(0, 0) {
-                return Err(one(Diagnostic::at(&flow.span, format!("the flow of kind `{}` does not depend on the pressure drop `dP`", name.value))
-                    .label("expected a law q(dP); a prescribed flow is not supported in a user kind yet (use a flow_source)")));
+                return Err(one(Diagnostic::at(
+                    &flow.span,
+                    format!("the flow of kind `{}` does not depend on the pressure drop `dP`", name.value),
+                )
+                .label("expected a law q(dP); a prescribed flow is not supported in a user kind yet (use a flow_source)")));
             }
             if get("derivatives").is_some_and(|t| !matches!(&t.value, Tree::Map(m) if m.is_empty()) && !matches!(t.value, Tree::Null)) {
                 let t = get("derivatives").expect("checked");
@@ -452,8 +459,10 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
             for &i in &order {
                 let s = &states[i];
                 let Some((_, v)) = derivs.iter().find(|(k, _)| k.value == s.name.value) else {
-                    errors.push(Diagnostic::at(&dt.span, format!("state `{}` has no derivative", s.name.value))
-                        .label(format!("expected `{}: <d{}/dt>`", s.name.value, s.name.value)));
+                    errors.push(
+                        Diagnostic::at(&dt.span, format!("state `{}` has no derivative", s.name.value))
+                            .label(format!("expected `{}: <d{}/dt>`", s.name.value, s.name.value)),
+                    );
                     continue;
                 };
                 let text = match expect_scalar(v, &format!("the derivative of `{}`", s.name.value)) {
@@ -486,9 +495,9 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
         return Ok(k);
     }
     let shape = if order.is_empty() { Shape::Resistive { conductance } } else { Shape::Flow { order: order.clone() } };
-    let user: &'static UserKind =
-        Box::leak(Box::new(UserKind { shape, function, bounds: params.iter().map(|p| p.bounds).collect() }));
-    let mut equations = vec![format!("q = {flow_expr}   (dP = P_{} - P_{})", terminals[0].value, terminals.get(1).map_or("ground", |t| &t.value))];
+    let user: &'static UserKind = Box::leak(Box::new(UserKind { shape, function, bounds: params.iter().map(|p| p.bounds).collect() }));
+    let mut equations =
+        vec![format!("q = {flow_expr}   (dP = P_{} - P_{})", terminals[0].value, terminals.get(1).map_or("ground", |t| &t.value))];
     for (k, v) in &locals {
         if let Tree::Scalar(s) = &v.value {
             equations.insert(equations.len() - 1, format!("{} = {s}", k.value));
@@ -588,7 +597,9 @@ fn unit_dim(text: &Spanned<String>) -> Result<Dim, Diagnostic> {
     if t.is_empty() || t == "1" {
         return Ok(Dim::DIMENSIONLESS);
     }
-    circuitc_expr::unit_factor(t).map(|(_, d)| d).map_err(|e| expr_diagnostic(&text.span, &e.offset(text.value.len() - text.value.trim_start().len())))
+    circuitc_expr::unit_factor(t)
+        .map(|(_, d)| d)
+        .map_err(|e| expr_diagnostic(&text.span, &e.offset(text.value.len() - text.value.trim_start().len())))
 }
 
 /// A constant expression with the declared dimension (a bound, an initial value).
@@ -620,7 +631,8 @@ fn decls(tree: Option<&Spanned<Tree>>, what: &str, terminals: &[Spanned<String>]
         errors.push(d);
         return Vec::new();
     }
-    let keys: &[&str] = if what == "state" { &["unit", "init", "doc"] } else { &["unit", "default", "min", "max", "above", "below", "doc"] };
+    let keys: &[&str] =
+        if what == "state" { &["unit", "init", "doc"] } else { &["unit", "default", "min", "max", "above", "below", "doc"] };
     let mut out = Vec::new();
     for (name, spec) in entries {
         let result = (|| -> Result<Decl, Diagnostic> {
@@ -629,13 +641,16 @@ fn decls(tree: Option<&Spanned<Tree>>, what: &str, terminals: &[Spanned<String>]
                 return Err(Diagnostic::at(&name.span, format!("`{}` cannot name a {what}", name.value))
                     .label("`dP`, `t`, `pi`, `init`, the terminals and their pressures `P_<terminal>` are reserved"));
             }
-            let mut decl = Decl { name: name.clone(), dim: Dim::DIMENSIONLESS, default: None, doc: String::new(), bounds: (None, None), init: 0.0 };
+            let mut decl =
+                Decl { name: name.clone(), dim: Dim::DIMENSIONLESS, default: None, doc: String::new(), bounds: (None, None), init: 0.0 };
             let fields: Vec<(Spanned<String>, Spanned<String>)> = match &spec.value {
                 Tree::Scalar(_) => vec![(Spanned::new("unit".to_string(), spec.span.clone()), expect_scalar(spec, "a unit")?)],
                 Tree::Null => Vec::new(),
                 Tree::Map(m) => {
                     check_unique_keys(m, "setting")?;
-                    m.iter().map(|(k, v)| Ok((k.clone(), expect_scalar(v, &format!("`{}`", k.value))?))).collect::<Result<_, Diagnostic>>()?
+                    m.iter()
+                        .map(|(k, v)| Ok((k.clone(), expect_scalar(v, &format!("`{}`", k.value))?)))
+                        .collect::<Result<_, Diagnostic>>()?
                 }
                 Tree::List(_) => {
                     return Err(Diagnostic::at(&spec.span, format!("{what} `{}` is a list", name.value))

@@ -82,7 +82,8 @@ impl ElementAst {
 /// next to them).
 pub const STUDY_KEYS: &[&str] = &["circuit", "studies", "set"];
 
-pub const CIRCUIT_KEYS: &[&str] = &["name", "description", "parameters", "nodes", "kinds", "elements", "simulation", "metrics", "transforms"];
+pub const CIRCUIT_KEYS: &[&str] =
+    &["name", "description", "parameters", "nodes", "kinds", "elements", "simulation", "metrics", "transforms"];
 
 /// Read a YAML circuit file's text.
 pub fn parse_circuit_yaml(file: &Arc<SourceFile>) -> Result<CircuitAst, Diagnostic> {

@@ -41,9 +41,10 @@
 //! | `transform NAME key=VALUE ...` | one `transforms:` entry `{NAME: {key: VALUE, ...}}`; `transform [..]`, `transform {..}` or `transform "text"` for any other shape |
 //! | `include "file"` | splice another `.cir` (or YAML) circuit file in here |
 //! | `study NAME ["description"] key=VALUE ...` | one entry of a study file's `studies:` (below) |
+//! | `kind NAME ["description"] key=VALUE ...` | one entry of `kinds:`, a user-defined element kind (below) |
 //!
 //! `param` may be written `params`, and `node` `nodes`. These words (and `description`,
-//! `study`) are reserved at the start of a line: an element kind spelled like one must be
+//! `study`, `kind`) are reserved at the start of a line: an element kind spelled like one must be
 //! quoted (`"node" X ...`).
 //!
 //! **Elements.** Any line that does not start with a statement keyword is an element: its kind,
@@ -105,6 +106,22 @@
 //! `set:` has no statement (write the values into the circuit). A file without a `circuit`
 //! statement takes the name and description of the first included file that has one, so a
 //! study file around `include "heart_lung.cir"` runs the circuit `heart_lung`.
+//!
+//! # User-defined kinds
+//!
+//! `kind NAME` declares an element kind in the file, as the YAML `kinds:` entry with the same
+//! fields (the quoted text after the name is its `description`); the model crate reads the
+//! definition (see `circuitc_model::user`), and elements use it like a built-in kind. A kind
+//! declared in an included file is available to the including one.
+//!
+//! ```text
+//! kind narrowing "R q + K |q| q, solved for q" terminals=[from, to]
+//!     parameters={R={unit=mmHg*s/ml, above=0}, K={unit=mmHg*s^2/ml^2, min=0}}
+//!     flow=2*dP/(R + sqrt(R*R + 4*K*abs(dP)))
+//! narrowing AS ao -> ao2  R=0.01  K=0.0004
+//! ```
+//!
+//! `kind` is reserved at the start of a line like the other statement words.
 //!
 //! # Includes
 //!

@@ -92,22 +92,25 @@ fn mynard_valve_as_a_user_kind_gives_the_builtin_waveforms() {
     assert!(worst <= 1e-10, "{worst:e}");
 }
 
+/// The seed with an aortic narrowing of `kind` between the aortic root and the systemic
+/// Windkessel's input, and the user kinds appended.
+fn with_stenosis(kind: &'static str) -> impl Fn(String) -> String {
+    move |s: String| {
+        let s = s.replace("nodes: [la, lv, ao, ra, rv, pa]", "nodes: [la, lv, ao, ao2, ra, rv, pa]").replace(
+            "systemic:  {kind: rcr, from: ao,",
+            &format!("AS: {{kind: {kind}, from: ao, to: ao2, R: 0.01, K: 0.00004}}\n  systemic:  {{kind: rcr, from: ao2,"),
+        );
+        assert!(s.contains("AS:"), "the seed's systemic line moved");
+        format!("{s}\n{MYNARD}")
+    }
+}
+
 #[test]
 fn stenosis_as_a_user_kind_gives_the_builtin_waveforms() {
     // An aortic narrowing between the aortic root and the systemic Windkessel's input: both
     // nodes are non-state, so the flow balance is solved by Newton's method through the law.
-    let with = |kind: &str| {
-        move |s: String| {
-            let s = s.replace("nodes: [la, lv, ao, ra, rv, pa]", "nodes: [la, lv, ao, ao2, ra, rv, pa]").replace(
-                "systemic:  {kind: rcr, from: ao,",
-                &format!("AS: {{kind: {kind}, from: ao, to: ao2, R: 0.01, K: 0.00004}}\n  systemic:  {{kind: rcr, from: ao2,"),
-            );
-            assert!(s.contains("AS:"), "the seed's systemic line moved");
-            format!("{s}\n{MYNARD}")
-        }
-    };
-    let builtin = run("builtin.yaml", &variant(with("stenosis")));
-    let user = run("user.yaml", &variant(with("narrowing")));
+    let builtin = run("builtin.yaml", &variant(with_stenosis("stenosis")));
+    let user = run("user.yaml", &variant(with_stenosis("narrowing")));
     let worst = compare(&builtin, &user);
     eprintln!("stenosis: worst relative difference {worst:e} over {} columns", builtin.0.len());
     assert!(worst <= 1e-10, "{worst:e}");

@@ -100,6 +100,7 @@ pub static KIND: ElementKind = ElementKind {
     optional_ports: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 /// The double-Hill elastance curve, normalised once per parameter set.

@@ -38,6 +38,7 @@ pub static KIND: ElementKind = ElementKind {
     optional_ports: elastance::OPTIONAL_PORTS,
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 /// svZeroDSolver normalises by the largest value on a 1e-5 s grid over [0, T); this uses the

@@ -39,6 +39,7 @@ pub static KIND: ElementKind = ElementKind {
     optional_ports: elastance::OPTIONAL_PORTS,
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 #[derive(Debug, Clone)]

@@ -26,6 +26,7 @@ pub static KIND: ElementKind = ElementKind {
         kind.scale_params(v, &["L"], &[], k);
         init[0] *= k;
     }),
+    user: None,
 };
 
 /// L dq/dt = dp (also a chamber's outflow inertance).

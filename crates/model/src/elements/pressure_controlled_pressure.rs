@@ -16,6 +16,7 @@ pub static KIND: ElementKind = ElementKind {
     optional_ports: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

@@ -41,6 +41,7 @@ pub static KIND: ElementKind = ElementKind {
     optional_ports: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &["Za", "R"], &["C"], k)),
+    user: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

@@ -23,6 +23,7 @@ pub static KIND: ElementKind = ElementKind {
     optional_ports: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 #[derive(Debug, Clone)]

@@ -24,6 +24,7 @@ pub static KIND: ElementKind = ElementKind {
     optional_ports: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &["Rmin", "Rmax"], &[], k)),
+    user: None,
 };
 
 #[derive(Debug, Clone)]

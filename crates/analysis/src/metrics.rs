@@ -3,6 +3,10 @@
 //! For a chamber X: XEDV = max V, XESV = min V, XSV = XEDV - XESV, XEF = 100 XSV / XEDV (%),
 //! XSP = max P, XDP = min P. For a reported node N: NSP = max P, NDP = min P, mNP = mean P
 //! (trapezoidal over the cycle). CO = SV of the cardiac-output chamber x 60 / T / 1000 (l/min).
+//! For an element F under `metrics: {flows: [F]}`: Qmean_F, Qmax_F, Qmin_F (ml/s, from -> to).
+//!
+//! A chamber's or node's prefix is its role's (`LV`, `RV`, `LA`, `RA`, `AO`, `PA`), else the
+//! chamber's element name or the node's name in capitals.
 
 use serde::ser::{Serialize, SerializeMap, Serializer};
 
@@ -34,6 +38,8 @@ impl Serialize for Metrics {
 pub struct Extremes {
     pub max: f64,
     pub min: f64,
+    /// When the minimum was first reached.
+    pub t_min: f64,
     integral: f64,
     last: Option<(f64, f64)>,
     first_t: f64,
@@ -41,14 +47,17 @@ pub struct Extremes {
 
 impl Default for Extremes {
     fn default() -> Self {
-        Extremes { max: f64::NEG_INFINITY, min: f64::INFINITY, integral: 0.0, last: None, first_t: 0.0 }
+        Extremes { max: f64::NEG_INFINITY, min: f64::INFINITY, t_min: f64::NAN, integral: 0.0, last: None, first_t: 0.0 }
     }
 }
 
 impl Extremes {
     pub fn push(&mut self, t: f64, v: f64) {
         self.max = self.max.max(v);
-        self.min = self.min.min(v);
+        if v < self.min {
+            self.min = v;
+            self.t_min = t;
+        }
         match self.last {
             Some((t0, v0)) => self.integral += 0.5 * (v + v0) * (t - t0),
             None => self.first_t = t,
@@ -71,6 +80,8 @@ pub struct MetricPlan {
     pub chambers: Vec<(String, usize, usize)>,
     /// (prefix, node index)
     pub pressures: Vec<(String, usize)>,
+    /// (name as written, index into the system's flows)
+    pub flows: Vec<(String, usize)>,
     /// Index into `chambers` of the cardiac-output chamber.
     pub cardiac_output: Option<usize>,
     pub period: f64,
@@ -81,6 +92,7 @@ pub struct MetricAccumulator {
     volumes: Vec<Extremes>,
     chamber_p: Vec<Extremes>,
     node_p: Vec<Extremes>,
+    flow: Vec<Extremes>,
 }
 
 impl MetricPlan {
@@ -89,11 +101,13 @@ impl MetricPlan {
             volumes: vec![Extremes::default(); self.chambers.len()],
             chamber_p: vec![Extremes::default(); self.chambers.len()],
             node_p: vec![Extremes::default(); self.pressures.len()],
+            flow: vec![Extremes::default(); self.flows.len()],
         }
     }
 
-    /// Feed one grid point: the state and all node pressures.
-    pub fn push(&self, acc: &mut MetricAccumulator, t: f64, y: &[f64], pressures: &[f64]) {
+    /// Feed one grid point: the state, all node pressures and all flows (may be empty when
+    /// the plan has no flow metrics).
+    pub fn push(&self, acc: &mut MetricAccumulator, t: f64, y: &[f64], pressures: &[f64], flows: &[f64]) {
         for (i, (_, state, node)) in self.chambers.iter().enumerate() {
             acc.volumes[i].push(t, y[*state]);
             acc.chamber_p[i].push(t, pressures[*node]);
@@ -101,6 +115,20 @@ impl MetricPlan {
         for (i, (_, node)) in self.pressures.iter().enumerate() {
             acc.node_p[i].push(t, pressures[*node]);
         }
+        for (i, (_, k)) in self.flows.iter().enumerate() {
+            acc.flow[i].push(t, flows[*k]);
+        }
+    }
+
+    /// Chambers whose volume went below zero on the sampled grid, which no chamber can hold:
+    /// (chamber, lowest volume, when). Such an orbit's metrics describe no heart.
+    pub fn negative_volumes(&self, acc: &MetricAccumulator) -> Vec<(String, f64, f64)> {
+        self.chambers
+            .iter()
+            .zip(&acc.volumes)
+            .filter(|(_, v)| v.min < 0.0)
+            .map(|((name, _, _), v)| (name.clone(), v.min, v.t_min))
+            .collect()
     }
 
     pub fn finish(&self, acc: &MetricAccumulator) -> Metrics {
@@ -125,6 +153,12 @@ impl MetricPlan {
             let v = &acc.volumes[c];
             out.push(("CO".to_string(), (v.max - v.min) * 60.0 / self.period / 1000.0));
         }
+        for (i, (name, _)) in self.flows.iter().enumerate() {
+            let q = &acc.flow[i];
+            out.push((format!("Qmean_{name}"), q.mean()));
+            out.push((format!("Qmax_{name}"), q.max));
+            out.push((format!("Qmin_{name}"), q.min));
+        }
         Metrics(out)
     }
 }
@@ -143,5 +177,7 @@ mod tests {
         }
         assert!((e.mean() - 3.0).abs() < 1e-12);
         assert!((e.max - 4.0).abs() < 1e-4 && (e.min - 2.0).abs() < 1e-4);
+        // sin reaches -1 at t = 3/4.
+        assert!((e.t_min - 0.75).abs() < 1.5 / n as f64, "{}", e.t_min);
     }
 }

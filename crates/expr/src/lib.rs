@@ -21,14 +21,44 @@
 //! - Operators, loosest first: `+ -`, then `* /`, then unary `-`, then `^`. `^` is
 //!   right-associative and binds tighter than unary minus, as in mathematics: `2^3^2` is 512
 //!   and `-2^2` is -4. Parentheses group.
-//! - Functions: `sin cos tan exp log sqrt abs` (one argument; `log` is natural) and
-//!   `min max pow` (two arguments).
+//! - Functions: `sin cos tan exp log sqrt abs` (one argument; `log` is natural),
+//!   `min max pow` (two arguments) and `table(...)` (below).
 //! - Units follow a **number literal**, with or without a space: `800 ms`, `5cm^2`,
 //!   `1.06 g/cm^3`, `0.5/s`, `2 /(mmHg*s)`. A unit is names from the table below joined by `*`
 //!   and `/`, each with an optional integer power (`cm^-2`), with parentheses to group. A unit
 //!   binds to its number, so `100 ml / 2 s` is 50 ml/s, and `0.8 mmHg/ml * T` multiplies the
 //!   quantity 0.8 mmHg/ml by the parameter `T`. Unit names are reserved: `2*L` is an error
 //!   ("expected a number before the unit `L`"), never a parameter named `L`.
+//!
+//! # Tables
+//!
+//! `table(...)` is a tabulated function of the time `t` (a measured inflow, an activation
+//! curve), usable wherever a value may depend on `t`:
+//!
+//! ```text
+//! Q: table([0, 0.1, 0.3] s, [0, 50, 0] ml/s, period = T)      inline: times, then values
+//! Q: table([0, 100, 300] ms, [0, 3, 0] l/min)                  units after each list
+//! Q: table("inflow.csv", period = T, interp = spline)           a CSV file
+//! Q: table("mri.csv", column = 3, period = T) * 80 %            the third column, scaled
+//! ```
+//!
+//! - Data: two lists of the same length, times then values (each entry an expression without
+//!   `t`; a unit after a list applies to all its entries, which are then plain numbers), or a
+//!   file in quotes, read relative to the file the expression was written in. A CSV file holds
+//!   one point per row (comma, semicolon, tab or space separated; `#` starts a comment; blank
+//!   lines are skipped), the time in column 1 and the value in column 2 or `column = N`. An
+//!   optional first row names the columns with units in brackets, `time [ms], Q [ml/s]`; without
+//!   it times are in s and values plain numbers (taken in the internal unit).
+//! - `period = P`: the table repeats with period P. Its times must lie within one period; a last
+//!   point exactly one period after the first must repeat the first value (it is then dropped),
+//!   and between the last point and the next period's first the curve closes the loop. Without
+//!   a period the first and last values hold beyond the ends.
+//! - `interp = linear` (default) joins the points by straight lines; `interp = spline` by a cubic
+//!   spline, periodic with a period (smooth across the wrap), natural (zero curvature at the
+//!   ends) without one. Its error on smooth data falls as the fourth power of the spacing.
+//! - Times must be strictly increasing; a repeated or decreasing time, lists of different
+//!   lengths, an unreadable file, a bad row (reported as `file.csv:LINE:COLUMN`) or points that
+//!   span more than the period are errors at the offending entry, list, file name or period.
 //!
 //! # Units and dimensions
 //!
@@ -78,12 +108,16 @@
 //! are rejected as [`ErrorKind::TooComplex`] before parsing, so hostile input cannot exhaust the
 //! stack.
 
+#![warn(missing_docs)]
+
 mod ast;
 mod dim;
 mod error;
 mod eval;
+mod function;
 mod parser;
 mod stack;
+mod table;
 mod units;
 
 use std::fmt;
@@ -91,6 +125,7 @@ use std::fmt;
 pub use dim::{Dim, Quantity};
 pub use error::{ErrorKind, ExprError, Span};
 pub use eval::TimeFn;
+pub use function::{Function, FunctionBuilder, MAX_LOCALS, MAX_VARIABLES};
 pub use parser::{MAX_NESTING, MAX_SOURCE_LEN};
 pub use units::{find_unit, known_units, UnitDef, MMHG_IN_DYN_PER_CM2, MMHG_IN_PA};
 
@@ -100,7 +135,7 @@ use parser::Rule;
 
 /// The names of the built-in functions, for documentation.
 pub fn function_names() -> impl Iterator<Item = &'static str> {
-    ast::FUNCS.iter().map(|(_, name, _)| *name)
+    ast::FUNCS.iter().map(|(_, name, _)| *name).chain(["table"])
 }
 
 /// A parsed expression: the syntax tree with the span of every node, and its source.
@@ -150,7 +185,7 @@ impl Expr {
     /// [`ErrorKind::DivisionByZero`] at the divisor's span, and an infinite or NaN intermediate
     /// result [`ErrorKind::NonFinite`] at the span of the operation that produced it.
     pub fn eval(&self, lookup: &mut dyn FnMut(&str) -> Option<Quantity>) -> Result<Quantity, ExprError> {
-        let mut lowering = Lowering { lookup, time_is_variable: false, src: &self.src };
+        let mut lowering = Lowering { lookup, time_is_variable: false, src: &self.src, base_dir: None };
         let (node, dim) = lowering.lower(&self.root)?;
         let value = TimeFn { root: node }.as_constant().expect("an expression without a time variable folds to a constant");
         Ok(Quantity { value, dim })
@@ -162,7 +197,17 @@ impl Expr {
     /// everything that does not depend on `t`; in addition, a quantity with units cannot be
     /// raised to a power that depends on `t`.
     pub fn compile_time_fn(&self, lookup: &mut dyn FnMut(&str) -> Option<Quantity>) -> Result<(TimeFn, Option<Dim>), ExprError> {
-        let mut lowering = Lowering { lookup, time_is_variable: true, src: &self.src };
+        self.compile_time_fn_in(lookup, None)
+    }
+
+    /// [`Expr::compile_time_fn`], reading the files of `table("...")` relative to `base_dir`
+    /// (the directory of the file the expression was written in; `None`: the working directory).
+    pub fn compile_time_fn_in(
+        &self,
+        lookup: &mut dyn FnMut(&str) -> Option<Quantity>,
+        base_dir: Option<&std::path::Path>,
+    ) -> Result<(TimeFn, Option<Dim>), ExprError> {
+        let mut lowering = Lowering { lookup, time_is_variable: true, src: &self.src, base_dir };
         let (root, dim) = lowering.lower(&self.root)?;
         Ok((TimeFn { root }, dim))
     }
@@ -191,6 +236,16 @@ fn visit_inner(n: &Node, f: &mut dyn FnMut(&Node)) {
         NodeKind::Call(_, args) => {
             for a in args {
                 visit(a, f);
+            }
+        }
+        NodeKind::Table(call) => {
+            if let ast::TableSource::Inline { times, values } = &call.source {
+                for x in times.items.iter().chain(&values.items) {
+                    visit(x, f);
+                }
+            }
+            for x in [&call.column, &call.period].into_iter().flatten() {
+                visit(x, f);
             }
         }
     }

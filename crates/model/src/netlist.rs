@@ -3,8 +3,9 @@
 //! everything that depends on it follow. [`Netlist::resolve`] turns it into numbers in
 //! internal units (mmHg, ml, s) and expands the elements into primitives.
 
-use crate::primitive::{Primitive, GROUND};
+use crate::primitive::{Primitive, PrimitiveKind, GROUND};
 use crate::registry::{self, Constraint, ElementKind, Expansion};
+use crate::roles::{self, ElementShape, Role, Roles};
 use crate::transform::Transform;
 use circuitc_expr::{Dim, Expr, ExprError, Quantity, TimeFn};
 use circuitc_syntax::{CircuitAst, Diagnostic, Diagnostics, ElementAst, SourceFile, Span, Spanned, Tree};
@@ -73,8 +74,13 @@ pub struct Netlist {
     pub simulation: Vec<(Spanned<String>, Setting)>,
     /// Node names whose pressures are reported as metrics (`PASP`, `PADP`, `mPAP` for `pa`).
     pub pressure_metrics: Vec<Spanned<String>>,
-    /// Chamber whose stroke volume gives the cardiac output.
+    /// Chamber whose stroke volume gives the cardiac output: `metrics: {cardiac_output: X}`,
+    /// else the left ventricle.
     pub cardiac_output: Option<Spanned<String>>,
+    /// Elements (or primitives, `systemic.R`) whose mean, max and min flow are metrics.
+    pub flow_metrics: Vec<Spanned<String>>,
+    /// Declared or inferred once from the file, so that `--set` and sweeps never rename metrics.
+    pub roles: Roles,
     /// Transforms applied in order after the values are resolved (`resect`).
     pub transforms: Vec<Transform>,
     /// Merge identical parallel branches into one (on by default).
@@ -116,9 +122,35 @@ pub const SIMULATION_KEYS: &[(&str, Dim, &str)] = &[
     ("duration", Dim::TIME, "for a circuit without a heartbeat: integrate once to this time"),
 ];
 
-/// Past cycles the steady-state search combines by default: on the seed circuit 2 takes 8
-/// cycles, 3, 5 and 8 take 7, plain cycles 12; on the paper's search box 5 takes 14 on
-/// average instead of 35 (crates/solve/src/periodic.rs).
+impl SimulationSettings {
+    /// Why the output grid is too fine to compute (every point is) and keep (with `--out`,
+    /// every point of the run is kept), if it is: the message and what was expected.
+    pub fn grid_too_fine(&self) -> Option<(String, String)> {
+        let (span, per, limit) = match self.duration {
+            Some(d) => (d, "run", MAX_POINTS_PER_RUN),
+            None => (self.period, "cycle", MAX_POINTS_PER_CYCLE),
+        };
+        let points = span / self.output_step;
+        (points > limit).then(|| {
+            let of = if self.duration.is_some() { "a duration" } else { "a period" };
+            (
+                format!("`output_step` of {:e} s makes {points:.3e} output points per {per} ({of} of {span} s)", self.output_step),
+                format!("expected at most {limit} points per {per}: an `output_step` of at least {:e} s", span / limit),
+            )
+        })
+    }
+}
+
+/// Most output grid points in one cycle: every cycle of a run is kept with `--out`, so a
+/// million-cycle-point grid would hold gigabytes (1e5 points of the seed model's 21 columns
+/// are 17 MB a cycle; the default is 1000).
+pub const MAX_POINTS_PER_CYCLE: f64 = 1e5;
+/// Most output grid points of a one-off `duration` run, which is held once.
+pub const MAX_POINTS_PER_RUN: f64 = 1e6;
+
+/// Past cycles the steady-state search combines by default (crates/solve/src/periodic.rs):
+/// chosen from the cycle counts on the seed circuit and over the paper's search box, which
+/// bench/README.md records with the command that measures them.
 pub const DEFAULT_ANDERSON: u32 = 5;
 
 /// Numbers of the `simulation:` section after resolution.
@@ -147,6 +179,9 @@ pub struct Resolved {
     pub pressure_metrics: Vec<String>,
     pub chambers: Vec<String>,
     pub cardiac_output: Option<String>,
+    /// (metric suffix: the name as written, label of the primitive whose flow it is).
+    pub flow_metrics: Vec<(String, String)>,
+    pub roles: Roles,
 }
 
 pub fn expr_diagnostic(span: &Span, e: &ExprError) -> Diagnostic {
@@ -194,12 +229,20 @@ impl Netlist {
             }
         }
         let node_names: Vec<&str> = ast.nodes.iter().map(|n| n.value.as_str()).collect();
+        let user_kinds = crate::user::kinds_from_ast(&ast.kinds).unwrap_or_else(|mut ds| {
+            errors.append(&mut ds);
+            HashMap::new()
+        });
         let mut elements = Vec::new();
         for el in &ast.elements {
             if let Some(node) = ast.nodes.iter().find(|n| n.value == el.name.value) {
                 let _ = node; // element and node names live in different namespaces; allowed
             }
-            match element_from_ast(el, &node_names) {
+            // An element of a user kind whose definition has errors is not checked further.
+            if ast.kinds.iter().any(|(k, _)| k.value == el.kind.value) && !user_kinds.contains_key(&el.kind.value) {
+                continue;
+            }
+            match element_from_ast(el, &node_names, &user_kinds) {
                 Ok(e) => elements.push(e),
                 Err(mut ds) => errors.append(&mut ds.0),
             }
@@ -238,17 +281,29 @@ impl Netlist {
                 Err(d) => errors.push(d),
             }
         }
-        let (pressure_metrics, cardiac_output) = match metrics_from_ast(ast, &elements) {
+        let (pressure_metrics, cardiac_output, flow_metrics) = match metrics_from_ast(ast, &elements) {
             Ok(m) => m,
             Err(d) => {
                 errors.push(d);
-                (Vec::new(), None)
+                (Vec::new(), None, Vec::new())
+            }
+        };
+        let declared_roles = if ast.roles.is_empty() {
+            None
+        } else {
+            let chambers: Vec<&str> = elements.iter().filter(|e| e.kind.is_chamber()).map(|e| e.name.value.as_str()).collect();
+            match roles::declared(&ast.roles, &chambers, &node_names) {
+                Ok(r) => Some(r),
+                Err(d) => {
+                    errors.push(d);
+                    None
+                }
             }
         };
         if !errors.is_empty() {
             return Err(Diagnostics(errors));
         }
-        Ok(Netlist {
+        let mut netlist = Netlist {
             file: ast.file.clone(),
             name: ast.name.as_ref().map_or_else(|| "circuit".to_string(), |n| n.value.clone()),
             globals,
@@ -257,9 +312,77 @@ impl Netlist {
             simulation,
             pressure_metrics,
             cardiac_output,
+            flow_metrics,
+            roles: Roles::default(),
             transforms,
             merge_parallel: true,
-        })
+        };
+        netlist.roles = declared_roles.unwrap_or_else(|| netlist.infer_roles());
+        netlist.check_metric_names()?;
+        if netlist.cardiac_output.is_none() {
+            let lv = netlist.roles.holder(Role::LeftVentricle).and_then(|n| netlist.element(n)).map(|e| e.name.clone());
+            netlist.cardiac_output = lv;
+        }
+        Ok(netlist)
+    }
+
+    /// Roles from the structure ([`roles::infer`]), with each chamber's `Emax` as the file
+    /// gives it.
+    fn infer_roles(&self) -> Roles {
+        let globals = self.eval_globals().ok();
+        let emax = |el: &Element| -> Option<f64> {
+            let globals = globals.as_ref()?;
+            let i = el.kind.param_index("Emax")?;
+            eval_setting(&el.params[i], &|n| globals.get(n).copied(), el.kind.params[i].dim, "Emax").ok()
+        };
+        let shapes: Vec<ElementShape> = self
+            .elements
+            .iter()
+            .map(|el| {
+                let port = |p: &str| el.kind.ports.iter().position(|q| *q == p).map(|i| el.ports[i].value.as_str());
+                let chamber = el.kind.is_chamber();
+                ElementShape {
+                    name: &el.name.value,
+                    chamber,
+                    node: port("node"),
+                    branch: port("from").zip(port("to")),
+                    emax: if chamber { emax(el) } else { None },
+                }
+            })
+            .collect();
+        roles::infer(&shapes)
+    }
+
+    /// Roles rename metrics (`LVEDV` for the left ventricle, whatever it is called): no
+    /// chamber without that role may then be called the same (`LV`).
+    fn check_metric_names(&self) -> Result<(), Diagnostics> {
+        for el in self.elements.iter().filter(|e| e.kind.is_chamber()) {
+            let prefix = self.roles.chamber_prefix(&el.name.value);
+            if let Some(role) = Role::ALL.into_iter().filter(|r| r.is_chamber()).find(|r| r.prefix() == prefix) {
+                let holder = self.roles.holder(role).filter(|h| *h != el.name.value);
+                if let Some(holder) = holder {
+                    return Err(Diagnostic::at(
+                        &el.name.span,
+                        format!("chamber `{}` would report the {} metrics (`{prefix}EDV`, ...)", el.name.value, role.name().replace('_', " ")),
+                    )
+                    .label(format!("the {} is `{holder}`: give this chamber its role under `roles:` or another name", role.name()))
+                    .into());
+                }
+            }
+        }
+        // A node without a role may not report as an artery's role does (`pa` beside a
+        // `pulmonary_artery: p_tv`).
+        let mut seen: Vec<(String, &Spanned<String>)> = Vec::new();
+        for n in &self.pressure_metrics {
+            let prefix = self.roles.node_prefix(&n.value);
+            if let Some((_, first)) = seen.iter().find(|(p, _)| *p == prefix) {
+                return Err(Diagnostic::at(&n.span, format!("nodes `{}` and `{}` would both report as `{prefix}SP`, ...", first.value, n.value))
+                    .label("expected one of them under `roles:` (or a node renamed)")
+                    .into());
+            }
+            seen.push((prefix, n));
+        }
+        Ok(())
     }
 
     pub fn element(&self, name: &str) -> Option<&Element> {
@@ -366,10 +489,26 @@ impl Netlist {
                     waveforms.push(Some(f));
                 } else {
                     let v = eval_setting(setting, &lookup_globals, spec.dim, &what)?;
-                    check_constraint(setting, spec.constraint, v, &what)?;
+                    check_constraint(setting, spec.constraint, v, &what).map_err(|d| {
+                        match registry::when_zero(el.kind.name, spec.name) {
+                            Some(hint) if v == 0.0 => d.help(hint),
+                            _ => d,
+                        }
+                    })?;
+                    if let Some(user) = el.kind.user {
+                        user.check_param(values.len(), v).map_err(|expected| {
+                            Diagnostic::at(&setting.span, format!("{what} is {v}, outside the bounds kind `{}` declares", el.kind.name))
+                                .label(format!("expected {expected}"))
+                        })?;
+                    }
                     values.push(v);
                     waveforms.push(None);
                 }
+            }
+            check_optional_ports(el, &values)?;
+            if let Some(user) = el.kind.user {
+                user.check_values(&values)
+                    .map_err(|m| Diagnostic::at(&el.name.span, format!("element `{}` of kind `{}`: {m}", el.name.value, el.kind.name)))?;
             }
             let mut init = Vec::with_capacity(el.init.len());
             for (spec, setting) in el.kind.states.iter().zip(&el.init) {
@@ -407,7 +546,36 @@ impl Netlist {
             primitives.extend((el.kind.expand)(&expansion));
         }
         let simulation = self.eval_simulation(&lookup_globals)?;
-        let chambers = self.elements.iter().filter(|e| e.kind.name == "chamber").map(|e| e.name.value.clone()).collect();
+        let chambers = self.elements.iter().filter(|e| e.kind.is_chamber()).map(|e| e.name.value.clone()).collect();
+        let mut flow_metrics = Vec::new();
+        for f in &self.flow_metrics {
+            let carries = |p: &&Primitive| {
+                matches!(
+                    p.kind,
+                    PrimitiveKind::Resistor { .. }
+                        | PrimitiveKind::Flow { .. }
+                        | PrimitiveKind::FlowSource { .. }
+                        | PrimitiveKind::PressureSource { .. }
+                        | PrimitiveKind::FlowControlledPressure { .. }
+                        | PrimitiveKind::PressureControlledPressure { .. }
+                        | PrimitiveKind::NonlinearResistor { .. }
+                        | PrimitiveKind::Capacitor { .. }
+                )
+            };
+            // A primitive by its label, else an element's first flow (an RCR's inflow).
+            let found = primitives.iter().filter(carries).find(|p| p.label == f.value).or_else(|| {
+                primitives.iter().filter(carries).find(|p| p.element == f.value)
+            });
+            match found {
+                Some(p) => flow_metrics.push((f.value.clone(), p.label.clone())),
+                None => {
+                    let labels: Vec<&str> = primitives.iter().filter(carries).map(|p| p.label.as_str()).collect();
+                    return Err(Diagnostic::at(&f.span, format!("`{}` carries no flow of its own", f.value))
+                        .label("expected an element with a branch flow (resistor, valve, rcr, source, ...) or a part of one (`systemic.R`)")
+                        .suggest(&f.value, labels.iter().copied()));
+                }
+            }
+        }
         Ok(Resolved {
             elements,
             primitives,
@@ -416,6 +584,8 @@ impl Netlist {
             pressure_metrics: self.pressure_metrics.iter().map(|n| n.value.clone()).collect(),
             chambers,
             cardiac_output: self.cardiac_output.as_ref().map(|c| c.value.clone()),
+            flow_metrics,
+            roles: self.roles.clone(),
         })
     }
 
@@ -497,7 +667,8 @@ impl Netlist {
                 },
             },
         };
-        Ok(SimulationSettings {
+        let output_step = num("output_step", Dim::TIME, Constraint::Positive)?.unwrap_or(period / 1000.0);
+        let settings = SimulationSettings {
             period,
             cycles: count("cycles")?,
             max_cycles: count("max_cycles")?.unwrap_or(200),
@@ -515,9 +686,16 @@ impl Netlist {
             },
             rtol: num("rtol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-6),
             atol: num("atol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-8),
-            output_step: num("output_step", Dim::TIME, Constraint::Positive)?.unwrap_or(period / 1000.0),
+            output_step,
             duration,
-        })
+        };
+        match settings.grid_too_fine() {
+            Some((message, label)) => {
+                let at = get("output_step").map(|s| s.span.clone()).unwrap_or_else(|| Span::new(&self.file, 0, 0));
+                Err(Diagnostic::at(&at, message).label(label))
+            }
+            None => Ok(settings),
+        }
     }
 }
 
@@ -532,16 +710,22 @@ fn check_identifier(name: &Spanned<String>, what: &str) -> Result<(), Diagnostic
     }
 }
 
-fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Diagnostics> {
+fn element_from_ast(
+    el: &ElementAst,
+    node_names: &[&str],
+    user_kinds: &HashMap<String, &'static ElementKind>,
+) -> Result<Element, Diagnostics> {
     let mut errors = Vec::new();
     if let Err(d) = check_identifier(&el.name, "element") {
         return Err(d.into());
     }
-    let Some(kind) = registry::lookup(&el.kind.value) else {
-        let names = registry::KINDS.iter().map(|k| k.name);
+    let Some(kind) = registry::lookup(&el.kind.value).or_else(|| user_kinds.get(&el.kind.value).copied()) else {
+        let mut user: Vec<&str> = user_kinds.keys().map(String::as_str).collect();
+        user.sort_unstable();
+        let names: Vec<&str> = registry::KINDS.iter().map(|k| k.name).chain(user).collect();
         return Err(Diagnostic::at(&el.kind.span, format!("unknown element kind `{}`", el.kind.value))
-            .label(format!("expected one of: {}", registry::KINDS.iter().map(|k| k.name).collect::<Vec<_>>().join(", ")))
-            .suggest(&el.kind.value, names)
+            .label(format!("expected one of: {}", names.join(", ")))
+            .suggest(&el.kind.value, names.iter().copied())
             .into());
     };
     let mut ports: Vec<Option<Spanned<String>>> = vec![None; kind.ports.len()];
@@ -628,7 +812,7 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
         Diagnostic::at(&el.name.span, format!("element `{}` ({}) is missing its {what} `{name}`", el.name.value, kind.name)).label(extra)
     };
     for (i, p) in kind.ports.iter().enumerate() {
-        if ports[i].is_none() {
+        if ports[i].is_none() && !kind.optional_ports.iter().any(|o| o.port == *p) {
             errors.push(missing("node", p, format!("expected `{p}: <node name>`")));
         }
     }
@@ -675,11 +859,14 @@ fn element_from_ast(el: &ElementAst, node_names: &[&str]) -> Result<Element, Dia
     })
 }
 
-fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<(Vec<Spanned<String>>, Option<Spanned<String>>), Diagnostic> {
-    let chamber_nodes: Vec<&str> =
-        elements.iter().filter(|e| e.kind.name == "chamber").flat_map(|e| e.ports.iter().map(|p| p.value.as_str())).collect();
+type MetricsSection = (Vec<Spanned<String>>, Option<Spanned<String>>, Vec<Spanned<String>>);
+
+fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<MetricsSection, Diagnostic> {
+    // A chamber's own node (not the outlet behind its outflow inertance).
+    let chamber_nodes: Vec<&str> = elements.iter().filter(|e| e.kind.is_chamber()).map(|e| e.ports[0].value.as_str()).collect();
     let mut pressures: Vec<Spanned<String>> = ast.nodes.iter().filter(|n| !chamber_nodes.contains(&n.value.as_str())).cloned().collect();
-    let mut co = elements.iter().find(|e| e.kind.name == "chamber" && e.name.value == "LV").map(|e| e.name.clone());
+    let mut co = None;
+    let mut flows: Vec<Spanned<String>> = Vec::new();
     for (key, value) in &ast.metrics {
         match key.value.as_str() {
             "pressures" => {
@@ -697,20 +884,36 @@ fn metrics_from_ast(ast: &CircuitAst, elements: &[Element]) -> Result<(Vec<Spann
             }
             "cardiac_output" => {
                 let c = circuitc_syntax::circuit::expect_scalar(value, "`cardiac_output`")?;
-                if !elements.iter().any(|e| e.kind.name == "chamber" && e.name.value == c.value) {
+                if !elements.iter().any(|e| e.kind.is_chamber() && e.name.value == c.value) {
                     return Err(Diagnostic::at(&c.span, format!("`{}` is not a chamber of this circuit", c.value))
                         .label("expected the name of the chamber whose stroke volume is the cardiac output"));
                 }
                 co = Some(c);
             }
+            "flows" => {
+                flows = circuitc_syntax::circuit::expect_list(value, "`flows`")?
+                    .iter()
+                    .map(|n| circuitc_syntax::circuit::expect_scalar(n, "an element name"))
+                    .collect::<Result<_, _>>()?;
+                circuitc_syntax::circuit::check_unique_names(flows.iter(), "flow metric")?;
+                for f in &flows {
+                    // `systemic.R` names a part of `systemic`; the part is checked once expanded.
+                    let element = f.value.split_once('.').map_or(f.value.as_str(), |(e, _)| e);
+                    if !elements.iter().any(|e| e.name.value == element) {
+                        return Err(Diagnostic::at(&f.span, format!("unknown element `{}`", f.value))
+                            .label("expected the name of an element whose flow to report")
+                            .suggest(&f.value, elements.iter().map(|e| e.name.value.as_str())));
+                    }
+                }
+            }
             other => {
                 return Err(Diagnostic::at(&key.span, format!("unknown metrics setting `{other}`"))
-                    .label("expected `pressures` or `cardiac_output`")
-                    .suggest(other, ["pressures", "cardiac_output"]));
+                    .label("expected `pressures`, `cardiac_output` or `flows`")
+                    .suggest(other, ["pressures", "cardiac_output", "flows"]));
             }
         }
     }
-    Ok((pressures, co))
+    Ok((pressures, co, flows))
 }
 
 fn eval_quantity(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, what: &str) -> Result<Quantity, Diagnostic> {
@@ -758,7 +961,10 @@ fn eval_waveform(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, 
         Value::Number(v) => Ok((TimeFn::constant(*v), *v)),
         Value::Expr(e) => {
             let mut lookup = |n: &str| globals(n);
-            let (f, d) = e.compile_time_fn(&mut lookup).map_err(|err| expr_diagnostic(&setting.span, &err))?;
+            // `table("inflow.csv")` is read relative to the file the value was written in (a
+            // `--set` argument's "file" has no directory: the working directory).
+            let base_dir = std::path::Path::new(&setting.span.file.name).parent();
+            let (f, d) = e.compile_time_fn_in(&mut lookup, base_dir).map_err(|err| expr_diagnostic(&setting.span, &err))?;
             check_dim(setting, d, dim, what)?;
             let v0 = f.eval(0.0);
             if !v0.is_finite() {
@@ -767,6 +973,31 @@ fn eval_waveform(setting: &Setting, globals: &dyn Fn(&str) -> Option<Quantity>, 
             Ok((f, v0))
         }
     }
+}
+
+/// An optional port and its parameter come together: the parameter is > 0 with the port and 0
+/// without it.
+fn check_optional_ports(el: &Element, values: &[f64]) -> Result<(), Diagnostic> {
+    for o in el.kind.optional_ports {
+        let i = el.kind.param_index(o.param).expect("an optional port's parameter is declared (registry test)");
+        let given = el.ports.len() > el.kind.ports.iter().position(|p| *p == o.port).expect("an optional port is a port");
+        let setting = &el.params[i];
+        if given && values[i] <= 0.0 {
+            return Err(Diagnostic::at(
+                &setting.span,
+                format!("element `{}` connects its port `{}`, which needs `{}` > 0", el.name.value, o.port, o.param),
+            )
+            .label(format!("expected `{}: <value greater than zero>`, or no `{}`", o.param, o.port)));
+        }
+        if !given && values[i] != 0.0 {
+            return Err(Diagnostic::at(
+                &setting.span,
+                format!("`{}.{}` is {}, but the port `{}` it leads to is not connected", el.name.value, o.param, values[i], o.port),
+            )
+            .label(format!("expected `{}: <node name>` too, or no `{}`", o.port, o.param)));
+        }
+    }
+    Ok(())
 }
 
 fn check_constraint(setting: &Setting, constraint: Constraint, v: f64, what: &str) -> Result<(), Diagnostic> {

@@ -1,7 +1,7 @@
 //! Safe wrapper over the SUNDIALS CVODE integrator.
 //!
 //! circuitc compiles a 0D cardiovascular circuit into a stiff ODE system `y' = f(t, y)` with an
-//! exact Jacobian (see `DESIGN.md`, "Numerics"). This crate integrates such systems with CVODE's
+//! exact Jacobian (see docs/design.md). This crate integrates such systems with CVODE's
 //! variable-order BDF method, a Newton iteration and a dense direct linear solver fed by the
 //! system's own Jacobian. It is the only crate in the workspace that contains `unsafe`; everything
 //! above it codes against [`OdeSystem`] and [`Cvode`].
@@ -60,21 +60,9 @@ use std::ptr::{self, NonNull};
 
 use sundials_sys as sys;
 
-/// An ODE system y' = f(t, y) with an exact Jacobian.
-pub trait OdeSystem {
-    /// Number of state variables. Read once by [`Cvode::new`]; must not change afterwards.
-    fn len(&self) -> usize;
-    /// Whether the system has no state variables (such a system cannot be integrated).
-    fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-    /// Fill ydot = f(t, y). Return Err(()) for a recoverable failure (CVODE retries with a smaller step).
-    #[allow(clippy::result_unit_err)]
-    fn rhs(&mut self, t: f64, y: &[f64], ydot: &mut [f64]) -> Result<(), ()>;
-    /// Fill the dense Jacobian `J[i][j] = d f_i / d y_j`. `jac` is column-major n*n: `jac[i + j*n]`. It is zeroed before the call.
-    #[allow(clippy::result_unit_err)]
-    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<(), ()>;
-}
+/// The trait a system implements to be integrated; defined in `circuitc-ode` so that the
+/// compiler can implement it without building SUNDIALS.
+pub use circuitc_ode::OdeSystem;
 
 /// Integrator settings. Tolerances are applied as CVODE's scalar relative/absolute pair.
 #[derive(Clone, Debug)]
@@ -242,9 +230,13 @@ impl<S: OdeSystem> Cvode<S> {
                 return Err(mem_fail(t0, "SUNContext_Create failed"));
             }
             // Replace the default handler (print to stderr) with one that records the message,
-            // so it ends up in SolveError instead of on the terminal.
-            sys::SUNContext_ClearErrHandlers(cv.ctx);
-            sys::SUNContext_PushErrHandler(cv.ctx, Some(error_handler), cv.errors.as_ptr().cast::<c_void>());
+            // so it ends up in SolveError instead of on the terminal. SUNDIALS 7 has it on the
+            // context; SUNDIALS 6 on the integrator (set below, once it exists).
+            #[cfg(not(sundials6))]
+            {
+                sys::SUNContext_ClearErrHandlers(cv.ctx);
+                sys::SUNContext_PushErrHandler(cv.ctx, Some(error_handler), cv.errors.as_ptr().cast::<c_void>());
+            }
 
             cv.y = sys::N_VNew_Serial(len, cv.ctx);
             cv.dky = sys::N_VNew_Serial(len, cv.ctx);
@@ -257,6 +249,8 @@ impl<S: OdeSystem> Cvode<S> {
             if cv.mem.is_null() {
                 return Err(cv.error_from(sys::CV_MEM_FAIL, Flags::Cvode, t0));
             }
+            #[cfg(sundials6)]
+            cv.check(sys::CVodeSetErrHandlerFn(cv.mem, Some(error_handler_v6), cv.errors.as_ptr().cast::<c_void>()), Flags::Cvode)?;
             cv.check(sys::CVodeInit(cv.mem, Some(rhs_trampoline::<S>), t0, cv.y), Flags::Cvode)?;
             cv.check(sys::CVodeSetUserData(cv.mem, cv.callbacks.as_ptr().cast::<c_void>()), Flags::Cvode)?;
 
@@ -619,7 +613,28 @@ unsafe extern "C" fn jac_trampoline<S: OdeSystem>(
     }
 }
 
+/// SUNDIALS 6's error handler (per integrator): record the message for the next SolveError.
+#[cfg(sundials6)]
+unsafe extern "C" fn error_handler_v6(
+    _error_code: c_int,
+    _module: *const c_char,
+    _function: *const c_char,
+    msg: *mut c_char,
+    eh_data: *mut c_void,
+) {
+    if msg.is_null() || eh_data.is_null() {
+        return;
+    }
+    // SAFETY: as in `error_handler`: `eh_data` is the registered `ErrorSink`, `msg` a
+    // NUL-terminated string owned by SUNDIALS for the duration of the call.
+    let _ = catch_unwind(AssertUnwindSafe(|| unsafe {
+        let text = CStr::from_ptr(msg).to_string_lossy().trim().to_owned();
+        (*eh_data.cast::<ErrorSink>()).messages.push(text);
+    }));
+}
+
 /// SUNDIALS error handler: record the message for the next SolveError.
+#[cfg(not(sundials6))]
 unsafe extern "C" fn error_handler(
     _line: c_int,
     _func: *const c_char,

@@ -1,6 +1,6 @@
 //! The circuit syntax tree: what a circuit file says, before any meaning is checked.
 //!
-//! Both front ends (YAML here, the compact text language later) produce this tree. Values
+//! Both front ends (YAML here, the compact text language in [`crate::dsl`]) produce this tree. Values
 //! stay as the text the user wrote; the model crate parses them as expressions with units.
 
 use crate::diagnostic::Diagnostic;
@@ -11,20 +11,32 @@ use std::sync::Arc;
 /// A `key: value` pair where the value is a scalar (an expression, a name, a number).
 pub type Entry = (Spanned<String>, Spanned<String>);
 
+/// A circuit file as written: every name and value with the span it came from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CircuitAst {
+    /// The file the circuit was read from (for an included `.cir`, the including file).
     pub file: Arc<SourceFile>,
+    /// `name:` of the circuit.
     pub name: Option<Spanned<String>>,
+    /// `description:` of the circuit.
     pub description: Option<Spanned<String>>,
     /// Global parameters, in file order.
     pub parameters: Vec<Entry>,
+    /// Declared node names (`ground` is implicit).
     pub nodes: Vec<Spanned<String>>,
+    /// User-defined element kinds (`kinds:`), each name with its definition as written; the
+    /// model crate reads the definitions.
+    pub kinds: Vec<(Spanned<String>, Spanned<Tree>)>,
+    /// Elements, in file order.
     pub elements: Vec<ElementAst>,
+    /// `simulation:` settings, in file order.
     pub simulation: Vec<Entry>,
     /// Which metrics to report (`pressures: [pa, ao]`, `cardiac_output: LV`).
     pub metrics: Vec<(Spanned<String>, Spanned<Tree>)>,
     /// Netlist transforms applied before compiling, in order (`- resect: {...}`).
     pub transforms: Vec<Spanned<Tree>>,
+    /// What chambers and nodes are (`left_ventricle: LV`, `systemic_artery: ao`).
+    pub roles: Vec<Entry>,
 }
 
 impl CircuitAst {
@@ -36,10 +48,12 @@ impl CircuitAst {
             description: None,
             parameters: Vec::new(),
             nodes: Vec::new(),
+            kinds: Vec::new(),
             elements: Vec::new(),
             simulation: Vec::new(),
             metrics: Vec::new(),
             transforms: Vec::new(),
+            roles: Vec::new(),
         }
     }
 
@@ -50,16 +64,21 @@ impl CircuitAst {
             && self.description.is_none()
             && self.parameters.is_empty()
             && self.nodes.is_empty()
+            && self.kinds.is_empty()
             && self.elements.is_empty()
             && self.simulation.is_empty()
             && self.metrics.is_empty()
             && self.transforms.is_empty()
+            && self.roles.is_empty()
     }
 }
 
+/// One element entry: its name, its kind and its other fields, unchecked.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ElementAst {
+    /// The element's name (its key under `elements:`).
     pub name: Spanned<String>,
+    /// The `kind:` field, as written (the registry checks it later).
     pub kind: Spanned<String>,
     /// Every other field as written: ports (`node`, `from`, `to`), parameters, `init`.
     pub fields: Vec<(Spanned<String>, Spanned<Tree>)>,
@@ -68,6 +87,7 @@ pub struct ElementAst {
 }
 
 impl ElementAst {
+    /// The value of field `key`, if the element has one.
     pub fn field(&self, key: &str) -> Option<&Spanned<Tree>> {
         self.fields.iter().find(|(k, _)| k.value == key).map(|(_, v)| v)
     }
@@ -77,7 +97,9 @@ impl ElementAst {
 /// next to them).
 pub const STUDY_KEYS: &[&str] = &["circuit", "studies", "set"];
 
-pub const CIRCUIT_KEYS: &[&str] = &["name", "description", "parameters", "nodes", "elements", "simulation", "metrics", "transforms"];
+/// Top-level keys of a YAML circuit file.
+pub const CIRCUIT_KEYS: &[&str] =
+    &["name", "description", "parameters", "nodes", "kinds", "elements", "simulation", "metrics", "transforms", "roles"];
 
 /// Read a YAML circuit file's text.
 pub fn parse_circuit_yaml(file: &Arc<SourceFile>) -> Result<CircuitAst, Diagnostic> {
@@ -100,6 +122,11 @@ pub fn circuit_from_tree(file: &Arc<SourceFile>, tree: &Spanned<Tree>, extra_key
                 ast.nodes = expect_list(value, "`nodes`")?.iter().map(|n| expect_scalar(n, "a node name")).collect::<Result<_, _>>()?;
                 check_unique_nodes(&ast.nodes)?;
             }
+            "kinds" => {
+                let entries = expect_map(value, "`kinds`", "a mapping from kind names to their terminals, parameters, states and laws")?;
+                check_unique_keys(entries, "element kind")?;
+                ast.kinds = entries.to_vec();
+            }
             "elements" => {
                 let entries = expect_map(value, "`elements`", "a mapping from element names to their kind, nodes and parameters")?;
                 check_unique_keys(entries, "element")?;
@@ -114,6 +141,7 @@ pub fn circuit_from_tree(file: &Arc<SourceFile>, tree: &Spanned<Tree>, extra_key
                 ast.metrics = entries.to_vec();
             }
             "transforms" => ast.transforms = expect_list(value, "`transforms`")?.to_vec(),
+            "roles" => ast.roles = scalar_entries(value, "`roles`", "role")?,
             other if extra_keys.contains(&other) => {}
             other => {
                 let all: Vec<&str> = CIRCUIT_KEYS.iter().chain(extra_keys).copied().collect();
@@ -178,6 +206,8 @@ fn first_repeat<'a>(names: impl Iterator<Item = &'a Spanned<String>>) -> Option<
     None
 }
 
+/// The entries of a mapping (none for an empty value); `what` names the value in the error,
+/// `expected` says what it should have been.
 pub fn expect_map<'a>(tree: &'a Spanned<Tree>, what: &str, expected: &str) -> Result<&'a [(Spanned<String>, Spanned<Tree>)], Diagnostic> {
     match &tree.value {
         Tree::Map(m) => Ok(m),
@@ -188,6 +218,7 @@ pub fn expect_map<'a>(tree: &'a Spanned<Tree>, what: &str, expected: &str) -> Re
     }
 }
 
+/// The items of a list (none for an empty value); `what` names the value in the error.
 pub fn expect_list<'a>(tree: &'a Spanned<Tree>, what: &str) -> Result<&'a [Spanned<Tree>], Diagnostic> {
     match &tree.value {
         Tree::List(l) => Ok(l),
@@ -198,6 +229,7 @@ pub fn expect_list<'a>(tree: &'a Spanned<Tree>, what: &str) -> Result<&'a [Spann
     }
 }
 
+/// A single value with its span; `what` names it in the error.
 pub fn expect_scalar(tree: &Spanned<Tree>, what: &str) -> Result<Spanned<String>, Diagnostic> {
     match &tree.value {
         Tree::Scalar(s) => Ok(Spanned::new(s.clone(), tree.span.clone())),
@@ -206,6 +238,7 @@ pub fn expect_scalar(tree: &Spanned<Tree>, what: &str) -> Result<Spanned<String>
     }
 }
 
+/// A mapping of `item` names to single values, each name once.
 pub fn scalar_entries(tree: &Spanned<Tree>, what: &str, item: &str) -> Result<Vec<Entry>, Diagnostic> {
     let entries = expect_map(tree, what, &format!("a mapping of {item} names to values"))?;
     check_unique_keys(entries, item)?;

@@ -38,12 +38,14 @@
 //! | `KIND NAME [node \| from -> to] key=VALUE ... [init state=VALUE ...]` | one entry of `elements:` |
 //! | `simulation key=VALUE ...` | `simulation:` |
 //! | `metrics key=VALUE ...` | `metrics:` |
+//! | `roles role=NAME ...` | `roles:` (`roles left_ventricle=LV systemic_artery=ao`) |
 //! | `transform NAME key=VALUE ...` | one `transforms:` entry `{NAME: {key: VALUE, ...}}`; `transform [..]`, `transform {..}` or `transform "text"` for any other shape |
 //! | `include "file"` | splice another `.cir` (or YAML) circuit file in here |
 //! | `study NAME ["description"] key=VALUE ...` | one entry of a study file's `studies:` (below) |
+//! | `kind NAME ["description"] key=VALUE ...` | one entry of `kinds:`, a user-defined element kind (below) |
 //!
 //! `param` may be written `params`, and `node` `nodes`. These words (and `description`,
-//! `study`) are reserved at the start of a line: an element kind spelled like one must be
+//! `study`, `kind`) are reserved at the start of a line: an element kind spelled like one must be
 //! quoted (`"node" X ...`).
 //!
 //! **Elements.** Any line that does not start with a statement keyword is an element: its kind,
@@ -106,6 +108,22 @@
 //! statement takes the name and description of the first included file that has one, so a
 //! study file around `include "heart_lung.cir"` runs the circuit `heart_lung`.
 //!
+//! # User-defined kinds
+//!
+//! `kind NAME` declares an element kind in the file, as the YAML `kinds:` entry with the same
+//! fields (the quoted text after the name is its `description`); the model crate reads the
+//! definition (see `circuitc_model::user`), and elements use it like a built-in kind. A kind
+//! declared in an included file is available to the including one.
+//!
+//! ```text
+//! kind narrowing "R q + K |q| q, solved for q" terminals=[from, to]
+//!     parameters={R={unit=mmHg*s/ml, above=0}, K={unit=mmHg*s^2/ml^2, min=0}}
+//!     flow=2*dP/(R + sqrt(R*R + 4*K*abs(dP)))
+//! narrowing AS ao -> ao2  R=0.01  K=0.0004
+//! ```
+//!
+//! `kind` is reserved at the start of a line like the other statement words.
+//!
 //! # Includes
 //!
 //! `include "path"` is resolved relative to the including file. The included file's
@@ -137,9 +155,14 @@ use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
 use std::sync::Arc;
 
-#[derive(pest_derive::Parser)]
-#[grammar = "../../grammar/circuit.pest"]
-pub(crate) struct CirParser;
+/// The parser of grammar/circuit.pest, in a module of its own so that the `Rule` enum pest
+/// generates stays inside the crate.
+mod grammar {
+    #[derive(pest_derive::Parser)]
+    #[grammar = "../../grammar/circuit.pest"]
+    pub(crate) struct CirParser;
+}
+pub(crate) use grammar::{CirParser, Rule};
 
 /// Longest line accepted, in bytes. The writer wraps at 100 columns; anything this long is a
 /// mistake or an attack, and diagnostics quote whole lines.
@@ -155,10 +178,10 @@ pub const MAX_TOTAL_BYTES: usize = 32 << 20;
 /// Most elements in one circuit (the model crate has the same limit).
 pub const MAX_ELEMENTS: usize = 100_000;
 
-/// Statement keywords, for "did you mean" suggestions and for the writer (an element kind
-/// spelled like one must be quoted).
+/// Words that start a statement rather than an element (an element kind spelled like one is
+/// quoted).
 pub const KEYWORDS: &[&str] =
-    &["circuit", "description", "param", "params", "node", "nodes", "simulation", "metrics", "transform", "include", "study"];
+    &["circuit", "description", "param", "params", "node", "nodes", "simulation", "metrics", "roles", "transform", "include", "study", "kind"];
 
 /// A `key=value` setting; the value is any tree (a scalar, a list, a mapping).
 pub type Field = (Spanned<String>, Spanned<Tree>);
@@ -167,14 +190,18 @@ pub type Field = (Spanned<String>, Spanned<Tree>);
 /// fmt` rewrites this; [`parse_circuit_cir`] turns it into a [`CircuitAst`].
 #[derive(Clone, Debug)]
 pub struct Document {
+    /// The file read.
     pub file: Arc<SourceFile>,
+    /// Its statements, in order.
     pub statements: Vec<Statement>,
     /// Every comment (`#` to the end of the line), for formatters that keep them.
     pub comments: Vec<Span>,
 }
 
+/// One statement of a `.cir` file.
 #[derive(Clone, Debug)]
 pub struct Statement {
+    /// What the statement says.
     pub kind: StatementKind,
     /// The whole statement, continuation lines included.
     pub span: Span,
@@ -187,30 +214,50 @@ impl PartialEq for Statement {
     }
 }
 
+/// The statements of the `.cir` language (see the table in the module docs).
 #[derive(Clone, Debug, PartialEq)]
 pub enum StatementKind {
+    /// `circuit NAME ["description"]`.
     Circuit {
+        /// The circuit's name.
         name: Spanned<String>,
+        /// Its description, if given.
         description: Option<Spanned<String>>,
     },
+    /// `description "text"`.
     Description(Spanned<String>),
+    /// `param NAME = VALUE ...`.
     Params(Vec<Field>),
+    /// `node NAME ...`.
     Nodes(Vec<Spanned<String>>),
+    /// An element line.
     Element(ElementStmt),
+    /// `simulation key=VALUE ...`.
     Simulation(Vec<Field>),
+    /// `metrics key=VALUE ...`.
     Metrics(Vec<Field>),
+    /// `transform ...`: one entry of `transforms:`.
+    /// `roles ROLE=NAME ...`: which chambers and nodes play which part.
+    Roles(Vec<Field>),
     Transform(Spanned<Tree>),
+    /// `include "file"`.
     Include(Spanned<String>),
     /// `study NAME ["description"] key=value ...`: one study of a study file.
     Study(StudyStmt),
+    /// `kind NAME ["description"] key=value ...`: one user-defined element kind, the entry
+    /// `NAME: {description: ..., key: value, ...}` of `kinds:`.
+    Kind(StudyStmt),
 }
 
 /// A study declaration: the entry `NAME: {description: ..., key: value, ...}` of a study
 /// file's `studies:` mapping, which the study reader (circuitc-analysis) reads from the tree.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StudyStmt {
+    /// The study's name.
     pub name: Spanned<String>,
+    /// The quoted text after the name.
     pub description: Option<Spanned<String>>,
+    /// The study's fields (`sweep=...`, `transforms=...`).
     pub fields: Vec<Field>,
 }
 
@@ -243,18 +290,25 @@ impl StudyStmt {
     }
 }
 
+/// An element line: `KIND NAME [nodes] key=VALUE ... [init state=VALUE ...]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ElementStmt {
+    /// The element kind, as written.
     pub kind: Spanned<String>,
+    /// The element's name.
     pub name: Spanned<String>,
+    /// Nodes written by position.
     pub ports: Ports,
+    /// The `key=value` fields before `init`.
     pub fields: Vec<Field>,
+    /// The initial values after `init`, if any.
     pub init: Option<InitSection>,
 }
 
 /// Nodes written by position after the element's name.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Ports {
+    /// No positional nodes (nodes given as fields, if at all).
     None,
     /// `chamber LA la`: the field `node`.
     One(Spanned<String>),
@@ -267,6 +321,7 @@ pub enum Ports {
 pub struct InitSection {
     /// The word `init`.
     pub keyword: Span,
+    /// The `state=value` fields.
     pub fields: Vec<Field>,
     /// From `init` to the last value.
     pub span: Span,
@@ -479,6 +534,7 @@ fn statement(file: &Arc<SourceFile>, p: Pair<Rule>) -> Result<Statement, Diagnos
         Rule::param_stmt => StatementKind::Params(fields(file, parts)?),
         Rule::simulation_stmt => StatementKind::Simulation(fields(file, parts)?),
         Rule::metrics_stmt => StatementKind::Metrics(fields(file, parts)?),
+        Rule::roles_stmt => StatementKind::Roles(fields(file, parts)?),
         Rule::node_stmt => {
             StatementKind::Nodes(parts.filter(|n| n.as_rule() == Rule::node_name).map(|n| name(file, n)).collect::<Result<_, _>>()?)
         }
@@ -504,9 +560,9 @@ fn statement(file: &Arc<SourceFile>, p: Pair<Rule>) -> Result<Statement, Diagnos
             parts.next();
             StatementKind::Include(name(file, parts.next().expect("include path"))?)
         }
-        Rule::study_stmt => {
+        Rule::study_stmt | Rule::kinddef_stmt => {
             parts.next(); // keyword
-            let sname = name(file, parts.next().expect("study name"))?;
+            let sname = name(file, parts.next().expect("study or kind name"))?;
             let mut description = None;
             let mut flds = Vec::new();
             for p in parts {
@@ -516,7 +572,12 @@ fn statement(file: &Arc<SourceFile>, p: Pair<Rule>) -> Result<Statement, Diagnos
                     other => unreachable!("study part {other:?}"),
                 }
             }
-            StatementKind::Study(StudyStmt { name: sname, description, fields: flds })
+            let st = StudyStmt { name: sname, description, fields: flds };
+            if rule == Rule::study_stmt {
+                StatementKind::Study(st)
+            } else {
+                StatementKind::Kind(st)
+            }
         }
         Rule::element => StatementKind::Element(element(file, parts)?),
         other => unreachable!("statement kind {other:?}"),
@@ -671,6 +732,7 @@ enum Expected {
     CloseBrace,
     Transform,
     StudyName,
+    KindName,
     Description,
     FileName,
     QuoteEnd,
@@ -695,6 +757,7 @@ impl Expected {
             Expected::CloseBrace => "`}`",
             Expected::Transform => "a transform (`NAME key=value ...`)",
             Expected::StudyName => "the study's name",
+            Expected::KindName => "the kind's name",
             Expected::Description => "a description in double quotes",
             Expected::FileName => "a file name in double quotes",
             Expected::QuoteEnd => "a closing `\"`",
@@ -706,9 +769,9 @@ impl Expected {
 fn classify(rule: Rule) -> Option<Expected> {
     use Rule::*;
     Some(match rule {
-        statement | kind | keyword | circuit_kw | description_kw | param_kw | node_kw | simulation_kw | metrics_kw | transform_kw
-        | include_kw | study_kw | element | circuit_stmt | description_stmt | param_stmt | node_stmt | simulation_stmt | metrics_stmt
-        | transform_stmt | include_stmt | study_stmt => Expected::Statement,
+        statement | kind | keyword | circuit_kw | description_kw | param_kw | node_kw | simulation_kw | metrics_kw | roles_kw
+        | transform_kw | include_kw | study_kw | kinddef_kw | element | circuit_stmt | description_stmt | param_stmt | node_stmt
+        | simulation_stmt | metrics_stmt | roles_stmt | transform_stmt | include_stmt | study_stmt | kinddef_stmt => Expected::Statement,
         circuit_name | circuit_tok => Expected::CircuitName,
         element_name | element_tok => Expected::ElementName,
         node_name | node_tok | port | ports => Expected::Node,
@@ -719,6 +782,7 @@ fn classify(rule: Rule) -> Option<Expected> {
         value | item | list | map | text | btext => Expected::Value,
         entry | entry_key | path_name => Expected::Entry,
         study_name | study_tok => Expected::StudyName,
+        kinddef_name | kinddef_tok => Expected::KindName,
         comma => Expected::Comma,
         close_bracket => Expected::CloseBracket,
         close_brace => Expected::CloseBrace,
@@ -881,6 +945,7 @@ pub fn parse_circuit_cir_with(
 /// A `.cir` file read whole: its circuit (includes followed) and its study declarations.
 #[derive(Clone, Debug)]
 pub struct CirFile {
+    /// The circuit, includes followed.
     pub circuit: CircuitAst,
     /// `study` statements as the entries of a YAML study file's `studies:` mapping, in file
     /// order, spanned into the `.cir` file.
@@ -1021,8 +1086,14 @@ fn add_document(doc: &Document, ctx: &mut Includes, ast: &mut CircuitAst, mut he
                 }
             }
             StatementKind::Metrics(fs) => ast.metrics.extend(fs.iter().cloned()),
+            StatementKind::Roles(fs) => {
+                for (k, v) in fs {
+                    ast.roles.push((k.clone(), expect_scalar(v, &format!("role `{}`", k.value))?));
+                }
+            }
             StatementKind::Transform(t) => ast.transforms.push(t.clone()),
             StatementKind::Include(path) => include(doc, ctx, ast, path)?,
+            StatementKind::Kind(k) => ast.kinds.push((k.name.clone(), k.body(&st.span))),
             StatementKind::Study(study) => match header.as_deref_mut() {
                 Some(h) => h.studies.push((study.name.clone(), study.body(&st.span))),
                 None => {
@@ -1095,9 +1166,11 @@ fn include(doc: &Document, ctx: &mut Includes, ast: &mut CircuitAst, path: &Span
         }
         ast.parameters.extend(sub.parameters);
         ast.nodes.extend(sub.nodes);
+        ast.kinds.extend(sub.kinds);
         ast.elements.extend(sub.elements);
         ast.simulation.extend(sub.simulation);
         ast.metrics.extend(sub.metrics);
+        ast.roles.extend(sub.roles);
         ast.transforms.extend(sub.transforms);
         return Ok(());
     }
@@ -1113,6 +1186,11 @@ fn check_circuit(ast: &CircuitAst) -> Result<(), Diagnostic> {
     check_unique_names(ast.parameters.iter().map(|(k, _)| k), "parameter")?;
     check_unique_nodes(&ast.nodes)?;
     check_unique_names(ast.elements.iter().map(|e| &e.name), "element")?;
+    check_unique_names(ast.kinds.iter().map(|(k, _)| k), "element kind")?;
+    // A kind's definition is level 2 of a YAML circuit file (`kinds:` is level 1).
+    for (_, body) in &ast.kinds {
+        check_depth(body, 2)?;
+    }
     for el in &ast.elements {
         check_unique_keys(&el.fields, "field")?;
         // As in YAML, where `kind:` says what the element is and so cannot be a setting too.
@@ -1137,6 +1215,7 @@ fn check_circuit(ast: &CircuitAst) -> Result<(), Diagnostic> {
     }
     check_unique_names(ast.simulation.iter().map(|(k, _)| k), "simulation setting")?;
     check_unique_keys(&ast.metrics, "metrics setting")?;
+    check_unique_names(ast.roles.iter().map(|(k, _)| k), "role")?;
     Ok(())
 }
 

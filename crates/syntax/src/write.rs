@@ -28,7 +28,9 @@ pub const LINE_WIDTH: usize = 100;
 /// Which front end a file name asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
+    /// YAML (`.yaml`, `.yml`).
     Yaml,
+    /// The compact text language (`.cir`).
     Cir,
 }
 
@@ -209,10 +211,12 @@ pub fn circuit_eq(a: &CircuitAst, b: &CircuitAst) -> bool {
         && a.description == b.description
         && a.parameters == b.parameters
         && a.nodes == b.nodes
+        && a.kinds == b.kinds
         && a.elements.len() == b.elements.len()
         && a.elements.iter().zip(&b.elements).all(|(x, y)| element_eq(x, y))
         && a.simulation == b.simulation
         && a.metrics == b.metrics
+        && a.roles == b.roles
         && a.transforms == b.transforms
 }
 
@@ -502,6 +506,13 @@ pub fn to_yaml_study(ast: &CircuitAst, studies: &[(Spanned<String>, Spanned<Tree
         let lines = flow_lines("nodes: [", &items, "]", 0);
         out.item(Some(&join_span(&first.span, &last.span)), "", &lines, true);
     }
+    if let Some((k, _)) = ast.kinds.first() {
+        out.header("kinds:", Some(&k.span));
+        for (i, (name, body)) in ast.kinds.iter().enumerate() {
+            let lines = yaml_block_lines(&yaml_scalar(&name.value), &body.value, 2);
+            out.item(Some(&join_span(&name.span, &body.span)), "  ", &lines, i > 0);
+        }
+    }
     if let Some(first) = ast.elements.first() {
         out.header("elements:", Some(&first.span));
         let runs = runs(&out, ast.elements.iter().map(|e| Some(&e.span)));
@@ -542,6 +553,13 @@ pub fn to_yaml_study(ast: &CircuitAst, studies: &[(Spanned<String>, Spanned<Tree
         out.header("metrics:", Some(&k.span));
         for (k, v) in &ast.metrics {
             let lines = block_entry(&k.value, yaml_flow(&v.value));
+            out.item(Some(&join_span(&k.span, &v.span)), "  ", &lines, false);
+        }
+    }
+    if let Some((k, _)) = ast.roles.first() {
+        out.header("roles:", Some(&k.span));
+        for (k, v) in &ast.roles {
+            let lines = block_entry(&k.value, yaml_block_scalar(&v.value));
             out.item(Some(&join_span(&k.span, &v.span)), "  ", &lines, false);
         }
     }
@@ -879,6 +897,12 @@ pub fn statements_of(ast: &CircuitAst) -> Vec<Statement> {
     if let (Some(a), Some(b)) = (ast.nodes.first(), ast.nodes.last()) {
         out.push(Statement { span: join_span(&a.span, &b.span), kind: StatementKind::Nodes(ast.nodes.clone()) });
     }
+    for (name, body) in &ast.kinds {
+        // A definition that is not a mapping is refused by the model crate; written as an
+        // empty one, the round-trip check of the writer reports the loss.
+        let st = StudyStmt::from_tree(name, body).unwrap_or(StudyStmt { name: name.clone(), description: None, fields: Vec::new() });
+        out.push(Statement { span: join_span(&name.span, &body.span), kind: StatementKind::Kind(st) });
+    }
     for el in &ast.elements {
         out.push(Statement { span: el.span.clone(), kind: StatementKind::Element(ElementStmt::from_ast(el)) });
     }
@@ -892,6 +916,10 @@ pub fn statements_of(ast: &CircuitAst) -> Vec<Statement> {
     }
     if !ast.metrics.is_empty() {
         out.push(Statement { span: fields_span(&ast.metrics), kind: StatementKind::Metrics(ast.metrics.clone()) });
+    }
+    if !ast.roles.is_empty() {
+        let fs: Vec<Field> = ast.roles.iter().map(|(k, v)| scalar_field(k, v)).collect();
+        out.push(Statement { span: fields_span(&fs), kind: StatementKind::Roles(fs) });
     }
     for t in &ast.transforms {
         out.push(Statement { span: t.span.clone(), kind: StatementKind::Transform(t.clone()) });
@@ -911,10 +939,11 @@ fn group(kind: &StatementKind) -> u8 {
         StatementKind::Params(_) => 1,
         StatementKind::Nodes(_) => 2,
         StatementKind::Element(_) => 3,
-        StatementKind::Simulation(_) | StatementKind::Metrics(_) => 4,
+        StatementKind::Simulation(_) | StatementKind::Metrics(_) | StatementKind::Roles(_) => 4,
         StatementKind::Transform(_) => 5,
         StatementKind::Include(_) => 6,
         StatementKind::Study(_) => 7,
+        StatementKind::Kind(_) => 8,
     }
 }
 
@@ -931,7 +960,7 @@ fn write_statements(file: &Arc<SourceFile>, statements: &[Statement], groups: bo
     );
     for (i, st) in statements.iter().enumerate() {
         // Studies are long statements: a blank line between any two.
-        let study = matches!(st.kind, StatementKind::Study(_));
+        let study = matches!(st.kind, StatementKind::Study(_) | StatementKind::Kind(_));
         let blank = groups && i > 0 && (group(&st.kind) != group(&statements[i - 1].kind) || study);
         let lines = match &st.kind {
             StatementKind::Element(el) => element_lines(el, widths[i]),
@@ -1002,6 +1031,10 @@ fn statement_lines(kind: &StatementKind) -> Vec<String> {
             let tokens: Vec<String> = fs.iter().map(cir_field).collect();
             pack_fields("metrics", &tokens)
         }
+        StatementKind::Roles(fs) => {
+            let tokens: Vec<String> = fs.iter().map(cir_field).collect();
+            pack_fields("roles", &tokens)
+        }
         StatementKind::Transform(t) => match &t.value {
             Tree::Map(m) if m.len() == 1 && m[0].0.value != "null" && is_ident(&m[0].0.value) && matches!(m[0].1.value, Tree::Map(_)) => {
                 let fs = match &m[0].1.value {
@@ -1016,15 +1049,16 @@ fn statement_lines(kind: &StatementKind) -> Vec<String> {
             other => vec![format!("transform {}", cir_item(other))],
         },
         StatementKind::Include(p) => vec![format!("include {}", cir_quoted(&p.value))],
-        StatementKind::Study(st) => study_lines(st),
+        StatementKind::Study(st) => study_lines("study", st),
+        StatementKind::Kind(st) => study_lines("kind", st),
         StatementKind::Element(el) => element_lines(el, 0),
     }
 }
 
 /// `study NAME "description"` and its settings, packed like an element's; a mapping or list
 /// too long for a line of its own is written one entry per line.
-fn study_lines(st: &StudyStmt) -> Vec<String> {
-    let mut lines = vec![format!("study {}", cir_name(&st.name.value))];
+fn study_lines(keyword: &str, st: &StudyStmt) -> Vec<String> {
+    let mut lines = vec![format!("{keyword} {}", cir_name(&st.name.value))];
     if let Some(d) = &st.description {
         lines[0].push(' ');
         lines[0].push_str(&cir_quoted(&d.value));

@@ -97,8 +97,10 @@ pub static KIND: ElementKind = ElementKind {
     ],
     states: &[StateSpec { name: "V", dim: Dim::VOLUME, default_init: 0.0, doc: "chamber volume" }],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 /// The double-Hill elastance curve, normalised once per parameter set.

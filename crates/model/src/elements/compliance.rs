@@ -19,8 +19,10 @@ pub static KIND: ElementKind = ElementKind {
     }],
     states: &[StateSpec { name: "P", dim: Dim::PRESSURE, default_init: 0.0, doc: "node pressure" }],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &[], &["C"], k)),
+    user: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

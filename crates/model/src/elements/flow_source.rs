@@ -19,8 +19,10 @@ pub static KIND: ElementKind = ElementKind {
     }],
     states: &[],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

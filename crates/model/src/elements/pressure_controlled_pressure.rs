@@ -13,8 +13,10 @@ pub static KIND: ElementKind = ElementKind {
     params: &[ParamSpec::new("gain", Dim::DIMENSIONLESS, Constraint::Any, "pressure gain")],
     states: &[],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

@@ -19,8 +19,10 @@ pub static KIND: ElementKind = ElementKind {
     }],
     states: &[],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &["R"], &[], k)),
+    user: None,
 };
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

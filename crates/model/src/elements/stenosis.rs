@@ -20,8 +20,10 @@ pub static KIND: ElementKind = ElementKind {
     ],
     states: &[],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 #[derive(Debug, Clone)]

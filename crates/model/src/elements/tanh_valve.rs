@@ -21,8 +21,10 @@ pub static KIND: ElementKind = ElementKind {
     ],
     states: &[],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: Some(|v, _init, k, kind| kind.scale_params(v, &["Rmin", "Rmax"], &[], k)),
+    user: None,
 };
 
 #[derive(Debug, Clone)]

@@ -76,8 +76,10 @@ pub static KIND: ElementKind = ElementKind {
         StateSpec { name: "xi", dim: Dim::DIMENSIONLESS, default_init: 0.0, doc: "opening state, 0 closed to 1 open" },
     ],
     references: &[],
+    optional_ports: &[],
     expand,
     merge_parallel: None,
+    user: None,
 };
 
 /// The valve law with its constants folded: dq/dt = A dP / (rho leff) - q|q| / (2 leff A).

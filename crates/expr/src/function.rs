@@ -377,6 +377,7 @@ pub struct Function {
 }
 
 impl FunctionBuilder {
+    /// A builder without inputs, definitions or outputs.
     pub fn new() -> FunctionBuilder {
         FunctionBuilder::default()
     }
@@ -442,6 +443,7 @@ impl FunctionBuilder {
         self.output_deps[output] & (1 << var) != 0
     }
 
+    /// The compiled function, ready to evaluate.
     pub fn finish(self) -> Function {
         Function { n_vars: self.n_vars, n_params: self.n_params, locals: self.locals, outputs: self.outputs, output_deps: self.output_deps }
     }
@@ -452,12 +454,15 @@ impl FunctionBuilder {
 }
 
 impl Function {
+    /// Number of outputs.
     pub fn outputs(&self) -> usize {
         self.outputs.len()
     }
+    /// Number of variables (the inputs it is differentiated by).
     pub fn variables(&self) -> usize {
         self.n_vars
     }
+    /// Number of parameters (inputs held constant).
     pub fn parameters(&self) -> usize {
         self.n_params
     }
@@ -600,6 +605,8 @@ impl Compiler<'_> {
             }
             NodeKind::Pow(base, exp) => self.power(base, exp, &n.span)?,
             NodeKind::Call(func, args) => self.call(*func, args, &n.span)?,
+            // A table is a waveform of t, which element laws cannot read yet.
+            NodeKind::Table(_) => return Err(self.unknown("t", &n.span)),
         })
     }
 

@@ -236,9 +236,9 @@ pub enum StatementKind {
     Simulation(Vec<Field>),
     /// `metrics key=VALUE ...`.
     Metrics(Vec<Field>),
-    /// `transform ...`: one entry of `transforms:`.
     /// `roles ROLE=NAME ...`: which chambers and nodes play which part.
     Roles(Vec<Field>),
+    /// `transform ...`: one entry of `transforms:`.
     Transform(Spanned<Tree>),
     /// `include "file"`.
     Include(Spanned<String>),

@@ -121,8 +121,7 @@ pub fn metric_plan(system: &System, resolved: &Resolved) -> MetricPlan {
     found.sort_by_key(|c| rank(&c.0));
     let cardiac_output = resolved.cardiac_output.as_ref().and_then(|c| found.iter().position(|x| &x.0 == c));
     let chambers = found.into_iter().map(|(element, s, n)| (roles.chamber_prefix(&element), s, n)).collect();
-    let pressures =
-        resolved.pressure_metrics.iter().filter_map(|n| system.node_index(n).map(|i| (roles.node_prefix(n), i))).collect();
+    let pressures = resolved.pressure_metrics.iter().filter_map(|n| system.node_index(n).map(|i| (roles.node_prefix(n), i))).collect();
     let flows = resolved
         .flow_metrics
         .iter()

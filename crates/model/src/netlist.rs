@@ -329,7 +329,11 @@ impl Netlist {
                 if let Some(holder) = holder {
                     return Err(Diagnostic::at(
                         &el.name.span,
-                        format!("chamber `{}` would report the {} metrics (`{prefix}EDV`, ...)", el.name.value, role.name().replace('_', " ")),
+                        format!(
+                            "chamber `{}` would report the {} metrics (`{prefix}EDV`, ...)",
+                            el.name.value,
+                            role.name().replace('_', " ")
+                        ),
                     )
                     .label(format!("the {} is `{holder}`: give this chamber its role under `roles:` or another name", role.name()))
                     .into());
@@ -342,9 +346,12 @@ impl Netlist {
         for n in &self.pressure_metrics {
             let prefix = self.roles.node_prefix(&n.value);
             if let Some((_, first)) = seen.iter().find(|(p, _)| *p == prefix) {
-                return Err(Diagnostic::at(&n.span, format!("nodes `{}` and `{}` would both report as `{prefix}SP`, ...", first.value, n.value))
-                    .label("expected one of them under `roles:` (or a node renamed)")
-                    .into());
+                return Err(Diagnostic::at(
+                    &n.span,
+                    format!("nodes `{}` and `{}` would both report as `{prefix}SP`, ...", first.value, n.value),
+                )
+                .label("expected one of them under `roles:` (or a node renamed)")
+                .into());
             }
             seen.push((prefix, n));
         }
@@ -510,9 +517,11 @@ impl Netlist {
                 )
             };
             // A primitive by its label, else an element's first flow (an RCR's inflow).
-            let found = primitives.iter().filter(carries).find(|p| p.label == f.value).or_else(|| {
-                primitives.iter().filter(carries).find(|p| p.element == f.value)
-            });
+            let found = primitives
+                .iter()
+                .filter(carries)
+                .find(|p| p.label == f.value)
+                .or_else(|| primitives.iter().filter(carries).find(|p| p.element == f.value));
             match found {
                 Some(p) => flow_metrics.push((f.value.clone(), p.label.clone())),
                 None => {

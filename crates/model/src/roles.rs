@@ -161,11 +161,7 @@ pub fn infer(elements: &[ElementShape]) -> Roles {
 
 /// Check a `roles:` section: known role names, each naming a chamber (chamber roles) or a
 /// declared node (artery roles), no role or holder given twice.
-pub fn declared(
-    entries: &[(Spanned<String>, Spanned<String>)],
-    chambers: &[&str],
-    nodes: &[&str],
-) -> Result<Roles, Diagnostic> {
+pub fn declared(entries: &[(Spanned<String>, Spanned<String>)], chambers: &[&str], nodes: &[&str]) -> Result<Roles, Diagnostic> {
     let mut assigned: Vec<(Role, String)> = Vec::new();
     for (key, value) in entries {
         let Some(role) = Role::from_name(&key.value) else {
@@ -204,7 +200,8 @@ mod tests {
     #[test]
     fn one_ventricle_is_the_left_one_and_its_artery_systemic() {
         // atrium -> ventricle -> artery -> (Windkessel) -> ground
-        let shapes = [chamber("A", "a", 0.2), chamber("V", "v", 2.0), branch("M", "a", "v"), branch("AV", "v", "art"), branch("W", "art", "ground")];
+        let shapes =
+            [chamber("A", "a", 0.2), chamber("V", "v", 2.0), branch("M", "a", "v"), branch("AV", "v", "art"), branch("W", "art", "ground")];
         let r = infer(&shapes);
         assert_eq!(
             r.assigned,
@@ -222,7 +219,14 @@ mod tests {
         let r = infer(&two(0.5, 2.5));
         assert_eq!(r.holder(Role::LeftVentricle), Some("Y"));
         assert_eq!(r.holder(Role::PulmonaryArtery), Some("p"));
-        let three = [chamber("X", "x", 1.0), chamber("Y", "y", 2.0), chamber("Z", "z", 3.0), branch("a", "x", "p"), branch("b", "y", "q"), branch("c", "z", "r")];
+        let three = [
+            chamber("X", "x", 1.0),
+            chamber("Y", "y", 2.0),
+            chamber("Z", "z", 3.0),
+            branch("a", "x", "p"),
+            branch("b", "y", "q"),
+            branch("c", "z", "r"),
+        ];
         assert!(infer(&three).assigned.is_empty());
     }
 }

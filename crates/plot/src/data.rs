@@ -182,9 +182,11 @@ impl ModelInfo {
     /// The chamber or vessel a metric is of (`LVEDV` -> `LV`, `mPAP` -> `PA`), by the names
     /// here and the metric suffixes of analysis/src/metrics.rs.
     pub fn metric_compartment(&self, metric: &str) -> Option<&str> {
-        let chamber = self.chambers.iter().map(|c| c.name.as_str()).find(|c| {
-            metric.strip_prefix(c).is_some_and(|rest| ["EDV", "ESV", "SV", "EF", "SP", "DP"].contains(&rest))
-        });
+        let chamber = self
+            .chambers
+            .iter()
+            .map(|c| c.name.as_str())
+            .find(|c| metric.strip_prefix(c).is_some_and(|rest| ["EDV", "ESV", "SV", "EF", "SP", "DP"].contains(&rest)));
         chamber.or_else(|| {
             self.vessels.iter().map(|v| v.0.as_str()).find(|v| {
                 metric.strip_prefix(v).is_some_and(|rest| rest == "SP" || rest == "DP")

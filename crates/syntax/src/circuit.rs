@@ -81,7 +81,8 @@ impl ElementAst {
 /// next to them).
 pub const STUDY_KEYS: &[&str] = &["circuit", "studies", "set"];
 
-pub const CIRCUIT_KEYS: &[&str] = &["name", "description", "parameters", "nodes", "elements", "simulation", "metrics", "transforms", "roles"];
+pub const CIRCUIT_KEYS: &[&str] =
+    &["name", "description", "parameters", "nodes", "elements", "simulation", "metrics", "transforms", "roles"];
 
 /// Read a YAML circuit file's text.
 pub fn parse_circuit_yaml(file: &Arc<SourceFile>) -> Result<CircuitAst, Diagnostic> {

@@ -180,11 +180,7 @@ fn roles_read_the_same_from_both_formats_and_write_back() {
     let y = parse_circuit_yaml(&SourceFile::new("t.yaml", "nodes: [lv, ao]\nroles: {left_ventricle: Lv, systemic_artery: ao}\n")).unwrap();
     assert!(circuit_eq(&c, &y));
     for text in [to_yaml(&c), to_cir(&y)] {
-        let back = if text.contains("roles:") {
-            parse_circuit_yaml(&SourceFile::new("t.yaml", text.as_str())).unwrap()
-        } else {
-            ok(&text)
-        };
+        let back = if text.contains("roles:") { parse_circuit_yaml(&SourceFile::new("t.yaml", text.as_str())).unwrap() } else { ok(&text) };
         assert!(circuit_eq(&c, &back), "{text}");
     }
     let d = err("roles left_ventricle=A left_ventricle=B\n");

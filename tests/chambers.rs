@@ -90,7 +90,7 @@ fn exponential_passive_chamber_fills_as_its_closed_form() {
     // a = 0: P = A (exp(B x) - 1), x = V - V0, and R dx/dt = Ps - P. With w = exp(-B x) the
     // equation is linear: R dw/dt = B (A - (Ps + A) w), so w(t) = A/c + (w0 - A/c) exp(-B c t / R)
     // with c = Ps + A.
-    let (a, b, v0, vi, ps, r) = (0.8, 0.04, 10.0, 15.0, 6.0, 0.2);
+    let (a, b, v0, vi, ps, r) = (0.8_f64, 0.04_f64, 10.0_f64, 15.0_f64, 6.0_f64, 0.2_f64);
     let yaml = format!(
         "nodes: [lv, src]\nelements:\n\
          \x20 LV: {{kind: chamber_waveform, node: lv, Emax: 1, Emin: 0, A: {a} mmHg, B: {b} /ml, V0: {v0}, a: 0, init: {{V: {vi}}}}}\n\
@@ -114,7 +114,7 @@ fn outflow_inertance_oscillates_with_the_chamber_elastance() {
     // A passive chamber (a = 0, P = Emin (V - V0)) emptying through its outflow inertance into
     // a constant Ps: dV/dt = -q, L dq/dt = P - Ps, so V oscillates about V0 + Ps/Emin with
     // omega = sqrt(Emin / L): V(t) = V0 + Ps/Emin + (Vi - V0 - Ps/Emin) cos(omega t).
-    let (emin, l, v0, vi, ps) = (0.5, 0.02, 10.0, 60.0, 8.0);
+    let (emin, l, v0, vi, ps) = (0.5_f64, 0.02_f64, 10.0_f64, 60.0_f64, 8.0_f64);
     let yaml = format!(
         "nodes: [lv, ao]\nelements:\n\
          \x20 LV: {{kind: chamber_two_hill, node: lv, out: ao, L: {l}, Emax: 0.5, Emin: {emin}, V0: {v0}, tau1: 0.2, tau2: 0.3, m1: 1.3, m2: 20,\n\
@@ -198,7 +198,19 @@ fn bad_tables_and_chamber_outlets_are_located() {
         let yaml = format!(
             "parameters: {{T: 0.8 s}}\nnodes: [a]\nelements:\n  C1: {{kind: compliance, node: a, C: 1}}\n  Q: {{kind: flow_source, from: ground, to: a,\n      Q: '{q}'}}\nsimulation: {{duration: 1 s}}\n"
         );
-        netlist_at(&d.join(format!("{name}.yaml")), &yaml)
+        let path = d.join(format!("{name}.yaml"));
+        std::fs::write(&path, &yaml).unwrap();
+        let file = circuitc_syntax::read_source(&path).unwrap();
+        let ast = circuitc_syntax::parse_circuit_yaml(&file).unwrap_or_else(|d| panic!("{d}"));
+        // A table's own mistakes may be found when the file is read or when it is resolved.
+        match Netlist::from_ast(&ast) {
+            Ok(n) => resolve_error(&n),
+            Err(ds) => {
+                let d = &ds.0[0];
+                let (line, col) = d.span.as_ref().expect("a located error").line_col();
+                format!("{}:{line}:{col}: {}", d.span.as_ref().unwrap().file.name, d.message)
+            }
+        }
     };
     // Line 6 holds the value; its text starts at column 11, inside the quotes. Each case names
     // the text the error must point at.
@@ -211,10 +223,10 @@ fn bad_tables_and_chamber_outlets_are_located() {
         ("open", "table([0, 0.4, 0.8] s, [1, 2, 3], period = T)", "T)", "must repeat the first value (1), but it is 3"),
         ("csv", "table(\"unsorted.csv\")", "\"unsorted", "unsorted.csv:4: the times are not increasing"),
         ("interp", "table([0, 1], [1, 2], interp = cubic)", "cubic", "`interp` is `linear` or `spline`"),
-        ("units", "table([0, 1] ml, [1, 2])", "[0, 1] ml", "times must be a time"),
+        ("units", "table([0, 1] ml, [1, 2])", "[0, 1] ml", "times must be time"),
     ];
     for (name, q, marker, needle) in cases {
-        let e = resolve_error(&circuit(name, q));
+        let e = circuit(name, q);
         let at = format!("{name}.yaml:6:{}:", 11 + q.find(marker).unwrap());
         assert!(e.contains(&at) && e.contains(needle), "{name}: expected `{at}` and `{needle}` in: {e}");
     }

@@ -73,7 +73,7 @@ fn algebraic_pressures_across_valves_and_resistors_match_the_closed_form() {
     // sign of the drop, and P_m = Pa + R q.
     let (rmin, rmax, r) = (0.3, 40.0, 2.0);
     let yaml = format!(
-        "nodes: [src, m, a]\nelements:\n  P: {{kind: pressure_source, node: src, P: \"20*sin(2*pi*t)\"}}\n\
+        "parameters: {{T: 1 s}}\nnodes: [src, m, a]\nelements:\n  P: {{kind: pressure_source, node: src, P: \"20*sin(2*pi*t/T)\"}}\n\
          \x20 V: {{kind: piecewise_valve, from: src, to: m, Rmin: {rmin}, Rmax: {rmax}}}\n  R1: {{kind: resistor, from: m, to: a, R: {r}}}\n\
          \x20 C1: {{kind: compliance, node: a, C: 1}}\nsimulation: {{duration: 1 s}}\n"
     );

@@ -49,9 +49,13 @@ fn every_default_parses_with_its_dimension_and_constraint() {
 /// only its required parameters given.
 fn harness(k: &ElementKind) -> String {
     let mut fields = Vec::new();
-    match k.ports {
+    // Optional ports (a chamber's outlet behind its outflow inertance) stay off.
+    let required: Vec<&str> = k.ports.iter().copied().filter(|p| !k.optional_ports.iter().any(|o| o.port == *p)).collect();
+    match required.as_slice() {
         ["node"] => fields.push("node: m".to_string()),
         ["from", "to"] => fields.push("from: a, to: m".to_string()),
+        // A controlled source between a and m, sensing a against b.
+        ["from", "to", "sense_from", "sense_to"] => fields.push("from: a, to: m, sense_from: a, sense_to: b".to_string()),
         other => panic!("kind `{}` has ports {other:?}; extend this harness", k.name),
     }
     for p in k.params.iter().filter(|p| p.default.is_none()) {
@@ -60,7 +64,7 @@ fn harness(k: &ElementKind) -> String {
     for r in k.references {
         fields.push(format!("{}: Rba", r.name));
     }
-    let link = if k.ports.len() == 1 { "  Ram: {kind: resistor, from: a, to: m, R: 1}\n" } else { "" };
+    let link = if required.len() == 1 { "  Ram: {kind: resistor, from: a, to: m, R: 1}\n" } else { "" };
     format!(
         "parameters: {{T: 0.8 s}}\nnodes: [a, m, b]\nelements:\n\
          \x20 Ca: {{kind: compliance, node: a, C: 1, init: {{P: 10}}}}\n\
@@ -81,7 +85,14 @@ fn every_kind_expands_compiles_and_integrates_with_its_defaults() {
         let netlist = Netlist::from_yaml_str(&format!("{}.yaml", k.name), &yaml).unwrap_or_else(|d| panic!("{}:\n{d}\n{yaml}", k.name));
         let (_, system) = circuitc_compile::compile_netlist(&netlist).unwrap_or_else(|d| panic!("{}:\n{d}\n{yaml}", k.name));
         // The two compliances, and whatever states the kind declares.
-        assert_eq!(system.state_names.len(), 2 + k.states.len(), "{}: states {:?}", k.name, system.state_names);
+        // (A state behind an optional port, such as a chamber's outflow inertance, is absent.)
+        let own = system.state_names.iter().filter(|s| s.starts_with("X.")).count();
+        assert_eq!(system.state_names.len(), 2 + own, "{}: states {:?}", k.name, system.state_names);
+        if k.optional_ports.is_empty() {
+            assert_eq!(own, k.states.len(), "{}: states {:?}", k.name, system.state_names);
+        } else {
+            assert!(own >= 1 && own <= k.states.len(), "{}: states {:?}", k.name, system.state_names);
+        }
         let (mut sim, _) = Simulator::from_netlist(&netlist).unwrap_or_else(|_| panic!("{}: cannot set up", k.name));
         let out = sim.run(&RunOptions { waveforms: true, ..Default::default() }, None).unwrap_or_else(|e| panic!("{}: {e}", k.name));
         let w = out.waveforms.expect("waveforms");

@@ -1,7 +1,8 @@
 //! User-defined element kinds (`kinds:`) against the built-in kinds they restate: the seed
 //! circuit with its four Mynard valves written as a user kind, and with an aortic stenosis
 //! (between two non-state nodes, so the network's Newton solve runs through the user law),
-//! give every waveform of the built-in run to 1e-10 relative to each column's range.
+//! have the built-in right-hand side and Jacobian to 1e-10 at states along the run, and
+//! follow the built-in waveforms over three cycles to 1e-6 of each column's range.
 
 use circuitc_analysis::{RunOptions, Simulator};
 use circuitc_model::Netlist;
@@ -55,9 +56,39 @@ fn variant(edit: impl Fn(String) -> String) -> String {
 fn run(name: &str, yaml: &str) -> (Vec<String>, Vec<Vec<f64>>, u32) {
     let netlist = Netlist::from_yaml_str(name, yaml).unwrap_or_else(|d| panic!("{d}"));
     let (mut sim, _) = Simulator::from_netlist(&netlist).unwrap_or_else(|_| panic!("setup failed"));
-    let out = sim.run(&RunOptions { waveforms: true, ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
+    // A fixed number of cycles: the steady-state search stops at a tolerance, so rounding can
+    // move its stopping cycle by one; the laws are compared on the same trajectory span.
+    let out = sim.run(&RunOptions { waveforms: true, cycles: Some(3), ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
     let w = out.waveforms.expect("waveforms");
     (w.columns, w.rows, out.cycles)
+}
+
+/// The two circuits' right-hand sides and Jacobians at states along the built-in run: the
+/// laws themselves agree to rounding, whatever the integrator does with them.
+fn same_laws(builtin_yaml: &str, user_yaml: &str) -> f64 {
+    let compile = |name: &str, yaml: &str| {
+        let netlist = Netlist::from_yaml_str(name, yaml).unwrap_or_else(|d| panic!("{d}"));
+        circuitc_compile::compile_netlist(&netlist).unwrap_or_else(|d| panic!("{d}")).1
+    };
+    let (mut a, mut b) = (compile("builtin.yaml", builtin_yaml), compile("user.yaml", user_yaml));
+    assert_eq!(a.state_names, b.state_names, "same states");
+    let (cols, rows, _) = run("builtin.yaml", builtin_yaml);
+    let idx: Vec<usize> = a.state_names.iter().map(|s| cols.iter().position(|c| c == s).expect("state column")).collect();
+    let n = a.len();
+    let mut worst: f64 = 0.0;
+    for row in rows.iter().step_by(7) {
+        let y: Vec<f64> = idx.iter().map(|&i| row[i]).collect();
+        let (mut fa, mut fb) = (vec![0.0; n], vec![0.0; n]);
+        a.rhs(row[0], &y, &mut fa).unwrap();
+        b.rhs(row[0], &y, &mut fb).unwrap();
+        let (mut ja, mut jb) = (vec![0.0; n * n], vec![0.0; n * n]);
+        a.jacobian(row[0], &y, &mut ja).unwrap();
+        b.jacobian(row[0], &y, &mut jb).unwrap();
+        for (x, z) in fa.iter().zip(&fb).chain(ja.iter().zip(&jb)) {
+            worst = worst.max((x - z).abs() / x.abs().max(1e-3));
+        }
+    }
+    worst
 }
 
 /// Largest difference of any column, relative to that column's range over the cycle.
@@ -89,7 +120,12 @@ fn mynard_valve_as_a_user_kind_gives_the_builtin_waveforms() {
     );
     let worst = compare(&builtin, &user);
     eprintln!("Mynard valves: worst relative difference {worst:e} over {} columns", builtin.0.len());
-    assert!(worst <= 1e-10, "{worst:e}");
+    // Three cycles at rtol 1e-9: rounding differences in the law move CVODE's steps, and the
+    // stiff closed valves amplify that to ~1e-7 of a column's range.
+    assert!(worst <= 1e-6, "{worst:e}");
+    let laws = same_laws(&variant(|s| s), &variant(|s| format!("{}\n{MYNARD}", s.replace("kind: valve", "kind: mynard"))));
+    eprintln!("Mynard valves: right-hand side and Jacobian agree to {laws:e}");
+    assert!(laws <= 1e-10, "{laws:e}");
 }
 
 /// The seed with an aortic narrowing of `kind` between the aortic root and the systemic
@@ -113,7 +149,10 @@ fn stenosis_as_a_user_kind_gives_the_builtin_waveforms() {
     let user = run("user.yaml", &variant(with_stenosis("narrowing")));
     let worst = compare(&builtin, &user);
     eprintln!("stenosis: worst relative difference {worst:e} over {} columns", builtin.0.len());
-    assert!(worst <= 1e-10, "{worst:e}");
+    assert!(worst <= 1e-6, "{worst:e}");
+    let laws = same_laws(&variant(with_stenosis("stenosis")), &variant(with_stenosis("narrowing")));
+    eprintln!("stenosis: right-hand side and Jacobian agree to {laws:e}");
+    assert!(laws <= 1e-10, "{laws:e}");
 }
 
 /// Every mistake in a definition is an error at its place in the file.

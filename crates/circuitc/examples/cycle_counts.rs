@@ -53,7 +53,7 @@ fn set(n: &mut Netlist, arg: &str) {
 fn cycles(n: &Netlist, start: Option<&[f64]>) -> Option<u32> {
     let (mut sim, _) = Simulator::from_netlist(n).ok()?;
     let out = sim.run(&RunOptions::default(), start).ok()?;
-    out.converged.then_some(out.cycles)
+    (out.converged == Some(true)).then_some(out.cycles)
 }
 
 fn design(study: &str, n: u64, circuit_tolerances: bool) {

@@ -8,37 +8,23 @@ use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::Dim;
 use std::f64::consts::PI;
 
-pub static KIND: ElementKind = ElementKind {
+pub static KIND: ElementKind = crate::activated_chamber_kind! {
     name: "chamber_cosine",
     summary: "heart chamber from a node to ground: activated elastance, piecewise-cosine activation (Regazzoni 2022)",
-    equations: concat!(
-        crate::elastance_equations!(),
+    activation:
         "a(t) = (1 - cos(pi sc / Tc)) / 2  if sc = (t - tc) mod T < Tc   (contraction)\n\
          a(t) = (1 + cos(pi sr / Tr)) / 2  else if sr = (t - tr) mod T < Tr   (relaxation)\n\
          a(t) = 0 otherwise;  tc, Tc, tr, Tr = contract_start, contract_duration, relax_start, relax_duration\n\
          svZeroDSolver's half_cosine (t_active, t_twitch): tc = t_active, Tc = Tr = t_twitch/2, tr = t_active + t_twitch/2;\n\
-         its wrapping_cosine (Tsa, tpwave): tc = T/tpwave - Tsa T, Tc = Tr = Tsa T/2, tr = tc + Tsa T/2"
-    ),
-    ports: elastance::PORTS,
-    params: &[
-        elastance::EMAX,
-        elastance::EMIN,
-        elastance::V0,
-        elastance::DV0,
-        elastance::A,
-        elastance::B,
-        elastance::L,
+         its wrapping_cosine (Tsa, tpwave): tc = T/tpwave - Tsa T, Tc = Tr = Tsa T/2, tr = tc + Tsa T/2",
+    params: [
         ParamSpec::new("contract_start", Dim::TIME, Constraint::Any, "onset of contraction within the beat"),
         ParamSpec::new("contract_duration", Dim::TIME, Constraint::Positive, "duration of contraction (a rises 0 -> 1)"),
         ParamSpec::new("relax_start", Dim::TIME, Constraint::Any, "onset of relaxation within the beat"),
         ParamSpec::new("relax_duration", Dim::TIME, Constraint::Positive, "duration of relaxation (a falls 1 -> 0)"),
         elastance::PERIOD,
     ],
-    states: elastance::STATES,
-    references: &[],
-    optional_ports: elastance::OPTIONAL_PORTS,
-    expand,
-    merge_parallel: None,
+    expand: expand,
 };
 
 /// Regazzoni's phi(t). Both phases repeat with period T for every t, also before the first

@@ -9,23 +9,13 @@ use crate::primitive::Primitive;
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::Dim;
 
-pub static KIND: ElementKind = ElementKind {
+pub static KIND: ElementKind = crate::activated_chamber_kind! {
     name: "chamber_two_hill",
     summary: "heart chamber from a node to ground: activated elastance, two-Hill activation (svZeroDSolver's two_hill)",
-    equations: concat!(
-        crate::elastance_equations!(),
+    activation:
         "a(t) = H1(s) H2(s) / max_u[H1(u) H2(u)],  s = (t - t_shift) mod T\n\
-         H1(s) = (s/tau1)^m1 / (1 + (s/tau1)^m1);  H2(s) = 1 / (1 + (s/tau2)^m2)"
-    ),
-    ports: elastance::PORTS,
-    params: &[
-        elastance::EMAX,
-        elastance::EMIN,
-        elastance::V0,
-        elastance::DV0,
-        elastance::A,
-        elastance::B,
-        elastance::L,
+         H1(s) = (s/tau1)^m1 / (1 + (s/tau1)^m1);  H2(s) = 1 / (1 + (s/tau2)^m2)",
+    params: [
         ParamSpec::new("t_shift", Dim::TIME, Constraint::Any, "time of the activation's onset within the beat").or("0"),
         ParamSpec::new("tau1", Dim::TIME, Constraint::Positive, "contraction time constant"),
         ParamSpec::new("tau2", Dim::TIME, Constraint::Positive, "relaxation time constant"),
@@ -33,11 +23,7 @@ pub static KIND: ElementKind = ElementKind {
         ParamSpec::new("m2", Dim::DIMENSIONLESS, Constraint::Positive, "relaxation steepness"),
         elastance::PERIOD,
     ],
-    states: elastance::STATES,
-    references: &[],
-    optional_ports: elastance::OPTIONAL_PORTS,
-    expand,
-    merge_parallel: None,
+    expand: expand,
 };
 
 /// svZeroDSolver normalises by the largest value on a 1e-5 s grid over [0, T); this uses the

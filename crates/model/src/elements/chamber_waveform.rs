@@ -7,24 +7,14 @@ use crate::primitive::Primitive;
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::{Dim, TimeFn};
 
-pub static KIND: ElementKind = ElementKind {
+pub static KIND: ElementKind = crate::activated_chamber_kind! {
     name: "chamber_waveform",
     summary: "heart chamber from a node to ground: activated elastance, activation a(t) given as an expression (Fourier series, table)",
-    equations: concat!(
-        crate::elastance_equations!(),
+    activation:
         "a(t) = the expression `a` (0 at rest, 1 at full activation);  e.g. a Fourier series\n\
          `0.28 + 0.03*cos(2*pi*t/T) + 0.37*sin(2*pi*t/T) + ...` or `table(\"act.csv\", period = T, interp = spline)`;\n\
-         a tabulated elastance E(t) itself: Emin = 0, Emax = 1 mmHg/ml, a = E(t) in mmHg/ml as plain numbers"
-    ),
-    ports: elastance::PORTS,
-    params: &[
-        elastance::EMAX,
-        elastance::EMIN,
-        elastance::V0,
-        elastance::DV0,
-        elastance::A,
-        elastance::B,
-        elastance::L,
+         a tabulated elastance E(t) itself: Emin = 0, Emax = 1 mmHg/ml, a = E(t) in mmHg/ml as plain numbers",
+    params: [
         ParamSpec {
             name: "a",
             dim: Dim::DIMENSIONLESS,
@@ -34,11 +24,7 @@ pub static KIND: ElementKind = ElementKind {
             doc: "activation a(t), an expression of the time t",
         },
     ],
-    states: elastance::STATES,
-    references: &[],
-    optional_ports: elastance::OPTIONAL_PORTS,
-    expand,
-    merge_parallel: None,
+    expand: expand,
 };
 
 #[derive(Debug, Clone)]

@@ -62,13 +62,37 @@ pub const STATES: &[StateSpec] = &[
     StateSpec { name: "q", dim: Dim::FLOW, default_init: 0.0, doc: "outflow through L, node -> out (with `out` only)" },
 ];
 
-/// The equations every activated chamber shares, for the kinds' `equations` text.
+/// The `ElementKind` of an activated chamber: the shared ports, parameters (then the
+/// activation's own), states and equations (then the activation's).
 #[macro_export]
 #[doc(hidden)]
-macro_rules! elastance_equations {
-    () => {
-        "P = a(t) Emax x + (1 - a(t)) (Emin x + A (exp(B x) - 1)),  x = V - V0 - a(t) dV0\n\
-         dV/dt = sum of flows into the node;  with `out`: L dq/dt = P - P_out (q leaves the node)\n"
+macro_rules! activated_chamber_kind {
+    (name: $name:expr, summary: $summary:expr, activation: $equations:expr, params: [$($param:expr),* $(,)?], expand: $expand:expr $(,)?) => {
+        $crate::registry::ElementKind {
+            name: $name,
+            summary: $summary,
+            equations: concat!(
+                "P = a(t) Emax x + (1 - a(t)) (Emin x + A (exp(B x) - 1)),  x = V - V0 - a(t) dV0\n",
+                "dV/dt = sum of flows into the node;  with `out`: L dq/dt = P - P_out (q leaves the node)\n",
+                $equations
+            ),
+            ports: $crate::elements::elastance::PORTS,
+            params: &[
+                $crate::elements::elastance::EMAX,
+                $crate::elements::elastance::EMIN,
+                $crate::elements::elastance::V0,
+                $crate::elements::elastance::DV0,
+                $crate::elements::elastance::A,
+                $crate::elements::elastance::B,
+                $crate::elements::elastance::L,
+                $($param),*
+            ],
+            states: $crate::elements::elastance::STATES,
+            references: &[],
+            optional_ports: $crate::elements::elastance::OPTIONAL_PORTS,
+            expand: $expand,
+            merge_parallel: None,
+        }
     };
 }
 

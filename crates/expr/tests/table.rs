@@ -18,7 +18,8 @@ fn inline_table_with_units() {
     assert_eq!(f.eval(0.5), 0.0);
     assert!((f.eval(0.1 + 3.0 * 0.8) - 50.0).abs() < 1e-9);
     // Entries may be expressions over parameters, and the table takes part in arithmetic.
-    let e = parse("2*table([0, T/2] s, [1, 3], period = T) + 1").unwrap();
+    let e = parse("2*table([0, T/2], [1, 3], period = T) + 1").unwrap();
+    // (a unit after the list would require plain numbers: `T/2` already is a time)
     let (f, _) = e.compile_time_fn(&mut period).unwrap();
     assert!((f.eval(0.2) - 5.0).abs() < 1e-12);
     assert_eq!(e.names().iter().filter(|(n, _)| n == "T").count(), 2);

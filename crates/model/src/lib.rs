@@ -10,6 +10,6 @@ pub mod transform;
 
 pub use builder::{element, CircuitBuilder};
 pub use netlist::{Element, Netlist, Resolved, ResolvedElement, Setting, SimulationSettings, Value};
-pub use primitive::{ChamberLaw, FlowLaw, Primitive, PrimitiveKind, ResistiveLaw, GROUND};
+pub use primitive::{ChamberLaw, FlowLaw, ResistiveLaw, Primitive, PrimitiveKind, GROUND};
 pub use registry::{ElementKind, KINDS};
 pub use transform::Transform;

@@ -90,7 +90,7 @@ fn exponential_passive_chamber_fills_as_its_closed_form() {
     // a = 0: P = A (exp(B x) - 1), x = V - V0, and R dx/dt = Ps - P. With w = exp(-B x) the
     // equation is linear: R dw/dt = B (A - (Ps + A) w), so w(t) = A/c + (w0 - A/c) exp(-B c t / R)
     // with c = Ps + A.
-    let (a, b, v0, vi, ps, r) = (0.8, 0.04, 10.0, 15.0, 6.0, 0.2);
+    let (a, b, v0, vi, ps, r): (f64, f64, f64, f64, f64, f64) = (0.8, 0.04, 10.0, 15.0, 6.0, 0.2);
     let yaml = format!(
         "nodes: [lv, src]\nelements:\n\
          \x20 LV: {{kind: chamber_waveform, node: lv, Emax: 1, Emin: 0, A: {a} mmHg, B: {b} /ml, V0: {v0}, a: 0, init: {{V: {vi}}}}}\n\
@@ -114,7 +114,7 @@ fn outflow_inertance_oscillates_with_the_chamber_elastance() {
     // A passive chamber (a = 0, P = Emin (V - V0)) emptying through its outflow inertance into
     // a constant Ps: dV/dt = -q, L dq/dt = P - Ps, so V oscillates about V0 + Ps/Emin with
     // omega = sqrt(Emin / L): V(t) = V0 + Ps/Emin + (Vi - V0 - Ps/Emin) cos(omega t).
-    let (emin, l, v0, vi, ps) = (0.5, 0.02, 10.0, 60.0, 8.0);
+    let (emin, l, v0, vi, ps): (f64, f64, f64, f64, f64) = (0.5, 0.02, 10.0, 60.0, 8.0);
     let yaml = format!(
         "nodes: [lv, ao]\nelements:\n\
          \x20 LV: {{kind: chamber_two_hill, node: lv, out: ao, L: {l}, Emax: 0.5, Emin: {emin}, V0: {v0}, tau1: 0.2, tau2: 0.3, m1: 1.3, m2: 20,\n\

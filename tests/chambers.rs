@@ -210,14 +210,19 @@ fn bad_tables_and_chamber_outlets_are_located() {
         ("longer", "table([0, 0.5, 0.9] s, [1, 2, 3], period = T)", "T)", "span 0.9 s, more than the period of 0.8 s"),
         ("open", "table([0, 0.4, 0.8] s, [1, 2, 3], period = T)", "T)", "must repeat the first value (1), but it is 3"),
         ("csv", "table(\"unsorted.csv\")", "\"unsorted", "unsorted.csv:4: the times are not increasing"),
-        ("interp", "table([0, 1], [1, 2], interp = cubic)", "cubic", "`interp` is `linear` or `spline`"),
-        ("units", "table([0, 1] ml, [1, 2])", "[0, 1] ml", "times must be a time"),
+        ("units", "table([0, 1] ml, [1, 2])", "[0, 1] ml", "times must be time (s), but `[0, 1] ml` is volume"),
     ];
     for (name, q, marker, needle) in cases {
         let e = resolve_error(&circuit(name, q));
         let at = format!("{name}.yaml:6:{}:", 11 + q.find(marker).unwrap());
         assert!(e.contains(&at) && e.contains(needle), "{name}: expected `{at}` and `{needle}` in: {e}");
     }
+
+    // Shape errors of the call are found on reading the file.
+    let yaml = "nodes: [a]\nelements:\n  C1: {kind: compliance, node: a, C: 1}\n  Q: {kind: flow_source, from: ground, to: a,\n      Q: 'table([0, 1], [1, 2], interp = cubic)'}\n";
+    let e = Netlist::from_yaml_str("interp.yaml", yaml).unwrap_err().0.remove(0);
+    assert_eq!(e.span.as_ref().unwrap().line_col(), (5, 42), "{}", e.message);
+    assert!(e.message.contains("`interp` is `linear` or `spline`"), "{}", e.message);
 
     // A chamber's outlet comes with its inertance, and the inertance with the outlet.
     let chamber = |name: &str, extra: &str| {

@@ -370,7 +370,7 @@ fn depth_of(n: &Node) -> u32 {
 /// `table(FILE, ...)` or `table(TIMES, VALUES, ...)` with the keywords `period`, `interp`
 /// (`linear` or `spline`) and, for a file, `column`.
 fn build_table(args: Vec<Arg>, span: Span) -> Result<Node, ExprError> {
-    let usage = "expected `table(\"file.csv\", period = T)` or `table([t1, t2, ...] s, [v1, v2, ...] unit)`";
+    let usage = "`table(\"file.csv\", period = T)` or `table([t1, t2, ...] s, [v1, v2, ...] unit)`";
     let err = |span: Span, message: String| ExprError { span, message, expected: Some(usage.to_string()), kind: ErrorKind::Syntax };
     let mut positional = Vec::new();
     let (mut period, mut interp, mut column) = (None, None, None);

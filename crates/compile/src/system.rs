@@ -319,7 +319,7 @@ impl Flows {
         let mut f = Flows { list: vec![], labels: vec![], of_prim: vec![usize::MAX; resolved.primitives.len()], constraints: vec![], nonlinear_nodes: vec![], nx: p.n_alg };
         let (mut branch, mut source, mut correction) = (0, 0, 0);
         for (k, prim) in resolved.primitives.iter().enumerate() {
-            let mut next = |counter: &mut usize| {
+            let next = |counter: &mut usize| {
                 *counter += 1;
                 *counter - 1
             };

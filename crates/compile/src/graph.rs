@@ -265,7 +265,9 @@ pub fn to_dot(name: &str, prims: &[Primitive]) -> String {
             PrimitiveKind::PressureControlledPressure { from, to, gain, ctrl_from, ctrl_to } => {
                 format!("  \"{from}\" -> \"{to}\" [label=\"{}\\n{gain:.4} x (P[{ctrl_from}] - P[{ctrl_to}])\", style=dotted];\n", p.label)
             }
-            PrimitiveKind::Capacitor { from, to, c, .. } => format!("  \"{from}\" -> \"{to}\" [label=\"{}\\nC={c:.4}\", arrowhead=tee];\n", p.label),
+            PrimitiveKind::Capacitor { from, to, c, .. } => {
+                format!("  \"{from}\" -> \"{to}\" [label=\"{}\\nC={c:.4}\", arrowhead=tee];\n", p.label)
+            }
             PrimitiveKind::Compliance { node, c, .. } => {
                 format!("  \"{node}\" [style=filled, fillcolor=lightblue, xlabel=\"{} C={c:.4}\"];\n", p.label)
             }

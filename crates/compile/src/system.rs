@@ -16,7 +16,7 @@
 
 use crate::graph::{CircuitGraph, NodeRole, GROUND_INDEX};
 use circuitc_expr::TimeFn;
-use circuitc_model::{ChamberLaw, FlowLaw, Netlist, PrimitiveKind, Resolved, ResistiveLaw};
+use circuitc_model::{ChamberLaw, FlowLaw, Netlist, PrimitiveKind, ResistiveLaw, Resolved};
 use circuitc_syntax::{Diagnostic, Diagnostics, Span};
 use nalgebra::DMatrix;
 use std::sync::Arc;
@@ -218,7 +218,9 @@ impl States {
                 PrimitiveKind::NonlinearResistor { law, .. } => {
                     s.nonlinear.push(Nonlinear { law: law.clone(), g0: law.reference_conductance() })
                 }
-                PrimitiveKind::Resistor { .. } | PrimitiveKind::FlowControlledPressure { .. } | PrimitiveKind::PressureControlledPressure { .. } => {}
+                PrimitiveKind::Resistor { .. }
+                | PrimitiveKind::FlowControlledPressure { .. }
+                | PrimitiveKind::PressureControlledPressure { .. } => {}
             }
         }
         s
@@ -255,7 +257,6 @@ impl States {
         u_state
     }
 }
-
 
 /// How node pressures appear in the linear forms: ground is zero, a storage node's pressure
 /// is a known, every other node's pressure is an unknown x.
@@ -316,7 +317,14 @@ struct Flows {
 impl Flows {
     fn assemble(resolved: &Resolved, graph: &CircuitGraph, states: &States, layout: &Layout, p: &Pressures) -> Flows {
         let node = |name: &str| graph.index[name];
-        let mut f = Flows { list: vec![], labels: vec![], of_prim: vec![usize::MAX; resolved.primitives.len()], constraints: vec![], nonlinear_nodes: vec![], nx: p.n_alg };
+        let mut f = Flows {
+            list: vec![],
+            labels: vec![],
+            of_prim: vec![usize::MAX; resolved.primitives.len()],
+            constraints: vec![],
+            nonlinear_nodes: vec![],
+            nx: p.n_alg,
+        };
         let (mut branch, mut source, mut correction) = (0, 0, 0);
         for (k, prim) in resolved.primitives.iter().enumerate() {
             let next = |counter: &mut usize| {
@@ -361,7 +369,14 @@ impl Flows {
     }
 
     /// Flow balance at each algebraic node, then one equation per constraint: A x + G u = 0.
-    fn equations(&self, netlist: &Netlist, resolved: &Resolved, graph: &CircuitGraph, layout: &Layout, p: &Pressures) -> Result<Vec<Lin>, Diagnostics> {
+    fn equations(
+        &self,
+        netlist: &Netlist,
+        resolved: &Resolved,
+        graph: &CircuitGraph,
+        layout: &Layout,
+        p: &Pressures,
+    ) -> Result<Vec<Lin>, Diagnostics> {
         let prims = &resolved.primitives;
         let mut rows: Vec<Lin> = vec![Lin::default(); self.nx];
         for (a, b, lin) in &self.list {
@@ -459,7 +474,13 @@ fn solve_network(netlist: &Netlist, resolved: &Resolved, flows: &Flows, rows: &[
 /// pressure-type elements (sources, controlled sources, two-terminal compliances) fighting
 /// each other or forming a loop, so name them.
 fn singular_network(netlist: &Netlist, resolved: &Resolved, flows: &Flows) -> Diagnostic {
-    let names: Vec<String> = flows.constraints.iter().map(|c| resolved.primitives[c.prim].element.clone()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let names: Vec<String> = flows
+        .constraints
+        .iter()
+        .map(|c| resolved.primitives[c.prim].element.clone())
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
     let span = names.first().map_or_else(|| Span::new(&netlist.file, 0, 0), |n| span_of(netlist, n));
     let list = names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
     Diagnostic::at(&span, "the flow-balance equations of this circuit have no unique solution")
@@ -478,7 +499,15 @@ struct Rows {
 }
 
 impl Rows {
-    fn build(resolved: &Resolved, graph: &CircuitGraph, states: &States, flows: &Flows, p: &Pressures, m: &DMatrix<f64>, nu: usize) -> Rows {
+    fn build(
+        resolved: &Resolved,
+        graph: &CircuitGraph,
+        states: &States,
+        flows: &Flows,
+        p: &Pressures,
+        m: &DMatrix<f64>,
+        nu: usize,
+    ) -> Rows {
         let to_u = |lin: &Lin| -> Vec<f64> {
             let mut row = vec![0.0; nu];
             for &(v, c) in &lin.0 {
@@ -710,7 +739,8 @@ impl System {
         let first = l.correction(0);
         let mut rhs = DMatrix::<f64>::from_fn(nh, first, |i, k| self.slope[i] * self.nonlinear_dp[i * nu + k]);
         if self.coupled {
-            let jac = DMatrix::from_fn(nh, nh, |i, j| f64::from(u8::from(i == j)) - self.slope[i] * self.nonlinear_dp[i * nu + l.correction(j)]);
+            let jac =
+                DMatrix::from_fn(nh, nh, |i, j| f64::from(u8::from(i == j)) - self.slope[i] * self.nonlinear_dp[i * nu + l.correction(j)]);
             if let Some(x) = jac.lu().solve(&rhs) {
                 rhs = x;
             }

@@ -180,8 +180,21 @@ pub const MAX_ELEMENTS: usize = 100_000;
 
 /// Words that start a statement rather than an element (an element kind spelled like one is
 /// quoted).
-pub const KEYWORDS: &[&str] =
-    &["circuit", "description", "param", "params", "node", "nodes", "simulation", "metrics", "roles", "transform", "include", "study", "kind"];
+pub const KEYWORDS: &[&str] = &[
+    "circuit",
+    "description",
+    "param",
+    "params",
+    "node",
+    "nodes",
+    "simulation",
+    "metrics",
+    "roles",
+    "transform",
+    "include",
+    "study",
+    "kind",
+];
 
 /// A `key=value` setting; the value is any tree (a scalar, a list, a mapping).
 pub type Field = (Spanned<String>, Spanned<Tree>);

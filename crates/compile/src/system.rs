@@ -134,6 +134,8 @@ pub struct System {
     du: Vec<f64>,
     /// dg/d(dp) - G0 of each nonlinear branch at the last solve.
     slope: Vec<f64>,
+    /// Residuals of the corrections (nh), reused by every solve.
+    residual: Vec<f64>,
     /// (nh x nu) d h / d u over the non-correction entries, for the Jacobian.
     dh_du: Vec<f64>,
     /// One effective row (nu) for the Jacobian.
@@ -609,6 +611,7 @@ impl System {
             activation_t: f64::NAN,
             du: vec![1.0; nu],
             slope: vec![0.0; layout.nh],
+            residual: vec![0.0; layout.nh],
             dh_du: vec![0.0; layout.nh * nu],
             row_eff: vec![0.0; nu],
         })
@@ -678,31 +681,32 @@ impl System {
     /// last solution (a neighbouring time point). Where no drop depends on a correction one
     /// evaluation is exact.
     fn solve_corrections(&mut self) -> Result<(), NonlinearSolveFailed> {
-        let (nu, l, nh) = (self.nu, self.layout, self.layout.nh);
-        let mut r = vec![0.0; nh];
+        let mut r = std::mem::take(&mut self.residual);
+        let result = self.newton_corrections(&mut r);
+        self.residual = r;
+        result
+    }
+
+    fn newton_corrections(&mut self, r: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
+        let (l, nh) = (self.layout, self.layout.nh);
         if !self.coupled {
-            self.correction_residual(&mut r);
+            self.correction_residual(r);
             for i in 0..nh {
                 self.u[l.correction(i)] -= r[i];
             }
             return Ok(());
         }
         for _ in 0..NEWTON_MAX {
-            let worst = self.correction_residual(&mut r);
+            let worst = self.correction_residual(r);
             if worst <= 1e-13 {
                 return Ok(());
             }
-            // J = I - diag(slope) Dh, Dh[i][j] = d d_i / d h_j.
-            let jac = DMatrix::from_fn(nh, nh, |i, j| {
-                let dh = self.nonlinear_dp[i * nu + l.correction(j)];
-                f64::from(u8::from(i == j)) - self.slope[i] * dh
-            });
-            let step = jac.lu().solve(&nalgebra::DVector::from_column_slice(&r)).ok_or(NonlinearSolveFailed)?;
+            let step = self.correction_jacobian().lu().solve(&nalgebra::DVector::from_column_slice(r)).ok_or(NonlinearSolveFailed)?;
             for i in 0..nh {
                 self.u[l.correction(i)] -= step[i];
             }
         }
-        let worst = self.correction_residual(&mut r);
+        let worst = self.correction_residual(r);
         if worst <= 1e-9 {
             Ok(())
         } else {
@@ -732,6 +736,13 @@ impl System {
         Ok(())
     }
 
+    /// J = I - diag(slope) Dh with Dh[i][j] = d d_i / d h_j: the corrections' Newton matrix,
+    /// also the left side of their sensitivity.
+    fn correction_jacobian(&self) -> DMatrix<f64> {
+        let (nu, l, nh) = (self.nu, self.layout, self.layout.nh);
+        DMatrix::from_fn(nh, nh, |i, j| f64::from(u8::from(i == j)) - self.slope[i] * self.nonlinear_dp[i * nu + l.correction(j)])
+    }
+
     /// d h / d u over the non-correction entries of u, by the implicit function theorem:
     /// (I - S Dh) dh = S Ds du with S = diag(g' - G0).
     fn correction_sensitivity(&mut self) {
@@ -739,9 +750,7 @@ impl System {
         let first = l.correction(0);
         let mut rhs = DMatrix::<f64>::from_fn(nh, first, |i, k| self.slope[i] * self.nonlinear_dp[i * nu + k]);
         if self.coupled {
-            let jac =
-                DMatrix::from_fn(nh, nh, |i, j| f64::from(u8::from(i == j)) - self.slope[i] * self.nonlinear_dp[i * nu + l.correction(j)]);
-            if let Some(x) = jac.lu().solve(&rhs) {
+            if let Some(x) = self.correction_jacobian().lu().solve(&rhs) {
                 rhs = x;
             }
         }

@@ -42,16 +42,29 @@ pub struct PiecewiseCosine {
 impl Activation for PiecewiseCosine {
     fn at(&self, t: f64) -> f64 {
         // Contraction first where the phases overlap, as in svZeroDSolver.
-        let s = (t - self.contract_start).rem_euclid(self.period);
+        let s = phase(t, self.contract_start, self.period);
         if s < self.contract_duration {
             return 0.5 * (1.0 - (PI * s / self.contract_duration).cos());
         }
-        let s = (t - self.relax_start).rem_euclid(self.period);
+        let s = phase(t, self.relax_start, self.period);
         if s < self.relax_duration {
             0.5 * (1.0 + (PI * s / self.relax_duration).cos())
         } else {
             0.0
         }
+    }
+}
+
+/// (t - start) mod period, in [-eps, period - eps) with eps = 1e-12 period: a time that is the
+/// phase's start up to rounding (`0.64 + 0.136` against `0.776`) counts as its start, not as
+/// a full period after it. Without this, a(t) dropped from 1 to 0 at the exact end of
+/// contraction, which a metric read on the output grid (a diastolic pressure) could hit.
+fn phase(t: f64, start: f64, period: f64) -> f64 {
+    let s = (t - start).rem_euclid(period);
+    if period - s <= 1e-12 * period {
+        s - period
+    } else {
+        s
     }
 }
 
@@ -92,6 +105,32 @@ mod tests {
         for t in [0.05, 0.25, 0.3, 0.5] {
             assert!((a.at(t) - a.at(t + 7.0)).abs() < 1e-12, "t {t}");
         }
+    }
+
+    /// Regazzoni's atria at T = 0.8 s: contraction from 0.64 s for 0.136 s, relaxation from
+    /// 0.776 s. At the junction, written as the user writes it, a is 1 on both sides (it was 0
+    /// at 0.776 s itself when (0.776 - 0.776) rounded to just below a full period).
+    #[test]
+    fn continuous_where_contraction_hands_over_to_relaxation() {
+        let t = 0.8;
+        let a = PiecewiseCosine {
+            contract_start: 0.80 * t,
+            contract_duration: 0.17 * t,
+            relax_start: 0.97 * t,
+            relax_duration: 0.17 * t,
+            period: t,
+        };
+        for k in 0..50 {
+            let beat = k as f64 * t;
+            for junction in [beat + 0.776, beat + 0.64 + 0.136, beat + 0.97 * t, 41.6 + 0.776] {
+                for dt in [-1e-9, 0.0, 1e-9] {
+                    assert!((a.at(junction + dt) - 1.0).abs() < 1e-9, "a({}) = {}", junction + dt, a.at(junction + dt));
+                }
+            }
+        }
+        // The 1552nd point of a 0.5 ms grid started at 41.6 s: the time the bug showed.
+        let grid = 41.6 + 1552.0 * 0.0005;
+        assert!((a.at(grid) - 1.0).abs() < 1e-9, "a = {}", a.at(grid));
     }
 
     #[test]

@@ -1,0 +1,112 @@
+//! The model library (models/library/) against independent references: each model's metrics and
+//! final-cycle waveforms against a separately written implementation of the paper's equations
+//! (tests/reference/, Python/scipy, run at tight tolerance; its stored output is read here).
+
+mod common;
+
+use circuitc_analysis::{RunOptions, Simulator};
+use common::*;
+use std::collections::HashMap;
+
+/// A reference's stored final cycle: columns by name, one row per grid point from the
+/// cycle's start.
+struct Table {
+    columns: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    fn read(rel: &str) -> Table {
+        let text = std::fs::read_to_string(repo_path(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"));
+        let mut lines = text.lines();
+        let columns = lines.next().unwrap().split(',').map(str::to_string).collect();
+        let rows = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+        Table { columns, rows }
+    }
+    fn column(&self, name: &str) -> Vec<f64> {
+        let i = self.columns.iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name}"));
+        self.rows.iter().map(|r| r[i]).collect()
+    }
+}
+
+/// Runs a library model to periodic steady state; its final-cycle waveforms by column name.
+fn run(rel: &str) -> (circuitc_analysis::Metrics, HashMap<String, Vec<f64>>) {
+    let netlist = load(rel);
+    let (mut sim, _) = Simulator::from_netlist(&netlist).unwrap_or_else(|_| panic!("setup of {rel} failed"));
+    let out = sim.run(&RunOptions { waveforms: true, ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(out.converged, Some(true), "{rel} did not reach periodic steady state");
+    let w = out.waveforms.expect("waveforms");
+    let columns = w.columns.iter().enumerate().map(|(i, c)| (c.clone(), w.rows.iter().map(|r| r[i]).collect())).collect();
+    (out.metrics, columns)
+}
+
+/// Worst |circuitc - reference| over the cycle, relative to the reference's peak |value|.
+fn worst_of_peak(ours: &[f64], reference: &[f64]) -> f64 {
+    assert_eq!(ours.len(), reference.len(), "grids differ");
+    let peak = reference.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    ours.iter().zip(reference).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / peak
+}
+
+/// Regazzoni et al. 2022's closed loop: cosine-activated chambers, ideal-diode valves, RLC
+/// arteries and veins, against tests/reference/regazzoni2022.py (DOP853 at 1e-12 with every
+/// valve switch located, 97 beats to a 1e-11 periodic state).
+#[test]
+fn regazzoni2022_matches_its_independent_reference() {
+    let (metrics, waves) = run("models/library/regazzoni2022/regazzoni2022.yaml");
+    let reference = Table::read("tests/reference/regazzoni2022_reference.csv");
+    let ref_metrics: HashMap<String, serde_json::Value> = serde_json::from_str(
+        &std::fs::read_to_string(repo_path("tests/reference/regazzoni2022_reference.json")).unwrap(),
+    )
+    .unwrap();
+
+    // The reference's phase grid is circuitc's output grid (0.5 ms from the cycle's start).
+    let t = &waves["t"];
+    let phase = reference.column("phase");
+    assert_eq!(t.len(), phase.len());
+    assert!(((t[1] - t[0]) - (phase[1] - phase[0])).abs() < 1e-12);
+
+    let pairs = [
+        ("LA.V", "V_LA"),
+        ("LV.V", "V_LV"),
+        ("RA.V", "V_RA"),
+        ("RV.V", "V_RV"),
+        ("P[la]", "p_LA"),
+        ("P[lv]", "p_LV"),
+        ("P[ra]", "p_RA"),
+        ("P[rv]", "p_RV"),
+        ("P[ar_sys]", "p_AR_SYS"),
+        ("P[ven_sys]", "p_VEN_SYS"),
+        ("P[ar_pul]", "p_AR_PUL"),
+        ("P[ven_pul]", "p_VEN_PUL"),
+        ("L_AR_SYS.q", "Q_AR_SYS"),
+        ("L_VEN_SYS.q", "Q_VEN_SYS"),
+        ("L_AR_PUL.q", "Q_AR_PUL"),
+        ("L_VEN_PUL.q", "Q_VEN_PUL"),
+        ("Q[MV]", "Q_MV"),
+        ("Q[AV]", "Q_AV"),
+        ("Q[TV]", "Q_TV"),
+        ("Q[PV]", "Q_PV"),
+    ];
+    let mut worst = (0.0, "");
+    for (ours, theirs) in pairs {
+        let e = worst_of_peak(&waves[ours], &reference.column(theirs));
+        eprintln!("{ours:12} worst / peak {e:.2e}");
+        if e > worst.0 {
+            worst = (e, ours);
+        }
+    }
+    // The library's bar is 1 % of peak; measured 3.8e-6 (the aortic valve's flow, next to a
+    // switch), so a regression shows long before that.
+    assert!(worst.0 < 1e-4, "worst waveform error {:.2e} of peak in {}", worst.0, worst.1);
+
+    let mut checked = 0;
+    for (name, value) in &metrics.0 {
+        let Some(expected) = ref_metrics.get(name.as_str()).and_then(|v| v.as_f64()) else { continue };
+        let rel = (value - expected).abs() / expected.abs();
+        eprintln!("{name:10} {value:12.6} reference {expected:12.6}  rel {rel:.1e}");
+        // Bar 0.5 %; measured at most 4.4e-7 (LASV).
+        assert!(rel < 1e-5, "{name}: {value} against the reference's {expected}");
+        checked += 1;
+    }
+    assert!(checked >= 30, "only {checked} metrics compared");
+}

@@ -1,5 +1,6 @@
 //! Periodic steady state: integrate cycle by cycle until the state at the cycle boundary
-//! stops changing, then read one more cycle on a fine grid from CVODE's dense output.
+//! stops changing, reading each cycle on a fine grid from CVODE's dense output; the cycle
+//! that converged is the one reported.
 //!
 //! The cycle map x -> P(x) (state at the end of a cycle started at x) converges slowly when
 //! a circuit has a slow mode, such as blood redistributing between a large compliance and the
@@ -141,35 +142,53 @@ fn sample_grid<S: OdeSystem>(
 
 /// Run to periodic steady state (or a fixed cycle count) from the solver's current state,
 /// sampling the final cycle.
+///
+/// A run to steady state samples every cycle into a buffer and reports the cycle that
+/// converged (its end matches its start within `tol`), so no extra cycle is integrated just to
+/// be read; a fixed count samples only its last cycle; `sample_all` hands every cycle to
+/// `sample` as it goes.
 pub fn run_periodic<S: OdeSystem>(
     cv: &mut Cvode<S>,
     opts: &PeriodicOptions,
     sample: &mut dyn FnMut(&mut S, f64, &[f64]),
 ) -> Result<PeriodicRun, PeriodicError> {
     let mut previous = cv.state().to_vec();
-    let mut cycle = 0u32;
-    let mut residual = f64::INFINITY;
-    let mut converged = false;
+    let n = previous.len();
     let target = opts.fixed_cycles.unwrap_or(opts.max_cycles).max(1);
     let accelerate = opts.anderson > 0 && opts.fixed_cycles.is_none() && !opts.sample_all;
-    let slow: Vec<usize> = if opts.compare.is_empty() { (0..previous.len()).collect() } else { opts.compare.clone() };
+    let buffered = opts.fixed_cycles.is_none() && !opts.sample_all;
+    let slow: Vec<usize> = if opts.compare.is_empty() { (0..n).collect() } else { opts.compare.clone() };
     let mut anderson = Anderson::new(opts.anderson);
     let mut g = vec![0.0; slow.len()];
     let mut start = vec![0.0; slow.len()];
-    // Integrate whole cycles, leaving the last one to be sampled.
-    while cycle + 1 < target {
+    // The current cycle's samples, row by row: t, then the state.
+    let mut rows: Vec<f64> = Vec::new();
+    let mut cycle = 0u32;
+    let (mut residual, mut converged, mut final_start);
+    loop {
         let t_end = opts.t0 + opts.period * f64::from(cycle + 1);
-        if opts.sample_all {
+        let last = cycle + 1 == target;
+        final_start = cv.t();
+        let integrated = if opts.sample_all {
             // Each cycle's first point is the previous cycle's last (sampling every cycle
             // never extrapolates, so the state there is the same).
-            sample_grid(cv, t_end, opts.output_step, cycle == 0, sample).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
+            sample_grid(cv, t_end, opts.output_step, cycle == 0, sample)
+        } else if buffered {
+            rows.clear();
+            sample_grid(cv, t_end, opts.output_step, true, &mut |_, t, y| {
+                rows.push(t);
+                rows.extend_from_slice(y);
+            })
+        } else if last {
+            sample_grid(cv, t_end, opts.output_step, true, sample)
         } else {
-            cv.advance_to(t_end).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
-        }
+            cv.advance_to(t_end)
+        };
+        integrated.map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
         cycle += 1;
         residual = cycle_change(cv.state(), &previous, &opts.compare);
-        if opts.fixed_cycles.is_none() && residual < opts.tol {
-            converged = true;
+        converged = residual < opts.tol;
+        if last || (converged && opts.fixed_cycles.is_none()) {
             break;
         }
         if accelerate && cycle >= 2 {
@@ -188,18 +207,12 @@ pub fn run_periodic<S: OdeSystem>(
         }
         previous.copy_from_slice(cv.state());
     }
-    let start = cv.t();
-    let t_end = opts.t0 + opts.period * f64::from(cycle + 1);
-    let continues = opts.sample_all && cycle > 0;
-    sample_grid(cv, t_end, opts.output_step, !continues, sample).map_err(|error| PeriodicError { cycle: cycle + 1, error })?;
-    cycle += 1;
-    let last = cycle_change(cv.state(), &previous, &opts.compare);
-    // A fixed count, or a run that never converged before the last cycle: judge by that cycle.
-    if opts.fixed_cycles.is_some() || !converged {
-        residual = last;
-        converged = last < opts.tol;
+    if buffered {
+        for row in rows.chunks_exact(n + 1) {
+            sample(cv.system_mut(), row[0], &row[1..]);
+        }
     }
-    Ok(PeriodicRun { cycles: cycle, converged, final_cycle_start: start, residual })
+    Ok(PeriodicRun { cycles: cycle, converged, final_cycle_start: final_start, residual })
 }
 
 /// Anderson acceleration (type II, Walker & Ni 2011) of a fixed-point map x -> g(x): the next

@@ -37,8 +37,7 @@ elements:
 
 simulation:
   period: T
-  rtol: 1e-6
-  atol: 1e-8
+  rtol: 1e-6         # no atol: each state gets rtol times its element's scale (docs/model.md)
   steady_tol: 1e-5
   max_cycles: 200
   output_step: 0.0005 s

@@ -78,7 +78,7 @@ studies:
   # starts from the baseline's steady state instead; on the Sobol design that saves no cycles).
   #
   # The search and the Sobol study run at looser tolerances than the circuit (rtol 1e-6,
-  # atol 1e-8, steady_tol 1e-5): a convergence study against rtol 1e-9 showed the metrics and
+  # per-state atol, steady_tol 1e-5): a convergence study against rtol 1e-9 showed the metrics and
   # indices move far less than the indices' confidence intervals and the gaps between the best
   # samples' objectives. bench/README.md records it with the commands that repeat it; steady_tol
   # must not be much below rtol, or the cycle-to-cycle change never drops below the

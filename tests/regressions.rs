@@ -202,7 +202,9 @@ simulation: {duration: 1 s}
 
 #[test]
 fn a_negative_chamber_volume_is_a_warning_naming_the_chamber() {
-    let r = circuitc(&["run", &seed(), "--set", "RV.V0=1e9", "--json"]);
+    // A fixed count: whether this unphysical orbit ever settles within max_cycles depends on
+    // the integrator's path (it did before valves were frozen, not since), not on the warning.
+    let r = circuitc(&["run", &seed(), "--set", "RV.V0=1e9", "--cycles", "20", "--json"]);
     let v = json(&r);
     let warnings: Vec<&str> = v["warnings"].as_array().expect("a warnings field").iter().map(|w| w.as_str().unwrap()).collect();
     // Every chamber whose smallest volume (ESV) is below zero is named, with a time.

@@ -47,7 +47,8 @@ fn seed() -> String {
 fn variant(edit: impl Fn(String) -> String) -> String {
     let text = edit(seed())
         .replace("rtol: 1e-6", "rtol: 1e-9")
-        .replace("atol: 1e-8", "atol: 1e-10")
+        // Tight uniform tolerances, and closed valves integrated: a user kind has no frozen mode.
+        .replace("rtol: 1e-9", "rtol: 1e-9\n  atol: 1e-10\n  freeze_valves: 0")
         .replace("steady_tol: 1e-5", "steady_tol: 1e-9");
     assert!(text.contains("rtol: 1e-9"), "the seed's settings moved");
     text

@@ -3,7 +3,7 @@
 
 use crate::metrics::{MetricPlan, Metrics};
 use circuitc_compile::System;
-use circuitc_model::{Netlist, PrimitiveKind, Resolved, Role, Roles};
+use circuitc_model::{Netlist, PrimitiveKind, Resolved, Role, Roles, SimulationSettings};
 use circuitc_solve::{run_periodic, sample_range, Cvode, PeriodicOptions, SolveError, SolverOptions, SolverStats};
 use circuitc_syntax::Diagnostics;
 use serde::Serialize;
@@ -156,13 +156,26 @@ pub fn metric_plan(system: &System, resolved: &Resolved) -> MetricPlan {
     MetricPlan { chambers, pressures, flows, cardiac_output, period: resolved.simulation.period }
 }
 
+/// The file's `atol` for every state, or each state's own (`System::state_tolerances`).
+fn set_tolerances(cv: &mut Cvode<System>, s: &SimulationSettings) -> Result<(), SolveError> {
+    match s.atol {
+        Some(atol) => cv.set_tolerances(s.rtol, atol),
+        None => {
+            let atol = cv.system().state_tolerances(s.rtol);
+            cv.set_tolerances_per_state(s.rtol, &atol)
+        }
+    }
+}
+
 impl Simulator {
     pub fn new(system: System, resolved: &Resolved) -> Result<Simulator, RunFailure> {
         let plan = metric_plan(&system, resolved);
         let s = &resolved.simulation;
-        let options = SolverOptions { rtol: s.rtol, atol: s.atol, max_steps: 500_000, ..SolverOptions::default() };
+        let options = SolverOptions { rtol: s.rtol, atol: s.atol.unwrap_or(1e-8), max_steps: 500_000, ..SolverOptions::default() };
         let y0 = system.y0.clone();
-        let cvode = Cvode::new(system, 0.0, &y0, &options).map_err(|error| RunFailure { cycle: 0, error })?;
+        let system = system.with_freezing(s.freeze_valves);
+        let mut cvode = Cvode::new(system, 0.0, &y0, &options).map_err(|error| RunFailure { cycle: 0, error })?;
+        set_tolerances(&mut cvode, s).map_err(|error| RunFailure { cycle: 0, error })?;
         Ok(Simulator { cvode: Some(cvode), plan, roles: resolved.roles.clone(), settings: s.clone(), warm_t0: warm_start_time(resolved) })
     }
 
@@ -207,7 +220,9 @@ impl Simulator {
     /// Swap in another compiled system of the same size (a new parameter set), keeping
     /// CVODE's memory.
     pub fn replace(&mut self, system: System, resolved: &Resolved) -> Result<(), RunFailure> {
-        let same_size = self.system().len() == system.len();
+        // CVODE's root finding was set up for the old system's switches (frozen valves).
+        let system = system.with_freezing(resolved.simulation.freeze_valves);
+        let same_size = self.system().len() == system.len() && self.system().switch_count() == system.switch_count();
         self.plan = metric_plan(&system, resolved);
         self.roles = resolved.roles.clone();
         self.settings = resolved.simulation.clone();
@@ -215,7 +230,7 @@ impl Simulator {
         if same_size {
             let cv = self.cvode.as_mut().expect("simulator holds a solver");
             *cv.system_mut() = system;
-            cv.set_tolerances(self.settings.rtol, self.settings.atol).map_err(|error| RunFailure { cycle: 0, error })?;
+            set_tolerances(cv, &self.settings).map_err(|error| RunFailure { cycle: 0, error })?;
             Ok(())
         } else {
             *self = Simulator::new(system, resolved)?;

@@ -124,7 +124,7 @@ impl SolverOverride {
             s.rtol = v;
         }
         if let Some(v) = self.atol {
-            s.atol = v;
+            s.atol = Some(v);
         }
         if let Some(v) = self.steady_tol {
             s.steady_tol = v;
@@ -835,8 +835,8 @@ fn model_fingerprint(sf: &StudyFile, study: &Study, args: &BatchArgs, settings: 
 
 fn fmt_sim_settings(s: &circuitc_model::SimulationSettings) -> String {
     format!(
-        "period={:?} cycles={:?} max_cycles={} steady_tol={:?} anderson={} rtol={:?} atol={:?} output_step={:?} duration={:?}",
-        s.period, s.cycles, s.max_cycles, s.steady_tol, s.anderson, s.rtol, s.atol, s.output_step, s.duration
+        "period={:?} cycles={:?} max_cycles={} steady_tol={:?} anderson={} rtol={:?} atol={:?} freeze_valves={} output_step={:?} duration={:?}",
+        s.period, s.cycles, s.max_cycles, s.steady_tol, s.anderson, s.rtol, s.atol, s.freeze_valves, s.output_step, s.duration
     )
 }
 

@@ -140,6 +140,11 @@ pub struct System {
     dh_du: Vec<f64>,
     /// One effective row (nu) for the Jacobian.
     row_eff: Vec<f64>,
+    /// Branches with a frozen mode (closed Mynard valves), as indices into `branches`; empty
+    /// when freezing is off (`set_freezing`).
+    freezing: Vec<usize>,
+    /// Per branch: frozen now (states held, derivatives 0).
+    frozen: Vec<bool>,
 }
 
 /// A variable of the flow-balance problem: an unknown (x) or a known (u).
@@ -614,7 +619,98 @@ impl System {
             residual: vec![0.0; layout.nh],
             dh_du: vec![0.0; layout.nh * nu],
             row_eff: vec![0.0; nu],
-        })
+            freezing: Vec::new(),
+            frozen: Vec::new(),
+        }
+        .with_freezing(true))
+    }
+
+    /// Freeze closed valves (the default) or integrate them through closure. Freezing holds
+    /// a valve whose opening fell below 1e-5 while closing at q = 0, xi = 0 until its pressure
+    /// drop turns positive, found by CVODE's root finding: the closed valve's leak dynamics,
+    /// stiff and tiny, no longer set the step size. Must be chosen before an integrator is
+    /// created (it counts the switches once).
+    pub fn with_freezing(mut self, on: bool) -> System {
+        self.frozen = vec![false; self.branches.len()];
+        self.freezing = if on { (0..self.branches.len()).filter(|&i| self.branches[i].law.freezes()).collect() } else { Vec::new() };
+        self
+    }
+
+    /// Absolute tolerance of each state for the integrator: rtol times a scale its element
+    /// chooses, 10 ml for a chamber volume, 10 mmHg for a compliance pressure or a two-terminal
+    /// compliance's drop, and what a state-flow law asks for its states (1000 ml/s for a flow,
+    /// 10 for a valve's opening). At rtol 1e-6 that is 1e-5 ml, 1e-3 ml/s: a uniform 1e-8, as
+    /// before, made CVODE resolve flows of hundreds of ml/s to 1e-8 ml/s, twice the steps for no
+    /// metric change above 2e-5 (bench/README.md).
+    pub fn state_tolerances(&self, rtol: f64) -> Vec<f64> {
+        let mut atol = vec![10.0 * rtol; self.len()];
+        for b in &self.branches {
+            for k in 0..b.law.len() {
+                atol[b.state + k] = b.law.tolerance_scale(k) * rtol;
+            }
+        }
+        atol
+    }
+
+    /// Number of switching functions (freezable valves) this system gives the integrator.
+    pub fn switch_count(&self) -> usize {
+        self.freezing.len()
+    }
+
+    /// Pressure drop across state-flow branch `i` at the last `knowns`.
+    fn branch_drop(&self, i: usize) -> f64 {
+        dot(&self.branch_dp[i * self.nu..(i + 1) * self.nu], &self.u)
+    }
+
+    /// Switching functions (one per freezable branch), falling through zero at a switch:
+    /// moving, the law's `freeze_when` (with dp < 0 checked at the switch); frozen, -dp.
+    fn switch_values(&mut self, t: f64, y: &[f64], g: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
+        if self.freezing.iter().any(|&i| self.frozen[i]) {
+            self.knowns(t, y)?;
+        }
+        for (k, &i) in self.freezing.iter().enumerate() {
+            let b = &self.branches[i];
+            g[k] = if self.frozen[i] { -self.branch_drop(i) } else { b.law.freeze_when(&y[b.state..b.state + b.law.len()]) };
+        }
+        Ok(())
+    }
+
+    /// A switch fired: a frozen branch thaws; a moving one freezes if it is closing (dp < 0).
+    fn on_switch(&mut self, t: f64, y: &mut [f64], fired: &[i32]) {
+        if self.knowns(t, y).is_err() {
+            return;
+        }
+        for (k, &i) in self.freezing.iter().enumerate() {
+            if fired[k] == 0 {
+                continue;
+            }
+            if self.frozen[i] {
+                self.frozen[i] = false;
+            } else if self.branch_drop(i) < 0.0 {
+                let b = &self.branches[i];
+                b.law.frozen_states(&mut y[b.state..b.state + b.law.len()]);
+                self.frozen[i] = true;
+            }
+        }
+    }
+
+    /// A restart from outside: a branch stays frozen only if y still holds its frozen states
+    /// and its pressure drop is not positive (a new run from the initial state thaws all).
+    fn on_restart(&mut self, t: f64, y: &[f64]) {
+        if !self.frozen.iter().any(|&f| f) {
+            return;
+        }
+        let known = self.knowns(t, y).is_ok();
+        for &i in &self.freezing {
+            if !self.frozen[i] {
+                continue;
+            }
+            let b = &self.branches[i];
+            let now = &y[b.state..b.state + b.law.len()];
+            let mut held = now.to_vec();
+            b.law.frozen_states(&mut held);
+            self.frozen[i] = known && held == now && self.branch_drop(i) <= 0.0;
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -729,8 +825,12 @@ impl System {
             dy[c.state] = dot(&self.capacitor_in[i * nu..(i + 1) * nu], &self.u) / c.c;
         }
         for (i, b) in self.branches.iter().enumerate() {
-            let dp = dot(&self.branch_dp[i * nu..(i + 1) * nu], &self.u);
             let k = b.law.len();
+            if self.frozen[i] {
+                dy[b.state..b.state + k].fill(0.0);
+                continue;
+            }
+            let dp = dot(&self.branch_dp[i * nu..(i + 1) * nu], &self.u);
             b.law.rhs(dp, &y[b.state..b.state + k], &mut dy[b.state..b.state + k]);
         }
         Ok(())
@@ -805,6 +905,9 @@ impl System {
             }
         }
         for (i, b) in self.branches.iter().enumerate() {
+            if self.frozen[i] {
+                continue;
+            }
             Self::effective_row(&self.branch_dp[i * nu..(i + 1) * nu], &self.dh_du, &l, &mut row);
             let dp = dot(&self.branch_dp[i * nu..(i + 1) * nu], &self.u);
             let k = b.law.len();
@@ -902,6 +1005,18 @@ impl circuitc_ode::OdeSystem for System {
     }
     fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<(), ()> {
         System::jacobian(self, t, y, jac).map_err(|_| ())
+    }
+    fn switches(&self) -> usize {
+        self.freezing.len()
+    }
+    fn switch_values(&mut self, t: f64, y: &[f64], g: &mut [f64]) -> Result<(), ()> {
+        System::switch_values(self, t, y, g).map_err(|_| ())
+    }
+    fn on_switch(&mut self, t: f64, y: &mut [f64], fired: &[i32]) {
+        System::on_switch(self, t, y, fired)
+    }
+    fn on_restart(&mut self, t: f64, y: &[f64]) {
+        System::on_restart(self, t, y)
     }
 }
 

@@ -117,7 +117,8 @@ pub const SIMULATION_KEYS: &[(&str, Dim, &str)] = &[
         "steady state: extrapolate each cycle's start from this many past cycles (Anderson acceleration; default 5, 0 = plain cycles)",
     ),
     ("rtol", Dim::DIMENSIONLESS, "CVODE relative tolerance (default 1e-6)"),
-    ("atol", Dim::DIMENSIONLESS, "CVODE absolute tolerance (default 1e-8)"),
+    ("atol", Dim::DIMENSIONLESS, "CVODE absolute tolerance for every state (default: per state, rtol times its element's scale: 10 ml or mmHg for volumes and pressures, 1000 ml/s for flows, 10 for a valve's opening)"),
+    ("freeze_valves", Dim::DIMENSIONLESS, "1 (default): a closed Mynard valve is held at q = 0, xi = 0 until its pressure drop turns positive; 0: its leak is integrated"),
     ("output_step", Dim::TIME, "time step of the grid metrics and waveforms are read on (default period/1000)"),
     ("duration", Dim::TIME, "for a circuit without a heartbeat: integrate once to this time"),
 ];
@@ -163,7 +164,11 @@ pub struct SimulationSettings {
     /// Past cycles Anderson acceleration combines on the way to steady state (0: none).
     pub anderson: u32,
     pub rtol: f64,
-    pub atol: f64,
+    /// One absolute tolerance for every state, if the file gives one; otherwise each state
+    /// gets rtol times a scale its element chooses (`System::state_tolerances`).
+    pub atol: Option<f64>,
+    /// Hold closed Mynard valves still (root finding) instead of integrating their leak.
+    pub freeze_valves: bool,
     pub output_step: f64,
     pub duration: Option<f64>,
 }
@@ -694,7 +699,18 @@ impl Netlist {
                 None => DEFAULT_ANDERSON,
             },
             rtol: num("rtol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-6),
-            atol: num("atol", Dim::DIMENSIONLESS, Constraint::Positive)?.unwrap_or(1e-8),
+            atol: num("atol", Dim::DIMENSIONLESS, Constraint::Positive)?,
+            freeze_valves: match num("freeze_valves", Dim::DIMENSIONLESS, Constraint::NonNegative)? {
+                None => true,
+                Some(v) if v == 0.0 || v == 1.0 => v == 1.0,
+                Some(_) => {
+                    return Err(Diagnostic::at(
+                        &get("freeze_valves").map(|s| s.span.clone()).unwrap_or_else(|| Span::new(&self.file, 0, 0)),
+                        "`freeze_valves` is 1 (freeze closed valves) or 0 (integrate their leak)",
+                    )
+                    .label("expected 0 or 1"))
+                }
+            },
             output_step,
             duration,
         };

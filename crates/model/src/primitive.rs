@@ -93,4 +93,25 @@ pub trait FlowLaw: Send + Sync + fmt::Debug {
     /// `d_dy[i * len + j]` = d dy_i / d y_j (row-major) and `d_ddp[i]` = d dy_i / d dp.
     /// Both arrays are zeroed by the caller.
     fn jacobian(&self, dp: f64, y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]);
+    /// Scale of state `i` for the integrator's absolute tolerance (rtol times this), when the
+    /// circuit sets none: 1000 ml/s for the flow (state 0; a heart valve peaks near 500-900),
+    /// 10 for other states.
+    fn tolerance_scale(&self, i: usize) -> f64 {
+        if i == 0 {
+            1000.0
+        } else {
+            10.0
+        }
+    }
+    /// Whether the branch has a frozen mode (a closed valve whose leak is negligible): frozen,
+    /// its states hold still (derivatives 0) until dp turns positive. Default: none.
+    fn freezes(&self) -> bool {
+        false
+    }
+    /// While moving: the branch freezes where this falls through zero with dp < 0.
+    fn freeze_when(&self, _y: &[f64]) -> f64 {
+        1.0
+    }
+    /// The states a frozen branch holds (a closed valve: no flow, fully closed).
+    fn frozen_states(&self, _y: &mut [f64]) {}
 }

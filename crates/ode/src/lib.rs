@@ -21,4 +21,23 @@ pub trait OdeSystem {
     /// Fill the dense Jacobian `J[i][j] = d f_i / d y_j`. `jac` is column-major n*n: `jac[i + j*n]`. It is zeroed before the call.
     #[allow(clippy::result_unit_err)]
     fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut [f64]) -> Result<(), ()>;
+
+    /// Number of switching functions for root finding (0, the default: none). Read once when
+    /// an integrator is created.
+    fn switches(&self) -> usize {
+        0
+    }
+    /// Fill `g` (length [`switches`](Self::switches)) at (t, y). A switch fires where its
+    /// function *falls* through zero; the integrator stops there and calls
+    /// [`on_switch`](Self::on_switch). Err(()) is a fatal failure.
+    #[allow(clippy::result_unit_err)]
+    fn switch_values(&mut self, _t: f64, _y: &[f64], _g: &mut [f64]) -> Result<(), ()> {
+        Ok(())
+    }
+    /// A switch fired at t: `fired[i]` is nonzero for each function that fell through zero.
+    /// The system changes its mode and may change y; the integrator restarts from (t, y).
+    fn on_switch(&mut self, _t: f64, _y: &mut [f64], _fired: &[i32]) {}
+    /// The integrator is being restarted at (t, y) from outside (a new run, an extrapolated
+    /// cycle start): modes that no longer fit y are left.
+    fn on_restart(&mut self, _t: f64, _y: &[f64]) {}
 }

@@ -152,6 +152,8 @@ enum Flags {
 struct Callbacks<S> {
     system: S,
     n: usize,
+    /// Switching functions CVODE was set up with (a swapped-in system must have as many).
+    switches: usize,
     /// Where to report a caught panic (the `ErrorSink` owned by the same `Cvode`).
     sink: NonNull<ErrorSink>,
     /// Own call counters: CVODE's Jacobian counter lives in the linear solver interface and is
@@ -187,6 +189,13 @@ pub struct Cvode<S: OdeSystem> {
     t: f64,
     /// CVODE's integrator counters summed over all runs before the last reinit.
     base: SolverStats,
+    /// Which switching functions fired at the last root return (CVodeGetRootInfo).
+    fired: Vec<c_int>,
+    /// A switch fired at `t` and is not yet applied: one-step mode returns first, so that
+    /// the caller can still read dense output from the step that ended at the switch.
+    pending_switch: bool,
+    /// Integrator restarts at switches.
+    switch_restarts: u64,
 }
 
 // SAFETY: a `Cvode` exclusively owns its SUNDIALS context and every object created in it, and the
@@ -201,11 +210,12 @@ impl<S: OdeSystem> Cvode<S> {
     /// BDF, Newton iteration, dense direct linear solver with the system's Jacobian.
     pub fn new(system: S, t0: f64, y0: &[f64], options: &SolverOptions) -> Result<Self, SolveError> {
         let n = system.len();
+        let switches = system.switches();
         if n == 0 || y0.len() != n {
             return Err(ill_input(t0, format!("initial state has {} values, system has {} states (must be equal and > 0)", y0.len(), n)));
         }
         let errors = into_raw(Box::<ErrorSink>::default());
-        let callbacks = into_raw(Box::new(Callbacks { system, n, sink: errors, rhs_calls: 0, jac_calls: 0 }));
+        let callbacks = into_raw(Box::new(Callbacks { system, n, switches, sink: errors, rhs_calls: 0, jac_calls: 0 }));
         let mut cv = Cvode {
             ctx: ptr::null_mut(),
             mem: ptr::null_mut(),
@@ -218,6 +228,9 @@ impl<S: OdeSystem> Cvode<S> {
             n,
             t: t0,
             base: SolverStats::default(),
+            fired: vec![0; switches],
+            pending_switch: false,
+            switch_restarts: 0,
         };
         // From here on, an early return drops `cv`, which frees whatever was created so far.
         let len = n as sys::sunindextype;
@@ -274,6 +287,12 @@ impl<S: OdeSystem> Cvode<S> {
             // a negative limit disables it. A step that really is too small still fails with an
             // error (and message) of its own.
             cv.check(sys::CVodeSetMaxHnilWarns(cv.mem, -1), Flags::Cvode)?;
+            if switches > 0 {
+                cv.check(sys::CVodeRootInit(cv.mem, switches as c_int, Some(switch_trampoline::<S>)), Flags::Cvode)?;
+                // Switches fire only where their function falls through zero (OdeSystem's contract).
+                let mut falling = vec![-1 as c_int; switches];
+                cv.check(sys::CVodeSetRootDirection(cv.mem, falling.as_mut_ptr()), Flags::Cvode)?;
+            }
         }
         cv.set_tolerances(options.rtol, options.atol)?;
         Ok(cv)
@@ -284,6 +303,18 @@ impl<S: OdeSystem> Cvode<S> {
         if y0.len() != self.n {
             return Err(ill_input(t0, format!("initial state has {} values, system has {} states", y0.len(), self.n)));
         }
+        let mut y = y0.to_vec();
+        if std::mem::take(&mut self.pending_switch) && t0 == self.t {
+            // A switch fired right at the end of the last range: it still happened.
+            let fired = self.fired.clone();
+            self.system_mut().on_switch(t0, &mut y, &fired);
+        }
+        self.system_mut().on_restart(t0, &y);
+        self.restart(t0, &y)
+    }
+
+    /// CVodeReInit at (t0, y0), without telling the system (`reinit` does).
+    fn restart(&mut self, t0: f64, y0: &[f64]) -> Result<(), SolveError> {
         // CVodeReInit zeroes CVODE's integrator counters: bank them first.
         self.base = self.base + self.integrator_counters();
         // SAFETY: `y` has length `n` (checked above) and is not borrowed (we hold `&mut self`).
@@ -365,11 +396,8 @@ impl<S: OdeSystem> Cvode<S> {
     ///
     /// `tout` must not lie behind [`t`](Self::t); `tout == t()` is a no-op.
     pub fn advance_to(&mut self, tout: f64) -> Result<(), SolveError> {
-        if tout == self.t {
-            // CVODE rejects a zero-length interval ("tout too close to t0"); the state is already
-            // y(tout).
-            return Ok(());
-        }
+        // CVODE rejects a zero-length interval ("tout too close to t0"); `solve` returns at
+        // once when the state is already y(tout).
         self.solve(tout, sys::CV_NORMAL).map(|_| ())
     }
 
@@ -377,9 +405,6 @@ impl<S: OdeSystem> Cvode<S> {
     ///
     /// Once `t() == tstop`, further calls return `tstop` without stepping.
     pub fn step(&mut self, tstop: f64) -> Result<f64, SolveError> {
-        if tstop == self.t {
-            return Ok(self.t);
-        }
         self.solve(tstop, sys::CV_ONE_STEP)
     }
 
@@ -440,22 +465,55 @@ impl<S: OdeSystem> Cvode<S> {
         h
     }
 
-    /// The CVODE call shared by `advance_to` and `step`: stop at `tout` exactly.
+    /// The CVODE call shared by `advance_to` and `step`: stop at `tout` exactly. A switch
+    /// (root) ends a one-step call early; in normal mode it is applied and integration goes on.
     fn solve(&mut self, tout: f64, itask: c_int) -> Result<f64, SolveError> {
-        self.clear_messages();
-        // SAFETY: `mem` and `y` are valid; the callbacks' user data is live, and `&mut self`
-        // guarantees no Rust reference into the system or `y` exists during the call.
-        let ret = unsafe {
-            // The stop time is cleared by CVODE once reached, so set it on every call.
-            self.check(sys::CVodeSetStopTime(self.mem, tout), Flags::Cvode)?;
-            let mut tret = self.t;
-            let ret = sys::CVode(self.mem, tout, self.y, &mut tret, itask);
-            // On failure CVODE also returns the last time reached, with y at that time.
-            self.t = tret;
-            ret
-        };
-        self.check(ret, Flags::Cvode)?;
-        Ok(self.t)
+        loop {
+            self.apply_pending_switch()?;
+            if self.t == tout {
+                return Ok(self.t);
+            }
+            self.clear_messages();
+            // SAFETY: `mem` and `y` are valid; the callbacks' user data is live, and `&mut self`
+            // guarantees no Rust reference into the system or `y` exists during the call.
+            let ret = unsafe {
+                // The stop time is cleared by CVODE once reached, so set it on every call.
+                self.check(sys::CVodeSetStopTime(self.mem, tout), Flags::Cvode)?;
+                let mut tret = self.t;
+                let ret = sys::CVode(self.mem, tout, self.y, &mut tret, itask);
+                // On failure CVODE also returns the last time reached, with y at that time.
+                self.t = tret;
+                ret
+            };
+            self.check(ret, Flags::Cvode)?;
+            if ret != sys::CV_ROOT_RETURN {
+                return Ok(self.t);
+            }
+            // SAFETY: `fired` has one entry per switching function, as CVodeRootInit was told.
+            let info = unsafe { sys::CVodeGetRootInfo(self.mem, self.fired.as_mut_ptr()) };
+            self.check(info, Flags::Cvode)?;
+            self.pending_switch = true;
+            if itask == sys::CV_ONE_STEP {
+                return Ok(self.t);
+            }
+        }
+    }
+
+    /// Let the system change mode at the switch found last, and restart CVODE there: the
+    /// right-hand side changed discontinuously, so the BDF history is no longer valid.
+    fn apply_pending_switch(&mut self) -> Result<(), SolveError> {
+        if !std::mem::take(&mut self.pending_switch) {
+            return Ok(());
+        }
+        let (t, mut y, fired) = (self.t, self.state().to_vec(), self.fired.clone());
+        self.system_mut().on_switch(t, &mut y, &fired);
+        self.switch_restarts += 1;
+        self.restart(t, &y)
+    }
+
+    /// Restarts at switches so far (each one starts CVODE again at order 1).
+    pub fn switch_restarts(&self) -> u64 {
+        self.switch_restarts
     }
 
     /// CVODE's own counters since the last (re)initialisation.
@@ -574,6 +632,34 @@ unsafe extern "C" fn rhs_trampoline<S: OdeSystem>(
         // NaN/inf derivatives usually mean the step went somewhere unphysical: let CVODE retry.
         Ok(Ok(())) if ydot.iter().all(|v| v.is_finite()) => CB_OK,
         Ok(_) => CB_RECOVERABLE,
+        Err(payload) => {
+            // SAFETY: the sink outlives the callbacks block and is not borrowed elsewhere.
+            unsafe { (*cb.sink.as_ptr()).panic = Some(panic_text(&*payload)) };
+            CB_FATAL
+        }
+    }
+}
+
+unsafe extern "C" fn switch_trampoline<S: OdeSystem>(
+    t: sys::sunrealtype,
+    y: sys::N_Vector,
+    gout: *mut sys::sunrealtype,
+    user_data: *mut c_void,
+) -> c_int {
+    // SAFETY: as in `rhs_trampoline`; `gout` has one entry per switching function.
+    let cb = unsafe { &mut *user_data.cast::<Callbacks<S>>() };
+    let n = cb.n;
+    let y = unsafe { std::slice::from_raw_parts(sys::N_VGetArrayPointer(y), n) };
+    let m = cb.switches;
+    if cb.system.switches() != m {
+        // A system swapped in through `system_mut` with another switch count: CVODE's root
+        // arrays have the old length.
+        return CB_FATAL;
+    }
+    let g = unsafe { std::slice::from_raw_parts_mut(gout, m) };
+    match catch_unwind(AssertUnwindSafe(|| cb.system.switch_values(t, y, g))) {
+        Ok(Ok(())) if g.iter().all(|v| v.is_finite()) => CB_OK,
+        Ok(_) => CB_FATAL,
         Err(payload) => {
             // SAFETY: the sink outlives the callbacks block and is not borrowed elsewhere.
             unsafe { (*cb.sink.as_ptr()).panic = Some(panic_text(&*payload)) };

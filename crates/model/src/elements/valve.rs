@@ -106,9 +106,32 @@ impl MynardValve {
     }
 }
 
+/// A closing valve freezes once its opening falls below this (root finding): its remaining
+/// motion towards 0 and its leak are then dropped.
+pub const FREEZE_OPENING: f64 = 1e-5;
+
+/// Valves whose closed area is at most this fraction of the open one may freeze: the leak a
+/// frozen valve drops, Amin sqrt(2 dP / rho), is then below 0.03 ml/s at 100 mmHg for a
+/// 5 cm^2 annulus (the default Mrg 1e-6 leaks 0.0025 ml/s). A regurgitant valve (larger Mrg)
+/// never freezes, so its leak is kept.
+pub const FREEZE_MAX_MRG: f64 = 1e-5;
+
 impl FlowLaw for MynardValve {
     fn len(&self) -> usize {
         2
+    }
+
+    fn freezes(&self) -> bool {
+        self.a_min <= FREEZE_MAX_MRG * self.a_max
+    }
+
+    fn freeze_when(&self, y: &[f64]) -> f64 {
+        y[1] - FREEZE_OPENING
+    }
+
+    fn frozen_states(&self, y: &mut [f64]) {
+        y[0] = 0.0;
+        y[1] = 0.0;
     }
 
     fn rhs(&self, dp: f64, y: &[f64], dy: &mut [f64]) {

@@ -40,8 +40,47 @@ fn node_span(netlist: &Netlist, node: &str, prims: &[Primitive]) -> Span {
 }
 
 impl CircuitGraph {
-    /// Build the graph and run every structural check; all problems are reported together.
+    /// Build the graph and run every structural check; all problems are reported together, in
+    /// the order of the checks below.
     pub fn build(netlist: &Netlist, prims: &[Primitive]) -> Result<CircuitGraph, Diagnostics> {
+        let s = Structure::new(netlist, prims);
+        let mut errors = Vec::new();
+        let storage = s.assign_storage(&mut errors);
+        s.check_node_degrees(&mut errors);
+        let floating = s.check_floating_pieces(&mut errors);
+        s.check_undefined_pressures(&storage.roles, &floating, &mut errors);
+        s.check_overdetermined_sources(&storage, &mut errors);
+        if errors.is_empty() {
+            let Structure { names, index, graph, .. } = s;
+            Ok(CircuitGraph { names, roles: storage.roles, index, graph })
+        } else {
+            Err(Diagnostics(errors))
+        }
+    }
+}
+
+/// The graph under construction with the netlist it came from, so each check can point at lines.
+struct Structure<'a> {
+    netlist: &'a Netlist,
+    prims: &'a [Primitive],
+    names: Vec<String>,
+    index: HashMap<String, usize>,
+    graph: UnGraph<usize, usize>,
+    /// The graph node of each name's index.
+    ids: Vec<NodeIndex>,
+}
+
+/// Which nodes hold a state pressure, and which primitive stores volume there.
+struct Storage {
+    roles: Vec<NodeRole>,
+    /// Node index -> index of the storage primitive that owns it.
+    owner: HashMap<usize, usize>,
+}
+
+impl<'a> Structure<'a> {
+    /// Names ground, then the declared nodes in order, then any node only a primitive mentions;
+    /// one edge per primitive.
+    fn new(netlist: &'a Netlist, prims: &'a [Primitive]) -> Structure<'a> {
         let mut names = vec![GROUND.to_string()];
         names.extend(netlist.nodes.iter().map(|n| n.value.clone()));
         for p in prims {
@@ -58,22 +97,31 @@ impl CircuitGraph {
             let ns = p.kind.nodes();
             graph.add_edge(ids[index[ns[0]]], ids[index[ns[1]]], k);
         }
-        let mut errors = Vec::new();
+        Structure { netlist, prims, names, index, graph, ids }
+    }
 
-        // Roles: one storage element per node at most.
-        let mut roles = vec![NodeRole::Algebraic; names.len()];
+    fn degree(&self, i: usize) -> usize {
+        self.graph.edges(self.ids[i]).count()
+    }
+
+    /// Gives each node its role. Rejects a compliance or chamber at ground (ground's pressure is
+    /// the reference, never a state) and two of them at one node (two state pressures would be
+    /// forced equal, which the ODE system cannot express).
+    fn assign_storage(&self, errors: &mut Vec<Diagnostic>) -> Storage {
+        let (netlist, prims) = (self.netlist, self.prims);
+        let mut roles = vec![NodeRole::Algebraic; self.names.len()];
         roles[GROUND_INDEX] = NodeRole::Ground;
-        let mut storage_owner: HashMap<usize, usize> = HashMap::new();
+        let mut owner: HashMap<usize, usize> = HashMap::new();
         let mut storage_count = 0;
         for (k, p) in prims.iter().enumerate() {
             if let PrimitiveKind::Compliance { node, .. } | PrimitiveKind::Chamber { node, .. } = &p.kind {
-                let i = index[node.as_str()];
+                let i = self.index[node.as_str()];
                 if i == GROUND_INDEX {
                     errors.push(
                         Diagnostic::at(&element_span(netlist, &p.element), format!("`{}` stores volume at `ground`", p.element))
                             .label("expected a node other than ground"),
                     );
-                } else if let Some(&first) = storage_owner.get(&i) {
+                } else if let Some(&first) = owner.get(&i) {
                     errors.push(
                         Diagnostic::at(
                             &element_span(netlist, &p.element),
@@ -87,16 +135,21 @@ impl CircuitGraph {
                         .help("merge them into one element, or put a resistor between them"),
                     );
                 } else {
-                    storage_owner.insert(i, k);
+                    owner.insert(i, k);
                     roles[i] = NodeRole::Storage(storage_count);
                     storage_count += 1;
                 }
             }
         }
+        Storage { roles, owner }
+    }
 
-        // Every declared node must be used, and by at least two connections.
-        for (i, name) in names.iter().enumerate().skip(1) {
-            let degree = graph.edges(ids[i]).count();
+    /// Rejects a node no element touches and a node only one element touches: either is almost
+    /// always a misspelt name, and a dangling end carries no flow.
+    fn check_node_degrees(&self, errors: &mut Vec<Diagnostic>) {
+        let (netlist, prims) = (self.netlist, self.prims);
+        for (i, name) in self.names.iter().enumerate().skip(1) {
+            let degree = self.degree(i);
             let span = node_span(netlist, name, prims);
             if degree == 0 {
                 errors.push(
@@ -105,7 +158,7 @@ impl CircuitGraph {
                         .help("remove the node or connect elements to it"),
                 );
             } else if degree == 1 {
-                let only = graph.edges(ids[i]).next().map(|e| prims[*e.weight()].element.clone()).unwrap_or_default();
+                let only = self.graph.edges(self.ids[i]).next().map(|e| prims[*e.weight()].element.clone()).unwrap_or_default();
                 errors.push(
                     Diagnostic::at(&span, format!("node `{name}` is dangling: only `{only}` connects to it"))
                         .label("expected at least two elements to meet here")
@@ -113,20 +166,24 @@ impl CircuitGraph {
                 );
             }
         }
+    }
 
-        // The circuit must be one piece with ground: every compliance and chamber is a branch
-        // to ground, so sub-circuits that meet only there share its reference pressure and are
-        // one circuit. A piece that never reaches ground has no reference at all.
+    /// Rejects a piece of the circuit that never reaches ground: it has no reference pressure.
+    /// Every compliance and chamber is a branch to ground, so sub-circuits that meet only there
+    /// share its reference pressure and are one circuit. Returns which nodes are in such a piece,
+    /// so later checks do not report them again.
+    fn check_floating_pieces(&self, errors: &mut Vec<Diagnostic>) -> Vec<bool> {
+        let (netlist, prims, names) = (self.netlist, self.prims, &self.names);
         let mut pieces = UnionFind::<usize>::new(names.len());
         for p in prims {
             let ns = p.kind.nodes();
-            pieces.union(index[ns[0]], index[ns[1]]);
+            pieces.union(self.index[ns[0]], self.index[ns[1]]);
         }
-        let grounded = graph.edges(ids[GROUND_INDEX]).count() > 0;
+        let grounded = self.degree(GROUND_INDEX) > 0;
         let mut floating = vec![false; names.len()];
         let mut groups: HashMap<usize, Vec<usize>> = HashMap::new();
         for i in 1..names.len() {
-            if grounded && graph.edges(ids[i]).count() > 0 && !pieces.equiv(i, GROUND_INDEX) {
+            if grounded && self.degree(i) > 0 && !pieces.equiv(i, GROUND_INDEX) {
                 floating[i] = true;
                 groups.entry(pieces.find(i)).or_default().push(i);
             }
@@ -152,9 +209,13 @@ impl CircuitGraph {
                 .help("connect it to the main circuit, give it a compliance to ground, or remove it"),
             );
         }
+        floating
+    }
 
-        // Every algebraic node needs a path through resistors or pressure sources to a node
-        // whose pressure is known (a state or ground); otherwise flow balance cannot fix it.
+    /// Rejects an algebraic node with no path through resistors or pressure sources to a node
+    /// whose pressure is known (a state or ground): flow balance alone cannot fix its pressure.
+    fn check_undefined_pressures(&self, roles: &[NodeRole], floating: &[bool], errors: &mut Vec<Diagnostic>) {
+        let (netlist, prims, names, index) = (self.netlist, self.prims, &self.names, &self.index);
         let mut fixed = UnionFind::<usize>::new(names.len());
         for p in prims {
             match &p.kind {
@@ -174,8 +235,8 @@ impl CircuitGraph {
         let known_roots: Vec<usize> = (0..names.len()).filter(|&i| roles[i] != NodeRole::Algebraic).map(|i| fixed.find(i)).collect();
         for i in 1..names.len() {
             // A floating piece is already reported as such.
-            if roles[i] == NodeRole::Algebraic && !floating[i] && graph.edges(ids[i]).count() > 1 && !known_roots.contains(&fixed.find(i)) {
-                let around: Vec<&str> = graph.edges(ids[i]).map(|e| prims[*e.weight()].element.as_str()).collect();
+            if roles[i] == NodeRole::Algebraic && !floating[i] && self.degree(i) > 1 && !known_roots.contains(&fixed.find(i)) {
+                let around: Vec<&str> = self.graph.edges(self.ids[i]).map(|e| prims[*e.weight()].element.as_str()).collect();
                 errors.push(
                     Diagnostic::at(&node_span(netlist, &names[i], prims), format!("nothing defines the pressure of node `{}`", names[i]))
                         .label(format!("its elements ({}) all carry a flow fixed elsewhere", quoted(&around)))
@@ -183,10 +244,15 @@ impl CircuitGraph {
                 );
             }
         }
+    }
 
-        // A pressure source across two known pressures over-determines them.
+    /// Rejects a pressure source (or capacitor, or controlled pressure) across two known
+    /// pressures: it would over-determine them, as a state or ground pressure is already fixed.
+    fn check_overdetermined_sources(&self, storage: &Storage, errors: &mut Vec<Diagnostic>) {
+        let (netlist, prims, names, index) = (self.netlist, self.prims, &self.names, &self.index);
+        let roles = &storage.roles;
         let state_of = |i: usize| match roles[i] {
-            NodeRole::Storage(_) => storage_owner.get(&i).map(|&k| prims[k].element.as_str()),
+            NodeRole::Storage(_) => storage.owner.get(&i).map(|&k| prims[k].element.as_str()),
             _ => None,
         };
         for p in prims {
@@ -230,12 +296,6 @@ impl CircuitGraph {
                     .label("expected a node other than ground on one side"),
             };
             errors.push(d.help("put a resistor in series with the source"));
-        }
-
-        if errors.is_empty() {
-            Ok(CircuitGraph { names, roles, index, graph })
-        } else {
-            Err(Diagnostics(errors))
         }
     }
 }

@@ -7,7 +7,8 @@
 //! the input file are carried over by both. A study file converts to a self-contained study
 //! file: the circuit it names (`circuit: FILE`) or includes is embedded.
 
-use circuitc_syntax::write::{format_checked, write_checked, write_study_checked, Format};
+use circuitc_syntax::write::{format_checked, write_checked, write_study_checked};
+use circuitc_syntax::Format;
 use circuitc_syntax::{parse_circuit_file, parse_study_parts, read_source, Diagnostic};
 use std::path::Path;
 

@@ -156,7 +156,7 @@ pub enum Input {
 impl Input {
     pub fn load(path: &Path, sets: &[String], no_merge: bool) -> Result<Input, Failure> {
         let file = circuitc_syntax::read_source(path)?;
-        let is_cir = circuitc_syntax::write::Format::of(&path.display().to_string()) == circuitc_syntax::write::Format::Cir;
+        let is_cir = circuitc_syntax::Format::of(&path.display().to_string()) == circuitc_syntax::Format::Cir;
         let mut input = if is_cir {
             // A `.cir` file with `study` statements is a study file.
             let cir = circuitc_syntax::parse_cir_file(&file)?;
@@ -184,7 +184,7 @@ impl Input {
 /// Read and check a circuit file, applying `--set` overrides.
 pub fn load_circuit(path: &Path, sets: &[String]) -> Result<Netlist, Failure> {
     let file = circuitc_syntax::read_source(path)?;
-    let ast = circuitc_syntax::write::parse_circuit_file(&file)?;
+    let ast = circuitc_syntax::parse_circuit_file(&file)?;
     netlist_with_sets(&ast, sets)
 }
 

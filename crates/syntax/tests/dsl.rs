@@ -434,7 +434,8 @@ fn yaml_fmt_is_stable_and_keeps_comments() {
 
 #[test]
 fn checked_writers_refuse_what_they_cannot_write() {
-    use circuitc_syntax::write::{format_checked, write_checked, Format};
+    use circuitc_syntax::read::Format;
+    use circuitc_syntax::write::{format_checked, write_checked};
     let yaml = parse_circuit_yaml(&read("models/heart_lung.yaml")).unwrap();
     let text = write_checked(&yaml, Format::Cir, "out.cir").unwrap();
     assert_eq!(text, to_cir(&yaml));

@@ -36,15 +36,16 @@ pub struct AttributionSpec {
     pub cohorts: Vec<Cohort>,
 }
 
+/// A percent change, in percentage points: `-12.2` is -12.2 points, and so is `-12.2 %`, which
+/// the common number reader gives as the fraction -0.122.
 fn num(s: &Spanned<String>) -> Result<f64, Diagnostic> {
-    s.value
-        .trim()
-        .trim_end_matches('%')
-        .trim()
-        .parse::<f64>()
-        .ok()
-        .filter(|v| v.is_finite())
-        .ok_or_else(|| Diagnostic::at(&s.span, format!("`{}` is not a number", s.value)).label("expected a percent change such as -12.2"))
+    let q = circuitc_model::number::quantity(s)?;
+    if q.dim.is_some_and(|d| !d.is_dimensionless()) {
+        return Err(
+            Diagnostic::at(&s.span, format!("`{}` is not a percent change", s.value)).label("expected a percent change such as -12.2")
+        );
+    }
+    Ok(if s.value.contains('%') { q.value * 100.0 } else { q.value })
 }
 
 /// ```yaml
@@ -183,4 +184,31 @@ pub fn attribute(spec: &AttributionSpec, grid: &StudyResult) -> serde_json::Valu
         );
     }
     json!({"grid": spec.grid.value, "delta_chi2": DELTA_CHI2_95, "cohorts": cohorts})
+}
+
+#[cfg(test)]
+mod number_tests {
+    use super::num;
+    use circuitc_syntax::{SourceFile, Span, Spanned};
+
+    fn read(text: &str) -> Result<f64, circuitc_syntax::Diagnostic> {
+        let file = SourceFile::new("a.yaml", format!("RVEF: {text}\n"));
+        num(&Spanned::new(text.to_string(), Span::new(&file, 6, 6 + text.len())))
+    }
+
+    #[test]
+    fn a_change_with_or_without_percent_is_in_percentage_points() {
+        for text in ["20", "20%", "20 %"] {
+            assert!((read(text).unwrap() - 20.0).abs() < 1e-12, "{text}");
+        }
+        assert_eq!(read("-12.2").unwrap(), -12.2);
+    }
+
+    #[test]
+    fn repeated_percent_signs_and_units_are_located_errors() {
+        let d = read("20%%%").unwrap_err();
+        assert_eq!(d.span.expect("located").line_col().0, 1);
+        let d = read("5 mmHg").unwrap_err();
+        assert_eq!(d.span.expect("located").line_col(), (1, 7));
+    }
 }

@@ -19,6 +19,7 @@ use crate::attribution::{self, AttributionSpec};
 use crate::metrics::Metrics;
 use crate::simulate::{Outcome, RunOptions, Simulator, Waveforms};
 use circuitc_compile::System;
+use circuitc_model::number::number;
 use circuitc_model::transform::{Transform, RESECT_ARGS};
 use circuitc_model::{Netlist, Value};
 use circuitc_syntax::circuit::{check_unique_keys, expect_list, expect_map, expect_scalar};
@@ -292,13 +293,6 @@ fn base_value(netlist: &Netlist, transforms: &[Transform], path: &Spanned<String
     let i = el.kind.param_index(param).expect("setting exists");
     let r = resolved.elements.iter().find(|e| e.name == element || e.origin.as_deref() == Some(element));
     Ok(r.map(|r| r.values[i]))
-}
-
-fn number(text: &Spanned<String>) -> Result<f64, Diagnostic> {
-    let q = circuitc_expr::parse(&text.value)
-        .and_then(|e| e.eval(&mut |_| None))
-        .map_err(|e| circuitc_model::netlist::expr_diagnostic(&text.span, &e))?;
-    Ok(q.value)
 }
 
 fn scalar_value(v: &Spanned<Tree>, base: Option<f64>, relative: bool) -> Result<PointValue, Diagnostic> {

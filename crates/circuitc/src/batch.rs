@@ -298,14 +298,7 @@ fn get<'a>(entries: &'a Entries, key: &str) -> Option<&'a Spanned<Tree>> {
 
 /// A number: plain, or an expression with units (`1 %`, `0.8 mmHg/ml`), in internal units.
 fn number(tree: &Spanned<Tree>, what: &str) -> Result<f64, Diagnostic> {
-    let text = expect_scalar(tree, what)?;
-    let q = circuitc_expr::parse(&text.value)
-        .and_then(|e| e.eval(&mut |_| None))
-        .map_err(|e| circuitc_model::netlist::expr_diagnostic(&text.span, &e))?;
-    if !q.value.is_finite() {
-        return Err(Diagnostic::at(&text.span, format!("{what} is not a finite number")).label("expected a number"));
-    }
-    Ok(q.value)
+    circuitc_model::number::number(&expect_scalar(tree, what)?)
 }
 
 /// A whole number >= `min`.

@@ -5,6 +5,7 @@
 pub mod builder;
 pub mod elements;
 pub mod netlist;
+pub mod number;
 pub mod primitive;
 pub mod registry;
 pub mod roles;

@@ -251,7 +251,7 @@ fn positive_number(s: &Spanned<String>) -> Result<f64, Diagnostic> {
 
 fn removal_from(arg: &str, value: &Tree, span: &Span) -> Result<Removal, Diagnostic> {
     let number = |text: &str| -> Result<f64, Diagnostic> {
-        let q = circuitc_expr::parse(text).and_then(|e| e.eval(&mut |_| None)).map_err(|e| crate::netlist::expr_diagnostic(span, &e))?;
+        let q = crate::number::quantity(&Spanned::new(text.to_string(), span.clone()))?;
         if q.dim.is_some_and(|d| !d.is_dimensionless()) {
             return Err(Diagnostic::at(span, format!("`{arg}` must be a plain number")).label("expected a number such as 0.45 or 45 %"));
         }

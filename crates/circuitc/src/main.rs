@@ -10,7 +10,7 @@ mod study;
 
 use circuitc_model::Netlist;
 use circuitc_syntax::{Diagnostic, Diagnostics};
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -24,49 +24,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Simulate a circuit to periodic steady state and print its metrics
-    Run {
-        file: PathBuf,
-        /// Override a parameter: `T=0.9 s`, `RV.Emax=0.4`, `pulmonary.R=0.2` (repeatable)
-        #[arg(long = "set", value_name = "PATH=VALUE")]
-        set: Vec<String>,
-        /// Print one JSON document on stdout instead of tables
-        #[arg(long)]
-        json: bool,
-        /// Write metrics.json and waveforms.csv into this directory
-        #[arg(long, value_name = "DIR")]
-        out: Option<PathBuf>,
-        /// Run exactly N cycles from the initial state and read the last (the paper reads cycle 11)
-        #[arg(long, value_name = "N", value_parser = cycle_count)]
-        cycles: Option<u32>,
-        /// Write waveforms of the whole run, not only the final cycle
-        #[arg(long)]
-        whole_run: bool,
-        /// Keep identical parallel branches (resected lung segments) as separate states
-        #[arg(long)]
-        no_merge: bool,
-        /// Run only this study of a study file. Batch studies (search, local, sobol) run
-        /// only when selected; their results go to OUT/<study>/ (OUT from --out, else `out`)
-        #[arg(long, value_name = "NAME")]
-        study: Option<String>,
-        /// Base sample count of the selected batch study (a Sobol study makes N (D + 2) runs)
-        #[arg(long, value_name = "N")]
-        samples: Option<u64>,
-        /// Run only shard K of N of the selected batch study (a contiguous slice of its chunks)
-        #[arg(long, value_name = "K/N")]
-        shard: Option<String>,
-        /// Continue the batch already in the output directory: finished chunks are kept
-        #[arg(long)]
-        resume: bool,
-        /// Delete a batch already in the output directory and start over
-        #[arg(long, conflicts_with = "resume")]
-        overwrite: bool,
-        /// Worker threads for a batch study (default: every core)
-        #[arg(long, value_name = "N")]
-        threads: Option<usize>,
-        /// Rows per chunk file of a batch study (default 4096; must match on --resume and merge)
-        #[arg(long, value_name = "N")]
-        chunk_rows: Option<u64>,
-    },
+    Run(RunArgs),
     /// Join the shard directories of a batch study: `merge OUT SHARD...` into the batch
     /// directory OUT, or `merge --out ROOT SHARD...` into ROOT/<study>; then
     /// `run STUDY.yaml --study NAME --out ROOT --resume` analyses it
@@ -108,6 +66,52 @@ enum Command {
     Plot { dir: PathBuf },
     /// Write DIR/report.html: figures, tables, the model and its parameters, in one offline file
     Report { dir: PathBuf },
+}
+
+// No doc comment: clap would take it for `run --help` over the variant's.
+#[derive(Args)]
+struct RunArgs {
+    file: PathBuf,
+    /// Override a parameter: `T=0.9 s`, `RV.Emax=0.4`, `pulmonary.R=0.2` (repeatable)
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
+    /// Print one JSON document on stdout instead of tables
+    #[arg(long)]
+    json: bool,
+    /// Write metrics.json and waveforms.csv into this directory
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Run exactly N cycles from the initial state and read the last (the paper reads cycle 11)
+    #[arg(long, value_name = "N", value_parser = cycle_count)]
+    cycles: Option<u32>,
+    /// Write waveforms of the whole run, not only the final cycle
+    #[arg(long)]
+    whole_run: bool,
+    /// Keep identical parallel branches (resected lung segments) as separate states
+    #[arg(long)]
+    no_merge: bool,
+    /// Run only this study of a study file. Batch studies (search, local, sobol) run
+    /// only when selected; their results go to OUT/<study>/ (OUT from --out, else `out`)
+    #[arg(long, value_name = "NAME")]
+    study: Option<String>,
+    /// Base sample count of the selected batch study (a Sobol study makes N (D + 2) runs)
+    #[arg(long, value_name = "N")]
+    samples: Option<u64>,
+    /// Run only shard K of N of the selected batch study (a contiguous slice of its chunks)
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// Continue the batch already in the output directory: finished chunks are kept
+    #[arg(long)]
+    resume: bool,
+    /// Delete a batch already in the output directory and start over
+    #[arg(long, conflicts_with = "resume")]
+    overwrite: bool,
+    /// Worker threads for a batch study (default: every core)
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+    /// Rows per chunk file of a batch study (default 4096; must match on --resume and merge)
+    #[arg(long, value_name = "N")]
+    chunk_rows: Option<u64>,
 }
 
 /// `--cycles N`: the metrics are read from the last cycle, so there must be one; at most a
@@ -208,100 +212,131 @@ fn die_quietly_on_closed_pipe() {
 
 fn main() -> ExitCode {
     die_quietly_on_closed_pipe();
-    let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Run {
-            file,
-            set,
-            json,
-            out,
-            cycles,
-            whole_run,
-            no_merge,
-            study,
-            samples,
-            shard,
-            resume,
-            overwrite,
-            threads,
-            chunk_rows,
-        } => (|| {
-            let shard = shard.as_deref().map(circuitc_batch::parse_shard).transpose().map_err(|e| {
-                Failure::Input(Diagnostic::new(e.to_string()).label("expected `--shard K/N` with 1 <= K <= N, e.g. 2/8").into())
-            })?;
-            if threads == Some(0) || chunk_rows == Some(0) {
-                return Err(Failure::Input(Diagnostic::new("--threads and --chunk-rows must be at least 1").into()));
-            }
-            let mut model_args: Vec<String> = set.iter().map(|s| format!("--set {s}")).collect();
-            if no_merge {
-                model_args.push("--no-merge".into());
-            }
-            let args =
-                batch::BatchArgs { samples, shard, resume, overwrite, out: out.clone(), threads, chunk_rows, json, cycles, model_args };
-            let batch_only = samples.is_some() || args.shard.is_some() || resume || overwrite || chunk_rows.is_some();
-            match Input::load(&file, &set, no_merge)? {
-                Input::Circuit(n) => {
-                    if study.is_some() || batch_only {
-                        return Err(Failure::Input(
-                            Diagnostic::new(format!(
-                                "`{}` is a circuit file; --study, --samples, --shard, --resume, --overwrite and --chunk-rows apply to study files",
-                                file.display()
-                            ))
-                            .into(),
-                        ));
-                    }
-                    run::run(&n, &file, json, out.as_deref(), cycles, whole_run)
-                }
-                Input::Study(s) => study::run(&s, json, out.as_deref(), cycles, study.as_deref(), &args, batch_only),
-            }
-        })(),
-        Command::Merge { dirs, out } => match &out {
-            Some(root) => batch::merge(None, Some(root), &dirs),
-            None if dirs.len() >= 2 => batch::merge(Some(&dirs[0]), None, &dirs[1..]),
-            None => Err(Failure::Input(
-                Diagnostic::new("merge needs an output and at least one shard: `circuitc merge OUT SHARD_DIR...`").into(),
-            )),
-        },
-        Command::Check { file, no_merge } => Input::load(&file, &[], no_merge).and_then(|input| match input {
-            Input::Circuit(n) => run::check(&n, &file),
-            Input::Study(s) => {
-                run::check(&s.netlist, &file)?;
-                println!("studies ({}):", s.studies.len());
-                for st in &s.studies {
-                    let what = match &st.kind {
-                        circuitc_analysis::study::StudyKind::Points(p) => format!("{} points over {}", p.len(), st.parameters.join(", ")),
-                        circuitc_analysis::study::StudyKind::Attribution(a) => {
-                            format!("attribution of {} cohorts on `{}`", a.cohorts.len(), a.grid.value)
-                        }
-                        circuitc_analysis::study::StudyKind::Batch { .. } => {
-                            format!("{} (run with --study {})", batch::describe(&s, st)?, st.name.value)
-                        }
-                    };
-                    println!("  {:<16} {what}", st.name.value);
-                }
-                Ok(())
-            }
-        }),
-        Command::Graph { file, no_merge } => Input::load(&file, &[], no_merge).and_then(|input| match input {
+    exit_code(dispatch(Cli::parse().command))
+}
+
+/// One function per subcommand.
+fn dispatch(command: Command) -> Result<(), Failure> {
+    match command {
+        Command::Run(args) => run_command(args),
+        Command::Merge { dirs, out } => merge_command(&dirs, out.as_deref()),
+        Command::Check { file, no_merge } => check_command(&file, no_merge),
+        Command::Graph { file, no_merge } => match Input::load(&file, &[], no_merge)? {
             Input::Circuit(n) => run::graph(&n),
             Input::Study(s) => run::graph(&s.netlist),
-        }),
+        },
         Command::Plot { dir } => plot(&dir).map(|n| eprintln!("{n} figure files in {}", dir.join("figures").display())),
         Command::Report { dir } => circuitc_plot::write_report(&dir, env!("CARGO_PKG_VERSION"))
             .map(|p| eprintln!("report: {}", p.display()))
             .map_err(|e| Failure::Input(Diagnostic::new(format!("cannot write the report: {e}")).into())),
         Command::Convert { input, output } => convert::convert(&input, &output).map_err(Failure::from),
-        Command::Fmt { file, check: false } => convert::fmt(&file).map_err(Failure::from),
-        Command::Fmt { file, check: true } => match convert::is_formatted(&file) {
-            Ok(true) => Ok(()),
-            Ok(false) => Err(Diagnostic::new(format!("`{}` is not formatted", file.display())).label("run `circuitc fmt` on it").into()),
-            Err(d) => Err(d.into()),
-        },
+        Command::Fmt { file, check } => fmt_command(&file, check),
         Command::Elements => {
             print!("{}", catalog::render());
             Ok(())
         }
-    };
+    }
+}
+
+/// The flags of `run` that only a batch study reads, checked and gathered.
+fn batch_args(a: &RunArgs) -> Result<batch::BatchArgs, Failure> {
+    let shard =
+        a.shard.as_deref().map(circuitc_batch::parse_shard).transpose().map_err(|e| {
+            Failure::Input(Diagnostic::new(e.to_string()).label("expected `--shard K/N` with 1 <= K <= N, e.g. 2/8").into())
+        })?;
+    if a.threads == Some(0) || a.chunk_rows == Some(0) {
+        return Err(Failure::Input(Diagnostic::new("--threads and --chunk-rows must be at least 1").into()));
+    }
+    // How the batch's worker processes rebuild the same model.
+    let mut model_args: Vec<String> = a.set.iter().map(|s| format!("--set {s}")).collect();
+    if a.no_merge {
+        model_args.push("--no-merge".into());
+    }
+    Ok(batch::BatchArgs {
+        samples: a.samples,
+        shard,
+        resume: a.resume,
+        overwrite: a.overwrite,
+        out: a.out.clone(),
+        threads: a.threads,
+        chunk_rows: a.chunk_rows,
+        json: a.json,
+        cycles: a.cycles,
+        model_args,
+    })
+}
+
+/// `circuitc run`: a circuit is simulated; a study file runs its studies (a batch study only
+/// when selected). The batch flags are refused for a circuit file.
+fn run_command(a: RunArgs) -> Result<(), Failure> {
+    let args = batch_args(&a)?;
+    let batch_only = a.samples.is_some() || args.shard.is_some() || a.resume || a.overwrite || a.chunk_rows.is_some();
+    match Input::load(&a.file, &a.set, a.no_merge)? {
+        Input::Circuit(n) => {
+            if a.study.is_some() || batch_only {
+                return Err(Failure::Input(
+                    Diagnostic::new(format!(
+                        "`{}` is a circuit file; --study, --samples, --shard, --resume, --overwrite and --chunk-rows apply to study files",
+                        a.file.display()
+                    ))
+                    .into(),
+                ));
+            }
+            run::run(&n, &a.file, a.json, a.out.as_deref(), a.cycles, a.whole_run)
+        }
+        Input::Study(s) => study::run(&s, a.json, a.out.as_deref(), a.cycles, a.study.as_deref(), &args, batch_only),
+    }
+}
+
+/// `circuitc merge OUT SHARD...` or `circuitc merge --out ROOT SHARD...`.
+fn merge_command(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
+    match out {
+        Some(root) => batch::merge(None, Some(root), dirs),
+        None if dirs.len() >= 2 => batch::merge(Some(&dirs[0]), None, &dirs[1..]),
+        None => {
+            Err(Failure::Input(Diagnostic::new("merge needs an output and at least one shard: `circuitc merge OUT SHARD_DIR...`").into()))
+        }
+    }
+}
+
+/// `circuitc check`: the circuit's summary, and for a study file one line per study.
+fn check_command(file: &Path, no_merge: bool) -> Result<(), Failure> {
+    match Input::load(file, &[], no_merge)? {
+        Input::Circuit(n) => run::check(&n, file),
+        Input::Study(s) => {
+            run::check(&s.netlist, file)?;
+            println!("studies ({}):", s.studies.len());
+            for st in &s.studies {
+                let what = match &st.kind {
+                    circuitc_analysis::study::StudyKind::Points(p) => format!("{} points over {}", p.len(), st.parameters.join(", ")),
+                    circuitc_analysis::study::StudyKind::Attribution(a) => {
+                        format!("attribution of {} cohorts on `{}`", a.cohorts.len(), a.grid.value)
+                    }
+                    circuitc_analysis::study::StudyKind::Batch { .. } => {
+                        format!("{} (run with --study {})", batch::describe(&s, st)?, st.name.value)
+                    }
+                };
+                println!("  {:<16} {what}", st.name.value);
+            }
+            Ok(())
+        }
+    }
+}
+
+/// `circuitc fmt FILE` rewrites the file; `--check` only says whether it is formatted.
+fn fmt_command(file: &Path, check: bool) -> Result<(), Failure> {
+    if !check {
+        return convert::fmt(file).map_err(Failure::from);
+    }
+    match convert::is_formatted(file) {
+        Ok(true) => Ok(()),
+        Ok(false) => Err(Diagnostic::new(format!("`{}` is not formatted", file.display())).label("run `circuitc fmt` on it").into()),
+        Err(d) => Err(d.into()),
+    }
+}
+
+/// The exit code of a result, with its diagnostics printed on stderr.
+fn exit_code(result: Result<(), Failure>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Input(d)) => {

@@ -45,7 +45,14 @@ fn num(s: &Spanned<String>) -> Result<f64, Diagnostic> {
             Diagnostic::at(&s.span, format!("`{}` is not a percent change", s.value)).label("expected a percent change such as -12.2")
         );
     }
-    Ok(if s.value.contains('%') { q.value * 100.0 } else { q.value })
+    // Percent only as a trailing sign: `20 % + 5` would otherwise be read as 520 points.
+    let percents = s.value.matches('%').count();
+    match (percents, s.value.trim_end().ends_with('%')) {
+        (0, _) => Ok(q.value),
+        (1, true) => Ok(q.value * 100.0),
+        _ => Err(Diagnostic::at(&s.span, format!("`{}` mixes `%` into an expression", s.value))
+            .label("expected a percent change such as -12.2 or -12.2 %")),
+    }
 }
 
 /// ```yaml
@@ -210,5 +217,11 @@ mod number_tests {
         assert_eq!(d.span.expect("located").line_col().0, 1);
         let d = read("5 mmHg").unwrap_err();
         assert_eq!(d.span.expect("located").line_col(), (1, 7));
+    }
+
+    #[test]
+    fn a_percent_sign_inside_an_expression_is_refused() {
+        assert!(read("20 % + 5").is_err());
+        assert!((read("10 + 10").unwrap() - 20.0).abs() < 1e-12);
     }
 }

@@ -52,6 +52,8 @@ fn worst_of_peak(ours: &[f64], reference: &[f64]) -> f64 {
 /// valve switch located, 97 beats to a 1e-11 periodic state).
 #[test]
 fn regazzoni2022_matches_its_independent_reference() {
+    // Its four ideal-diode valves are integrated one piece at a time, switching at dp = 0.
+    assert_eq!(compile(&load("models/library/regazzoni2022/regazzoni2022.yaml")).switch_count(), 4);
     let (metrics, waves) = run("models/library/regazzoni2022/regazzoni2022.yaml");
     let reference = Table::read("tests/reference/regazzoni2022_reference.csv");
     let ref_metrics: HashMap<String, serde_json::Value> = serde_json::from_str(
@@ -95,7 +97,7 @@ fn regazzoni2022_matches_its_independent_reference() {
             worst = (e, ours);
         }
     }
-    // The library's bar is 1 % of peak; measured 3.8e-6 (the aortic valve's flow, next to a
+    // The library's bar is 1 % of peak; measured 3.3e-6 (the aortic valve's flow, next to a
     // switch), so a regression shows long before that.
     assert!(worst.0 < 1e-4, "worst waveform error {:.2e} of peak in {}", worst.0, worst.1);
 

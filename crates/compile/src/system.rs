@@ -145,6 +145,14 @@ pub struct System {
     freezing: Vec<usize>,
     /// Per branch: frozen now (states held, derivatives 0).
     frozen: Vec<bool>,
+    /// Nonlinear branches made of two pieces (ideal-diode valves), as indices into `nonlinear`.
+    pieces: Vec<usize>,
+    /// Per nonlinear branch: the piece in use (Some(forward)), or None for the whole law
+    /// (before the first restart sets the pieces from the state).
+    piece_forward: Vec<Option<bool>>,
+    /// Evaluate whole laws, not pieces: for pressures and flows read out at any time, which
+    /// may be after the integrator has switched pieces (a cycle's samples are read at its end).
+    whole_laws: bool,
 }
 
 /// A variable of the flow-balance problem: an unknown (x) or a known (u).
@@ -587,6 +595,8 @@ impl System {
         let rows = Rows::build(resolved, &graph, &states, &flows, &pressures, &m, nu);
         let coupled = (0..layout.nh).any(|i| (0..layout.nh).any(|j| rows.nonlinear_dp[i * nu + layout.correction(j)] != 0.0));
         let n = states.names.len();
+        let pieces: Vec<usize> = (0..states.nonlinear.len()).filter(|&i| states.nonlinear[i].law.has_pieces()).collect();
+        let states_nonlinear = states.nonlinear.len();
         Ok(System {
             closed: is_closed(resolved),
             u_state: states.u_state(&layout),
@@ -621,6 +631,9 @@ impl System {
             row_eff: vec![0.0; nu],
             freezing: Vec::new(),
             frozen: Vec::new(),
+            piece_forward: vec![None; states_nonlinear],
+            whole_laws: false,
+            pieces,
         }
         .with_freezing(true))
     }
@@ -652,9 +665,15 @@ impl System {
         atol
     }
 
-    /// Number of switching functions (freezable valves) this system gives the integrator.
+    /// Number of switching functions this system gives the integrator: one per freezable
+    /// valve, then one per two-piece nonlinear branch.
     pub fn switch_count(&self) -> usize {
-        self.freezing.len()
+        self.freezing.len() + self.pieces.len()
+    }
+
+    /// Pressure drop across nonlinear branch `i` at the last `knowns`.
+    fn nonlinear_drop(&self, i: usize) -> f64 {
+        dot(&self.nonlinear_dp[i * self.nu..(i + 1) * self.nu], &self.u)
     }
 
     /// Pressure drop across state-flow branch `i` at the last `knowns`.
@@ -662,15 +681,24 @@ impl System {
         dot(&self.branch_dp[i * self.nu..(i + 1) * self.nu], &self.u)
     }
 
-    /// Switching functions (one per freezable branch), falling through zero at a switch:
-    /// moving, the law's `freeze_when` (with dp < 0 checked at the switch); frozen, -dp.
+    /// Switching functions, falling through zero at a switch. A freezable branch: moving, the
+    /// law's `freeze_when` (with dp < 0 checked at the switch); frozen, -dp. A two-piece branch:
+    /// dp on its forward piece, -dp on its backward one.
     fn switch_values(&mut self, t: f64, y: &[f64], g: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
-        if self.freezing.iter().any(|&i| self.frozen[i]) {
+        if !self.pieces.is_empty() || self.freezing.iter().any(|&i| self.frozen[i]) {
             self.knowns(t, y)?;
         }
         for (k, &i) in self.freezing.iter().enumerate() {
             let b = &self.branches[i];
             g[k] = if self.frozen[i] { -self.branch_drop(i) } else { b.law.freeze_when(&y[b.state..b.state + b.law.len()]) };
+        }
+        let f = self.freezing.len();
+        for (k, &i) in self.pieces.iter().enumerate() {
+            g[f + k] = match self.piece_forward[i] {
+                Some(true) => self.nonlinear_drop(i),
+                Some(false) => -self.nonlinear_drop(i),
+                None => 1.0,
+            };
         }
         Ok(())
     }
@@ -692,11 +720,26 @@ impl System {
                 self.frozen[i] = true;
             }
         }
+        let f = self.freezing.len();
+        for (k, &i) in self.pieces.iter().enumerate() {
+            if fired[f + k] != 0 {
+                self.piece_forward[i] = self.piece_forward[i].map(|forward| !forward);
+            }
+        }
     }
 
     /// A restart from outside: a branch stays frozen only if y still holds its frozen states
     /// and its pressure drop is not positive (a new run from the initial state thaws all).
     fn on_restart(&mut self, t: f64, y: &[f64]) {
+        if !self.pieces.is_empty() {
+            // Each two-piece branch takes the piece its drop is on, found with the whole laws.
+            self.piece_forward.fill(None);
+            if self.knowns(t, y).is_ok() {
+                for &i in &self.pieces {
+                    self.piece_forward[i] = Some(self.nonlinear_drop(i) > 0.0);
+                }
+            }
+        }
         if !self.frozen.iter().any(|&f| f) {
             return;
         }
@@ -764,7 +807,11 @@ impl System {
         let mut worst: f64 = 0.0;
         for (i, nl) in self.nonlinear.iter().enumerate() {
             let d = dot(&self.nonlinear_dp[i * nu..(i + 1) * nu], &self.u);
-            let (q, dq) = nl.law.flow(d);
+            let piece = if self.whole_laws { None } else { self.piece_forward[i] };
+            let (q, dq) = match piece {
+                Some(forward) => nl.law.piece_flow(forward, d),
+                None => nl.law.flow(d),
+            };
             let h = self.u[l.correction(i)];
             r[i] = h - (q - nl.g0 * d);
             self.slope[i] = dq - nl.g0;
@@ -932,7 +979,10 @@ impl System {
 
     /// Pressures of all nodes (in `node_names` order) at (t, y).
     pub fn node_pressures(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
-        self.knowns(t, y)?;
+        self.whole_laws = true;
+        let known = self.knowns(t, y);
+        self.whole_laws = false;
+        known?;
         let nu = self.nu;
         for (i, o) in out.iter_mut().enumerate() {
             *o = dot(&self.node_p[i * nu..(i + 1) * nu], &self.u);
@@ -942,7 +992,10 @@ impl System {
 
     /// Flows of every flow-carrying primitive (in `flow_labels` order) at (t, y).
     pub fn flows(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
-        self.knowns(t, y)?;
+        self.whole_laws = true;
+        let known = self.knowns(t, y);
+        self.whole_laws = false;
+        known?;
         let nu = self.nu;
         for (i, o) in out.iter_mut().enumerate() {
             *o = dot(&self.flow_matrix[i * nu..(i + 1) * nu], &self.u);
@@ -1007,7 +1060,7 @@ impl circuitc_ode::OdeSystem for System {
         System::jacobian(self, t, y, jac).map_err(|_| ())
     }
     fn switches(&self) -> usize {
-        self.freezing.len()
+        self.switch_count()
     }
     fn switch_values(&mut self, t: f64, y: &[f64], g: &mut [f64]) -> Result<(), ()> {
         System::switch_values(self, t, y, g).map_err(|_| ())

@@ -79,6 +79,16 @@ pub trait ChamberLaw: Send + Sync + fmt::Debug {
 pub trait ResistiveLaw: Send + Sync + fmt::Debug {
     /// Flow (ml/s) and dq/d(dp) at pressure drop dp (mmHg).
     fn flow(&self, dp: f64) -> (f64, f64);
+    /// Whether the law is two smooth pieces meeting at dp = 0 (an ideal-diode valve): the
+    /// compiler then integrates one piece at a time and switches where dp crosses 0 (root
+    /// finding), so the integrator never steps across the kink. Default: no.
+    fn has_pieces(&self) -> bool {
+        false
+    }
+    /// Flow and slope of the forward (dp > 0) or backward piece, continued past dp = 0.
+    fn piece_flow(&self, _forward: bool, dp: f64) -> (f64, f64) {
+        self.flow(dp)
+    }
     /// A conductance (ml/(s mmHg)) representative of the law, > 0: the compiler folds it
     /// into the linear network and solves only the remainder by Newton's method.
     fn reference_conductance(&self) -> f64;

@@ -38,6 +38,13 @@ impl ResistiveLaw for PiecewiseValve {
     fn reference_conductance(&self) -> f64 {
         1.0 / self.r_min
     }
+    fn has_pieces(&self) -> bool {
+        true
+    }
+    fn piece_flow(&self, forward: bool, dp: f64) -> (f64, f64) {
+        let g = if forward { 1.0 / self.r_min } else { 1.0 / self.r_max };
+        (g * dp, g)
+    }
 }
 
 fn expand(e: &Expansion) -> Vec<Primitive> {

@@ -7,6 +7,7 @@ mod catalog;
 mod convert;
 mod run;
 mod study;
+mod svzerod;
 
 use circuitc_model::Netlist;
 use circuitc_syntax::{Diagnostic, Diagnostics};
@@ -66,6 +67,18 @@ enum Command {
         /// Rows per chunk file of a batch study (default 4096; must match on --resume and merge)
         #[arg(long, value_name = "N")]
         chunk_rows: Option<u64>,
+        /// Unit system of an svZeroDSolver file's bare numbers: cgs (dyn/cm^2, ml/s), si, mmhg
+        #[arg(long, value_name = "SYSTEM", default_value = "cgs", value_parser = svzerod::units)]
+        units: circuitc_svzerod::Units,
+    },
+    /// Translate an svZeroDSolver JSON file into a circuit (YAML on stdout, or OUT.yaml / OUT.cir)
+    Import {
+        input: PathBuf,
+        #[arg(short = 'o', long = "output", value_name = "OUT")]
+        output: Option<PathBuf>,
+        /// Unit system of the file's bare numbers: cgs (dyn/cm^2, ml/s), si (Pa, m^3/s), mmhg (mmHg, ml/s)
+        #[arg(long, value_name = "SYSTEM", default_value = "cgs", value_parser = svzerod::units)]
+        units: circuitc_svzerod::Units,
     },
     /// Join the shard directories of a batch study: `merge OUT SHARD...` into the batch
     /// directory OUT, or `merge --out ROOT SHARD...` into ROOT/<study>; then
@@ -225,7 +238,11 @@ fn main() -> ExitCode {
             overwrite,
             threads,
             chunk_rows,
+            units,
         } => (|| {
+            if svzerod::is_svzerod(&file) {
+                return svzerod::run(&file, out.as_deref(), units);
+            }
             let shard = shard.as_deref().map(circuitc_batch::parse_shard).transpose().map_err(|e| {
                 Failure::Input(Diagnostic::new(e.to_string()).label("expected `--shard K/N` with 1 <= K <= N, e.g. 2/8").into())
             })?;
@@ -297,6 +314,7 @@ fn main() -> ExitCode {
             Ok(false) => Err(Diagnostic::new(format!("`{}` is not formatted", file.display())).label("run `circuitc fmt` on it").into()),
             Err(d) => Err(d.into()),
         },
+        Command::Import { input, output, units } => svzerod::import(&input, output.as_deref(), units),
         Command::Elements => {
             print!("{}", catalog::render());
             Ok(())

@@ -1,0 +1,81 @@
+//! `circuitc import CASE.json` and `circuitc run CASE.json`: svZeroDSolver files.
+
+use crate::Failure;
+use circuitc_svzerod::{Case, Units};
+use circuitc_syntax::write::{write_checked, Format};
+use circuitc_syntax::Diagnostic;
+use std::path::Path;
+
+/// Whether a command-line file is an svZeroDSolver input file.
+pub fn is_svzerod(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"))
+}
+
+pub fn units(arg: &str) -> Result<Units, String> {
+    Units::parse(arg).ok_or_else(|| format!("unknown unit system `{arg}`; expected cgs, si or mmhg"))
+}
+
+fn load(path: &Path, units: Units) -> Result<Case, Failure> {
+    let file = circuitc_syntax::read_source(path)?;
+    Ok(circuitc_svzerod::import(&file, units)?)
+}
+
+/// The circuit with the case's initial state (svZeroDSolver's steady one when it asks for it).
+fn with_initial_state(case: &mut Case) -> Result<String, Failure> {
+    if case.steady_initial {
+        case.init = circuitc_svzerod::steady_state(case).map_err(Failure::Run)?;
+    }
+    Ok(case.yaml())
+}
+
+/// `circuitc import CASE.json [-o OUT.yaml|OUT.cir]`: the circuit on stdout or in OUT.
+pub fn import(input: &Path, output: Option<&Path>, units: Units) -> Result<(), Failure> {
+    let mut case = load(input, units)?;
+    let yaml = with_initial_state(&mut case)?;
+    let Some(out) = output else {
+        print!("{yaml}");
+        return Ok(());
+    };
+    let name = out.display().to_string();
+    let text = match Format::of_output(&name) {
+        Some(Format::Yaml) => yaml,
+        Some(Format::Cir) => {
+            let file = circuitc_syntax::SourceFile::new(name.clone(), yaml);
+            write_checked(&circuitc_syntax::parse_circuit_yaml(&file)?, Format::Cir, &name)?
+        }
+        None => {
+            return Err(Diagnostic::new(format!("cannot tell the format of `{name}` from its name"))
+                .label("expected an output file ending in `.cir`, `.yaml` or `.yml`")
+                .into())
+        }
+    };
+    std::fs::write(out, text).map_err(|e| Failure::Run(format!("cannot write `{name}`: {e}")))
+}
+
+/// `circuitc run CASE.json [--out DIR]`: run it as svZeroDSolver does; with DIR, write
+/// DIR/svzerod.csv (svZeroDSolver's layout) and DIR/circuit.yaml (what ran).
+pub fn run(input: &Path, out: Option<&Path>, units: Units) -> Result<(), Failure> {
+    let mut case = load(input, units)?;
+    let started = std::time::Instant::now();
+    let output = circuitc_svzerod::run(&mut case).map_err(Failure::Run)?;
+    let elapsed = started.elapsed().as_secs_f64();
+    println!(
+        "{}: {} cycles of {} s, {} variables at {} times ({elapsed:.2} s)",
+        input.display(),
+        case.cycles,
+        case.period,
+        output.table.names.len(),
+        output.table.times.len()
+    );
+    if let Some(dir) = out {
+        let write = |name: &str, text: &str| {
+            std::fs::create_dir_all(dir)
+                .and_then(|_| std::fs::write(dir.join(name), text))
+                .map_err(|e| Failure::Run(format!("cannot write `{}`: {e}", dir.join(name).display())))
+        };
+        write("svzerod.csv", &output.csv)?;
+        write("circuit.yaml", &output.yaml)?;
+        println!("wrote {}", dir.join("svzerod.csv").display());
+    }
+    Ok(())
+}

@@ -1,0 +1,353 @@
+//! One mapping function per svZeroDSolver block type. Each adds circuitc elements between the
+//! nodes of the block's connections and says which circuit quantity every svZeroDSolver
+//! variable of the block is. A block that cannot be mapped faithfully is an error naming it.
+
+use crate::circuit::{Circuit, Dim, Units, Val};
+use crate::json::{Doc, Obj};
+use circuitc_syntax::Diagnostic;
+
+/// What an svZeroDSolver variable is in the circuit.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Probe {
+    /// A node pressure.
+    Pressure(String),
+    /// A branch flow, less `C dP/dt` of a compliance state (a vessel's outflow behind its
+    /// compliance when it has no inductance): (state, C in ml/mmHg).
+    Flow { label: String, minus_c: Option<(String, f64)> },
+    /// A state; `relative` subtracts its initial value (svZeroDSolver's volume_im).
+    State { name: String, factor: f64, relative: bool },
+}
+
+/// One output variable of svZeroDSolver (`pressure:A:B`, `flow:A:B`, `pressure_c:OUT`).
+#[derive(Clone, Debug)]
+pub struct Variable {
+    pub name: String,
+    pub probe: Probe,
+    pub dim: Dim,
+}
+
+/// One connection between two blocks: an svZeroDSolver node, `up:down`.
+#[derive(Clone, Debug)]
+pub struct Conn {
+    pub up: String,
+    pub down: String,
+    pub node: String,
+    pub flow: Option<Probe>,
+}
+
+/// The state of an import: the circuit, the connections, the block variables.
+pub struct Builder<'a> {
+    pub doc: &'a Doc,
+    pub units: Units,
+    pub circuit: Circuit,
+    pub conns: Vec<Conn>,
+    pub internal: Vec<Variable>,
+}
+
+impl<'a> Builder<'a> {
+    pub fn conn(&self, up: &str, down: &str) -> Option<usize> {
+        self.conns.iter().position(|c| c.up == up && c.down == down)
+    }
+
+    fn node_of(&self, c: usize) -> String {
+        self.conns[c].node.clone()
+    }
+
+    fn set_flow(&mut self, c: usize, probe: Probe) {
+        if self.conns[c].flow.is_none() {
+            self.conns[c].flow = Some(probe);
+        }
+    }
+
+    /// The connections a block has as inlet (it is `down`) and as outlet (it is `up`).
+    pub fn ends(&self, block: &str) -> (Vec<usize>, Vec<usize>) {
+        let ins = (0..self.conns.len()).filter(|&i| self.conns[i].down == block).collect();
+        let outs = (0..self.conns.len()).filter(|&i| self.conns[i].up == block).collect();
+        (ins, outs)
+    }
+}
+
+/// A value that must be positive for the element it becomes.
+fn positive(o: &Obj, key: &str, block: &str) -> Result<f64, Diagnostic> {
+    match o.num(key)? {
+        Some(x) if x > 0.0 => Ok(x),
+        Some(x) => Err(o
+            .err(key, format!("`{key}` = {x} of `{block}` cannot be mapped: circuitc's element needs a value > 0"))
+            .label("expected a positive number")),
+        None => Err(o.err("", format!("`{block}` has no `{key}`")).label(format!("expected a `\"{key}\"` value"))),
+    }
+}
+
+/// A constant, or a table over the block's `t`.
+fn value(o: &Obj, key: &str, dim: Dim, t: Option<&[f64]>) -> Result<Val, Diagnostic> {
+    let y = o.nums(key)?.ok_or_else(|| o.err("", format!("{} has no `{key}`", o.what)).label(format!("expected a `\"{key}\"` value")))?;
+    match (y.len(), t) {
+        (1, _) => Ok(Val::Num(y[0], dim)),
+        (_, Some(t)) if t.len() == y.len() && t.len() >= 2 => {
+            if t[0] != 0.0 || t.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(o
+                    .err("t", format!("`t` of {} must start at 0 and increase", o.what))
+                    .label("expected increasing times from 0"));
+            }
+            // A table that never changes is the constant (svZeroDSolver's steady cases).
+            if y.iter().all(|v| *v == y[0]) {
+                return Ok(Val::Num(y[0], dim));
+            }
+            Ok(Val::Table { t: t.to_vec(), y, dim })
+        }
+        _ => Err(o
+            .err(key, format!("`{key}` of {} has {} values but `t` has {}", o.what, y.len(), t.map_or(0, |t| t.len())))
+            .label("expected one value per time in `t`")),
+    }
+}
+
+/// The R (or R + stenosis), C, L chain of a blood vessel between two connections, with the
+/// capacitor between the resistance and the inductance (BloodVessel.h).
+#[allow(clippy::too_many_arguments)]
+fn rcl_chain(b: &mut Builder, name: &str, o: &Obj, a: usize, z: usize, r: f64, c: f64, l: f64, s: f64) -> Result<(), Diagnostic> {
+    if r <= 0.0 {
+        return Err(o
+            .err(
+                "R_poiseuille",
+                format!("`{name}` has no resistance: circuitc maps a vessel's R_poiseuille to a resistor, which needs R > 0"),
+            )
+            .label("expected R_poiseuille > 0"));
+    }
+    let (n_in, n_out) = (b.node_of(a), b.node_of(z));
+    let mid = if l > 0.0 { b.circuit.node(&format!("{name}_c")) } else { n_out.clone() };
+    let rv = Val::Num(r, Dim::Resistance);
+    if s > 0.0 {
+        b.circuit.add(name, "stenosis", &[("from", &n_in), ("to", &mid)], vec![("R", rv), ("K", Val::Num(s, Dim::Quadratic))]);
+    } else {
+        b.circuit.add(name, "resistor", &[("from", &n_in), ("to", &mid)], vec![("R", rv)]);
+    }
+    let cap = format!("{name}_C");
+    if c > 0.0 {
+        b.circuit.add(&cap, "compliance", &[("node", &mid)], vec![("C", Val::Num(c, Dim::Compliance))]);
+    }
+    if l > 0.0 {
+        b.circuit.add(&format!("{name}_L"), "inertance", &[("from", &mid), ("to", &n_out)], vec![("L", Val::Num(l, Dim::Inertance))]);
+    }
+    b.set_flow(a, Probe::Flow { label: name.to_string(), minus_c: None });
+    let out = match (l > 0.0, c > 0.0) {
+        (true, _) => Probe::Flow { label: format!("{name}_L"), minus_c: None },
+        (false, true) => {
+            Probe::Flow { label: name.to_string(), minus_c: Some((format!("{cap}.P"), b.units.to_internal(Dim::Compliance, c))) }
+        }
+        (false, false) => Probe::Flow { label: name.to_string(), minus_c: None },
+    };
+    b.set_flow(z, out);
+    Ok(())
+}
+
+fn one_each(b: &Builder, o: &Obj, name: &str) -> Result<(usize, usize), Diagnostic> {
+    match b.ends(name) {
+        (i, z) if i.len() == 1 && z.len() == 1 => Ok((i[0], z[0])),
+        (i, z) => Err(o
+            .err("", format!("`{name}` has {} inlet and {} outlet connections", i.len(), z.len()))
+            .label("expected exactly one of each (a boundary condition or a junction at each end)")),
+    }
+}
+
+/// `BloodVessel`: R_poiseuille, C, L, stenosis_coefficient.
+pub fn blood_vessel(b: &mut Builder, o: &Obj, name: &str) -> Result<(), Diagnostic> {
+    o.allow(&["R_poiseuille", "C", "L", "stenosis_coefficient"])?;
+    let (a, z) = one_each(b, o, name)?;
+    let (r, c, l, s) = (o.num_or("R_poiseuille", 0.0)?, o.num_or("C", 0.0)?, o.num_or("L", 0.0)?, o.num_or("stenosis_coefficient", 0.0)?);
+    rcl_chain(b, name, o, a, z, r, c, l, s)
+}
+
+/// `BloodVesselCRL`: the capacitor at the inlet, then R, then L (BloodVesselCRL.h).
+pub fn blood_vessel_crl(b: &mut Builder, o: &Obj, name: &str) -> Result<(), Diagnostic> {
+    o.allow(&["R_poiseuille", "C", "L", "stenosis_coefficient"])?;
+    let (a, z) = one_each(b, o, name)?;
+    let r = positive(o, "R_poiseuille", name)?;
+    let (c, l, s) = (o.num_or("C", 0.0)?, o.num_or("L", 0.0)?, o.num_or("stenosis_coefficient", 0.0)?);
+    let (n_in, n_out) = (b.node_of(a), b.node_of(z));
+    let mid = if l > 0.0 { b.circuit.node(&format!("{name}_c")) } else { n_out.clone() };
+    let cap = format!("{name}_C");
+    if c > 0.0 {
+        b.circuit.add(&cap, "compliance", &[("node", &n_in)], vec![("C", Val::Num(c, Dim::Compliance))]);
+    }
+    // The stenosis acts on the outflow here, which is the resistor's flow.
+    let rv = Val::Num(r, Dim::Resistance);
+    if s > 0.0 {
+        b.circuit.add(name, "stenosis", &[("from", &n_in), ("to", &mid)], vec![("R", rv), ("K", Val::Num(s, Dim::Quadratic))]);
+    } else {
+        b.circuit.add(name, "resistor", &[("from", &n_in), ("to", &mid)], vec![("R", rv)]);
+    }
+    if l > 0.0 {
+        b.circuit.add(&format!("{name}_L"), "inertance", &[("from", &mid), ("to", &n_out)], vec![("L", Val::Num(l, Dim::Inertance))]);
+    }
+    let inflow = if c > 0.0 {
+        // The inflow feeds the capacitor and the resistor: Q_in = Q_R + C dP_in/dt.
+        Probe::Flow { label: name.to_string(), minus_c: Some((format!("{cap}.P"), -b.units.to_internal(Dim::Compliance, c))) }
+    } else {
+        Probe::Flow { label: name.to_string(), minus_c: None }
+    };
+    b.set_flow(a, inflow);
+    b.set_flow(z, Probe::Flow { label: if l > 0.0 { format!("{name}_L") } else { name.to_string() }, minus_c: None });
+    Ok(())
+}
+
+/// `NORMAL_JUNCTION`: one node (its pressures are equal, its flows sum to zero); the flows are
+/// the vessels'. The connections were merged into the junction's node before mapping.
+pub fn normal_junction(o: &Obj) -> Result<(), Diagnostic> {
+    o.allow(&["junction_name", "junction_type", "inlet_vessels", "outlet_vessels", "inlet_blocks", "outlet_blocks"])
+}
+
+/// `BloodVesselJunction`: a blood vessel from the junction's inlet to each outlet.
+pub fn blood_vessel_junction(b: &mut Builder, o: &Obj, name: &str) -> Result<(), Diagnostic> {
+    o.allow(&["junction_name", "junction_type", "inlet_vessels", "outlet_vessels", "inlet_blocks", "outlet_blocks", "junction_values"])?;
+    let values = o.obj("junction_values", &format!("`junction_values` of `{name}`"))?.ok_or_else(|| {
+        o.err("", format!("BloodVesselJunction `{name}` has no `junction_values`"))
+            .label("expected R_poiseuille, L, stenosis_coefficient lists")
+    })?;
+    values.allow(&["R_poiseuille", "C", "L", "stenosis_coefficient"])?;
+    let (ins, outs) = b.ends(name);
+    if ins.len() != 1 {
+        return Err(o
+            .err("inlet_vessels", format!("BloodVesselJunction `{name}` has {} inlets", ins.len()))
+            .label("expected exactly one inlet"));
+    }
+    let list = |k: &str| -> Result<Vec<f64>, Diagnostic> { Ok(values.nums(k)?.unwrap_or_else(|| vec![0.0; outs.len()])) };
+    let (r, c, l, s) = (list("R_poiseuille")?, list("C")?, list("L")?, list("stenosis_coefficient")?);
+    if [&r, &c, &l, &s].iter().any(|v| v.len() != outs.len()) {
+        return Err(values.err("R_poiseuille", format!("`junction_values` of `{name}` need one value per outlet ({})", outs.len())));
+    }
+    // The inlet connection's own node carries the junction's pressure; each outlet branch
+    // is a vessel from it.
+    for (k, &z) in outs.iter().enumerate() {
+        let branch = format!("{name}_{}", b.conns[z].down);
+        rcl_chain(b, &branch, &values, ins[0], z, r[k], c[k], l[k], s[k])?;
+    }
+    Ok(())
+}
+
+/// Where a boundary condition attaches: its one connection and whether it is an inlet.
+fn bc_end(b: &Builder, o: &Obj, name: &str) -> Result<(usize, bool), Diagnostic> {
+    match b.ends(name) {
+        // Upstream of its connection, the condition feeds a vessel inlet.
+        (i, z) if i.len() + z.len() == 1 => Ok(if i.is_empty() { (z[0], true) } else { (i[0], false) }),
+        (i, z) => Err(o
+            .err("bc_name", format!("boundary condition `{name}` is attached {} times", i.len() + z.len()))
+            .label("expected it at exactly one vessel end")),
+    }
+}
+
+/// A node held at a distal pressure (ground when it is zero).
+fn distal(b: &mut Builder, name: &str, p: Val) -> String {
+    match p {
+        Val::Num(x, _) if x == 0.0 => "ground".to_string(),
+        p => {
+            let n = b.circuit.node(&format!("{name}_d"));
+            b.circuit.add(&format!("{name}_Pd"), "pressure_source", &[("node", &n)], vec![("P", p)]);
+            n
+        }
+    }
+}
+
+/// `FLOW`: a prescribed flow into the vessel at an inlet, out of it at an outlet.
+pub fn flow_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -> Result<(), Diagnostic> {
+    v.allow(&["Q", "t"])?;
+    let (c, inlet) = bc_end(b, o, name)?;
+    let t = v.nums("t")?;
+    let q = value(v, "Q", Dim::Flow, t.as_deref())?;
+    let n = b.node_of(c);
+    let ports: [(&str, &str); 2] = if inlet { [("from", "ground"), ("to", &n)] } else { [("from", &n), ("to", "ground")] };
+    b.circuit.add(name, "flow_source", &ports, vec![("Q", q)]);
+    b.set_flow(c, Probe::Flow { label: name.to_string(), minus_c: None });
+    Ok(())
+}
+
+/// `PRESSURE`: a prescribed pressure at the vessel end.
+pub fn pressure_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -> Result<(), Diagnostic> {
+    v.allow(&["P", "t"])?;
+    let (c, _) = bc_end(b, o, name)?;
+    let t = v.nums("t")?;
+    let p = value(v, "P", Dim::Pressure, t.as_deref())?;
+    let n = b.node_of(c);
+    b.circuit.add(name, "pressure_source", &[("node", &n)], vec![("P", p)]);
+    Ok(())
+}
+
+/// `RESISTANCE`: Q = (P - Pd) / R out of the vessel (into it at an inlet).
+pub fn resistance_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -> Result<(), Diagnostic> {
+    v.allow(&["R", "Pd", "t"])?;
+    let (c, inlet) = bc_end(b, o, name)?;
+    let r = positive(v, "R", name)?;
+    let t = v.nums("t")?;
+    let pd = if v.get("Pd").is_some() { value(v, "Pd", Dim::Pressure, t.as_deref())? } else { Val::Num(0.0, Dim::Pressure) };
+    let (n, d) = (b.node_of(c), distal(b, name, pd));
+    let ports: [(&str, &str); 2] = if inlet { [("from", &d), ("to", &n)] } else { [("from", &n), ("to", &d)] };
+    b.circuit.add(name, "resistor", &ports, vec![("R", Val::Num(r, Dim::Resistance))]);
+    Ok(())
+}
+
+/// `RCR`: Rp, then C to ground, then Rd to the distal pressure Pd (a vessel outlet only).
+pub fn rcr_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -> Result<(), Diagnostic> {
+    v.allow(&["Rp", "C", "Rd", "Pd"])?;
+    let (c, inlet) = bc_end(b, o, name)?;
+    if inlet {
+        return Err(o.err("bc_name", format!("RCR `{name}` at a vessel inlet cannot be mapped")).label("expected it at a vessel outlet"));
+    }
+    let (rp, cc, rd) = (positive(v, "Rp", name)?, positive(v, "C", name)?, positive(v, "Rd", name)?);
+    let pd = Val::Num(v.num_or("Pd", 0.0)?, Dim::Pressure);
+    let (n, d) = (b.node_of(c), distal(b, name, pd));
+    let params = vec![("Za", Val::Num(rp, Dim::Resistance)), ("R", Val::Num(rd, Dim::Resistance)), ("C", Val::Num(cc, Dim::Compliance))];
+    b.circuit.add(name, "rcr", &[("from", &n), ("to", &d)], params);
+    b.internal.push(Variable {
+        name: format!("pressure_c:{name}"),
+        probe: Probe::State { name: format!("{name}.Pc"), factor: 1.0, relative: false },
+        dim: Dim::Pressure,
+    });
+    Ok(())
+}
+
+/// `CORONARY` (OpenLoopCoronaryBC.h): Ra, Ca to ground, Ram, the intramyocardial
+/// compliance Cim against Pim(t), then Rv to P_v. Its volume V_im counts from the initial
+/// state, as svZeroDSolver's does.
+pub fn coronary_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -> Result<(), Diagnostic> {
+    v.allow(&["Ra1", "Ra2", "Rv1", "Ca", "Cc", "Pim", "P_v", "t"])?;
+    let (c, inlet) = bc_end(b, o, name)?;
+    if inlet {
+        return Err(o
+            .err("bc_name", format!("CORONARY `{name}` at a vessel inlet cannot be mapped"))
+            .label("expected it at a vessel outlet"));
+    }
+    let (ra, ram, rv) = (positive(v, "Ra1", name)?, positive(v, "Ra2", name)?, positive(v, "Rv1", name)?);
+    let (ca, cim) = (positive(v, "Ca", name)?, positive(v, "Cc", name)?);
+    let t = v.nums("t")?;
+    let pim = value(v, "Pim", Dim::Pressure, t.as_deref())?;
+    let pv = Val::Num(v.num_or("P_v", 0.0)?, Dim::Pressure);
+    let n = b.node_of(c);
+    let (na, ncim, nim) =
+        (b.circuit.node(&format!("{name}_a")), b.circuit.node(&format!("{name}_cim")), b.circuit.node(&format!("{name}_im")));
+    let nv = distal(b, name, pv);
+    let res = |x: f64| vec![("R", Val::Num(x, Dim::Resistance))];
+    b.circuit.add(&format!("{name}_Ra"), "resistor", &[("from", &n), ("to", &na)], res(ra));
+    b.circuit.add(&format!("{name}_Ca"), "compliance", &[("node", &na)], vec![("C", Val::Num(ca, Dim::Compliance))]);
+    b.circuit.add(&format!("{name}_Ram"), "resistor", &[("from", &na), ("to", &ncim)], res(ram));
+    let cimv = vec![("C", Val::Num(cim, Dim::Compliance))];
+    b.circuit.add(&format!("{name}_Cim"), "two_terminal_compliance", &[("from", &ncim), ("to", &nim)], cimv);
+    b.circuit.add(&format!("{name}_Pim"), "pressure_source", &[("node", &nim)], vec![("P", pim)]);
+    b.circuit.add(&format!("{name}_Rv"), "resistor", &[("from", &ncim), ("to", &nv)], res(rv));
+    let factor = b.units.to_internal(Dim::Compliance, cim);
+    let probe = Probe::State { name: format!("{name}_Cim.dP"), factor, relative: true };
+    b.internal.push(Variable { name: format!("volume_im:{name}"), probe, dim: Dim::Volume });
+    Ok(())
+}
+
+/// `ValveTanh` (ValveTanh.h): R switches smoothly between Rmax and Rmin with the pressure drop.
+pub fn valve_tanh(b: &mut Builder, o: &Obj, p: &Obj, name: &str) -> Result<(), Diagnostic> {
+    p.allow(&["Rmax", "Rmin", "Steepness", "upstream_block", "downstream_block"])?;
+    let (a, z) = one_each(b, o, name)?;
+    let (rmax, rmin, k) = (positive(p, "Rmax", name)?, positive(p, "Rmin", name)?, positive(p, "Steepness", name)?);
+    let (n_in, n_out) = (b.node_of(a), b.node_of(z));
+    let params =
+        vec![("Rmin", Val::Num(rmin, Dim::Resistance)), ("Rmax", Val::Num(rmax, Dim::Resistance)), ("k", Val::Num(k, Dim::PerPressure))];
+    b.circuit.add(name, "tanh_valve", &[("from", &n_in), ("to", &n_out)], params);
+    b.set_flow(a, Probe::Flow { label: name.to_string(), minus_c: None });
+    b.set_flow(z, Probe::Flow { label: name.to_string(), minus_c: None });
+    Ok(())
+}

@@ -1,0 +1,148 @@
+//! svZeroDSolver's own test cases (tests/svzerod/, BSD-3, upstream commit in SOURCE_COMMIT)
+//! imported and run, every stored variable compared at every stored time with svZeroDSolver's
+//! stored result: worst |circuitc - svZeroDSolver| / peak |svZeroDSolver| <= 1e-3. A case that
+//! cannot pass is listed in tests/svzerod/known.txt with its measured worst error (or
+//! `unmapped`) and why; the test checks each entry still holds.
+
+mod common;
+
+use circuitc_svzerod::{Table, Units};
+use serde_json::Value;
+use std::collections::HashMap;
+
+const TOLERANCE: f64 = 1e-3;
+
+/// A known case: the worst error measured (None: the importer refuses it) and why.
+struct Known {
+    worst: Option<f64>,
+    reason: String,
+}
+
+fn known() -> HashMap<String, Known> {
+    let text = std::fs::read_to_string(common::repo_path("tests/svzerod/known.txt")).unwrap();
+    let mut out = HashMap::new();
+    for line in text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')) {
+        let mut parts = line.splitn(3, char::is_whitespace);
+        let (case, worst, reason) = (parts.next().unwrap(), parts.next().unwrap_or(""), parts.next().unwrap_or("").trim());
+        let worst = if worst == "unmapped" {
+            None
+        } else {
+            Some(worst.parse::<f64>().unwrap_or_else(|_| panic!("known.txt: bad figure in `{line}`")))
+        };
+        assert!(reason.len() > 20, "known.txt: `{case}` needs a reason");
+        out.insert(case.to_string(), Known { worst, reason: reason.to_string() });
+    }
+    out
+}
+
+/// The stored result as (variable, time) -> value; vessel-based files become
+/// `flow:<in>`-style names through the case's vessel table, so rows are keyed by
+/// (vessel, column) there.
+fn stored(path: &std::path::Path) -> Vec<(String, Option<f64>, f64)> {
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let names = v["name"].as_object().unwrap();
+    let mut rows = Vec::new();
+    let columns: Vec<&str> =
+        ["y", "flow_in", "flow_out", "pressure_in", "pressure_out"].into_iter().filter(|c| v.get(*c).is_some()).collect();
+    for (k, name) in names {
+        let time = v["time"][k].as_f64();
+        for c in &columns {
+            let key = if *c == "y" { name.as_str().unwrap().to_string() } else { format!("{}|{c}", name.as_str().unwrap()) };
+            rows.push((key, time, v[*c][k].as_f64().unwrap()));
+        }
+    }
+    rows
+}
+
+/// Our series for a stored key: a variable name, or `vessel|column`.
+fn ours<'a>(case: &circuitc_svzerod::Case, table: &'a Table, key: &str) -> Option<&'a [f64]> {
+    let index = match key.split_once('|') {
+        Some((vessel, col)) => {
+            let (_, idx) = case.vessels.iter().find(|(n, _)| n == vessel)?;
+            let k = ["flow_in", "flow_out", "pressure_in", "pressure_out"].iter().position(|c| *c == col)?;
+            idx[k]
+        }
+        None => table.names.iter().position(|n| n == key)?,
+    };
+    Some(&table.values[index])
+}
+
+/// Worst relative error over every stored variable circuitc has (and the ones it lacks), or
+/// why there is none.
+fn compare(name: &str) -> Result<(f64, String, Vec<String>), String> {
+    let dir = common::repo_path("tests/svzerod");
+    let file = circuitc_syntax::read_source(&dir.join(format!("cases/{name}.json"))).unwrap();
+    let mut case = circuitc_svzerod::import(&file, Units::Cgs).map_err(|d| format!("import: {d}"))?;
+    let out = circuitc_svzerod::run(&mut case).map_err(|e| format!("run: {e}"))?;
+    let rows = stored(&dir.join(format!("results/result_{name}.json")));
+    let dt = case.period / f64::from(case.points_per_cycle - 1);
+    let mut series: HashMap<&str, Vec<(Option<f64>, f64)>> = HashMap::new();
+    for (key, t, y) in &rows {
+        series.entry(key.as_str()).or_default().push((*t, *y));
+    }
+    let mut worst = (0.0, String::new(), Vec::new());
+    for (key, points) in series {
+        let Some(mine) = ours(&case, &out.table, key) else {
+            worst.2.push(key.to_string());
+            continue;
+        };
+        let peak = points.iter().map(|p| p.1.abs()).fold(0.0, f64::max).max(1e-300);
+        for (t, y) in points {
+            let value = match t {
+                Some(t) => *mine.get((t / dt).round() as usize).ok_or_else(|| format!("no output at t = {t} for `{key}`"))?,
+                None => mine.iter().sum::<f64>() / mine.len() as f64,
+            };
+            let e = (value - y).abs() / peak;
+            if e > worst.0 {
+                worst.0 = e;
+                worst.1 = format!("{key} at t = {t:?}: {value} vs {y}");
+            }
+        }
+    }
+    Ok(worst)
+}
+
+#[test]
+fn every_stored_case_matches_or_is_known() {
+    let known = known();
+    let mut cases: Vec<String> = std::fs::read_dir(common::repo_path("tests/svzerod/cases"))
+        .unwrap()
+        .map(|e| e.unwrap().path().file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    cases.sort();
+    assert!(cases.len() >= 30, "the svZeroDSolver cases are missing");
+    let mut failures = Vec::new();
+    for name in &cases {
+        let started = std::time::Instant::now();
+        let result = compare(name);
+        let secs = started.elapsed().as_secs_f64();
+        match (&result, known.get(name)) {
+            (Ok((w, at, missing)), None) => {
+                eprintln!("{name}: worst {w:.2e} ({at}) {secs:.2} s");
+                if *w > TOLERANCE {
+                    failures.push(format!("{name}: worst {w:.3e} > {TOLERANCE:e} at {at}"));
+                }
+                if !missing.is_empty() {
+                    failures.push(format!("{name}: circuitc has no variable {}", missing.join(", ")));
+                }
+            }
+            (Err(e), None) => failures.push(format!("{name}: {e}")),
+            (Ok((w, at, missing)), Some(k)) => {
+                eprintln!("{name}: worst {w:.2e} ({at}), lacking {missing:?}, {secs:.2} s; known: {}", k.reason);
+                match k.worst {
+                    // The entry's figure must still be what a run measures (within 20 %).
+                    Some(kw) if (w / kw - 1.0).abs() <= 0.2 => {}
+                    Some(kw) => failures.push(format!("{name}: measured {w:.3e}, known.txt says {kw:.3e}: update the entry")),
+                    None => failures.push(format!("{name}: now runs (worst {w:.3e}); known.txt says unmapped")),
+                }
+            }
+            (Err(e), Some(k)) => {
+                eprintln!("{name}: {} known: {}", e.lines().next().unwrap_or(""), k.reason);
+                if k.worst.is_some() {
+                    failures.push(format!("{name}: known.txt has a measured figure, but: {e}"));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

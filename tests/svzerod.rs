@@ -67,9 +67,9 @@ fn ours<'a>(case: &circuitc_svzerod::Case, table: &'a Table, key: &str) -> Optio
     Some(&table.values[index])
 }
 
-/// Worst relative error over every stored variable circuitc has (and the ones it lacks), or
-/// why there is none.
-fn compare(name: &str) -> Result<(f64, String, Vec<String>), String> {
+/// Worst relative error over every stored variable circuitc has (and the ones it lacks, and
+/// the worst after t = 0), or why there is none.
+fn compare(name: &str) -> Result<(f64, String, Vec<String>, f64), String> {
     let dir = common::repo_path("tests/svzerod");
     let file = circuitc_syntax::read_source(&dir.join(format!("cases/{name}.json"))).unwrap();
     let mut case = circuitc_svzerod::import(&file, Units::Cgs).map_err(|d| format!("import: {d}"))?;
@@ -80,7 +80,7 @@ fn compare(name: &str) -> Result<(f64, String, Vec<String>), String> {
     for (key, t, y) in &rows {
         series.entry(key.as_str()).or_default().push((*t, *y));
     }
-    let mut worst = (0.0, String::new(), Vec::new());
+    let mut worst = (0.0, String::new(), Vec::new(), 0.0_f64);
     for (key, points) in series {
         let Some(mine) = ours(&case, &out.table, key) else {
             worst.2.push(key.to_string());
@@ -93,6 +93,9 @@ fn compare(name: &str) -> Result<(f64, String, Vec<String>), String> {
                 None => mine.iter().sum::<f64>() / mine.len() as f64,
             };
             let e = (value - y).abs() / peak;
+            if t.is_some_and(|t| t > 0.0) {
+                worst.3 = worst.3.max(e);
+            }
             if e > worst.0 {
                 worst.0 = e;
                 worst.1 = format!("{key} at t = {t:?}: {value} vs {y}");
@@ -117,7 +120,7 @@ fn every_stored_case_matches_or_is_known() {
         let result = compare(name);
         let secs = started.elapsed().as_secs_f64();
         match (&result, known.get(name)) {
-            (Ok((w, at, missing)), None) => {
+            (Ok((w, at, missing, _)), None) => {
                 eprintln!("{name}: worst {w:.2e} ({at}) {secs:.2} s");
                 if *w > TOLERANCE {
                     failures.push(format!("{name}: worst {w:.3e} > {TOLERANCE:e} at {at}"));
@@ -127,8 +130,8 @@ fn every_stored_case_matches_or_is_known() {
                 }
             }
             (Err(e), None) => failures.push(format!("{name}: {e}")),
-            (Ok((w, at, missing)), Some(k)) => {
-                eprintln!("{name}: worst {w:.2e} ({at}), lacking {missing:?}, {secs:.2} s; known: {}", k.reason);
+            (Ok((w, at, missing, after)), Some(k)) => {
+                eprintln!("{name}: worst {w:.2e} ({at}), after t = 0 {after:.2e}, lacking {missing:?}, {secs:.2} s; known: {}", k.reason);
                 match k.worst {
                     // The entry's figure must still be what a run measures (within 20 %).
                     Some(kw) if (w / kw - 1.0).abs() <= 0.2 => {}

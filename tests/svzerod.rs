@@ -149,3 +149,92 @@ fn every_stored_case_matches_or_is_known() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+fn scratch(test: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("circuitc-svzerod-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `circuitc run CASE.json --out DIR` writes svZeroDSolver's vessel-based CSV; the bifurcation
+/// case's values are its file's own closed-form solution (Q1 = Q2 = 2.5, junction 600,
+/// outlets 350, inlet 1100).
+#[test]
+fn run_writes_svzerod_csv_with_the_analytic_bifurcation() {
+    let dir = scratch("run");
+    let case = common::repo_path("tests/svzerod/cases/steadyFlow_bifurcationR_R1.json");
+    let r = common::circuitc(&["run", case.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let text = std::fs::read_to_string(dir.join("svzerod.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("name,time,flow_in,flow_out,pressure_in,pressure_out"));
+    let expect = [
+        ("branch0_seg0", [5.0, 5.0, 1100.0, 600.0]),
+        ("branch1_seg0", [2.5, 2.5, 600.0, 350.0]),
+        ("branch2_seg0", [2.5, 2.5, 600.0, 350.0]),
+    ];
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 3 * 5, "3 vessels at the 5 points of the last cycle");
+    for row in rows {
+        let f: Vec<&str> = row.split(',').collect();
+        let (_, want) = expect.iter().find(|(n, _)| *n == f[0]).unwrap();
+        for (k, w) in want.iter().enumerate() {
+            let got: f64 = f[2 + k].parse().unwrap();
+            assert!((got - w).abs() < 1e-9 * w.abs(), "{row}: column {k} is {got}, expected {w}");
+        }
+    }
+}
+
+/// `circuitc import` writes a circuit both readers accept, with the steady initial state.
+#[test]
+fn import_writes_yaml_and_cir() {
+    let dir = scratch("import");
+    let case = common::repo_path("tests/svzerod/cases/pulsatileFlow_R_RCR.json");
+    for out in ["case.yaml", "case.cir"] {
+        let path = dir.join(out);
+        let r = common::circuitc(&["import", case.to_str().unwrap(), "-o", path.to_str().unwrap()]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let check = common::circuitc(&["check", path.to_str().unwrap()]);
+        assert_eq!(check.code, 0, "{}", check.stderr);
+        assert!(check.stdout.contains("OUT.Pc"), "{}", check.stdout);
+    }
+    // The steady initial state: the RCR's capacitor starts at the mean inflow through Rd
+    // plus Pd (a closed form of the file's numbers: Pc = Pd + Rd mean(Q)).
+    let yaml = std::fs::read_to_string(dir.join("case.yaml")).unwrap();
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&case).unwrap()).unwrap();
+    let bc = v["boundary_conditions"].as_array().unwrap();
+    let q: Vec<f64> = bc.iter().find(|b| b["bc_type"] == "FLOW").unwrap()["bc_values"]["Q"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let rcr = &bc.iter().find(|b| b["bc_type"] == "RCR").unwrap()["bc_values"];
+    let pc = rcr["Pd"].as_f64().unwrap() + rcr["Rd"].as_f64().unwrap() * q.iter().sum::<f64>() / q.len() as f64;
+    let line = yaml.lines().find(|l| l.trim_start().starts_with("OUT:")).unwrap();
+    let init: f64 = line.split("Pc: ").nth(1).unwrap().split(' ').next().unwrap().trim_matches('"').parse().unwrap();
+    assert!((init * 1333.22387415 - pc).abs() < 1e-6 * pc, "{line}: expected Pc = {pc} dyn/cm^2");
+}
+
+/// An unknown block type or field is an error at its line and column, naming it.
+#[test]
+fn unknown_blocks_and_fields_are_located() {
+    let dir = scratch("errors");
+    let case = std::fs::read_to_string(common::repo_path("tests/svzerod/cases/steadyFlow_R_R.json")).unwrap();
+    let cases = [
+        ("\"RESISTANCE\"", "\"RESISTANCEE\"", "unknown or unmapped bc_type `RESISTANCEE`", "did you mean `RESISTANCE`"),
+        ("\"R_poiseuille\"", "\"R_poisseuille\"", "unknown field `R_poisseuille`", "did you mean `R_poiseuille`"),
+        ("\"BloodVessel\"", "\"BloodVesselXYZ\"", "unknown or unmapped zero_d_element_type `BloodVesselXYZ`", "expected one of"),
+    ];
+    for (from, to, message, hint) in cases {
+        let bad = case.replacen(from, to, 1);
+        let offset = bad.find(to).unwrap();
+        let line = bad[..offset].matches('\n').count() + 1;
+        let path = dir.join("bad.json");
+        std::fs::write(&path, &bad).unwrap();
+        let r = common::circuitc(&["run", path.to_str().unwrap()]);
+        assert_eq!(r.code, 2, "{}", r.stderr);
+        assert!(r.stderr.contains(message) && r.stderr.contains(hint), "{}", r.stderr);
+        assert!(r.stderr.contains(&format!("bad.json:{line}:")), "expected line {line}:\n{}", r.stderr);
+    }
+}

@@ -238,3 +238,30 @@ fn unknown_blocks_and_fields_are_located() {
         assert!(r.stderr.contains(&format!("bad.json:{line}:")), "expected line {line}:\n{}", r.stderr);
     }
 }
+
+/// A study over an imported case (`circuit: case.json`): scaling the RCR's distal resistance
+/// Rd by k changes the mean outlet pressure, mean(Q) (Rp + k Rd) + Pd at periodic steady state
+/// (the mean of a linear circuit's periodic response is its response to the mean inflow), by
+/// (Rp + k Rd) / (Rp + Rd) - 1.
+#[test]
+fn study_sweeps_a_parameter_of_an_imported_case() {
+    let dir = scratch("study");
+    let case = common::repo_path("tests/svzerod/cases/pulsatileFlow_R_RCR.json");
+    let study = dir.join("study.yaml");
+    let text = format!(
+        "circuit: {}\nstudies:\n  distal:\n    sweep: {{OUT.R: {{from: 100 %, to: 200 %, step: 50 %, relative: true}}}}\n",
+        case.display()
+    );
+    std::fs::write(&study, text).unwrap();
+    let out = common::json(&common::circuitc(&["run", study.to_str().unwrap(), "--json"]));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&case).unwrap()).unwrap();
+    let rcr = &v["boundary_conditions"].as_array().unwrap().iter().find(|b| b["bc_type"] == "RCR").unwrap()["bc_values"];
+    let (rp, rd) = (rcr["Rp"].as_f64().unwrap(), rcr["Rd"].as_f64().unwrap());
+    let points = out["studies"]["distal"]["points"].as_array().unwrap();
+    assert_eq!(points.len(), 3);
+    for (p, k) in points.iter().zip([1.0, 1.5, 2.0]) {
+        let got = p["change_pct"]["mBRANCH0_SEG0__OUTP"].as_f64().unwrap();
+        let want = 100.0 * ((rp + k * rd) / (rp + rd) - 1.0);
+        assert!((got - want).abs() < 1e-4 * want.abs().max(1.0), "Rd x {k}: {got} %, expected {want} %");
+    }
+}

@@ -196,6 +196,14 @@ impl Input {
 
 /// Read and check a circuit file, applying `--set` overrides.
 pub fn load_circuit(path: &Path, sets: &[String]) -> Result<Netlist, Failure> {
+    if svzerod::is_svzerod(path) {
+        // An svZeroDSolver file (`circuit: case.json` in a study), in its default CGS units.
+        let mut netlist = svzerod::netlist(path, circuitc_svzerod::Units::Cgs)?;
+        for s in sets {
+            netlist.set_from_arg(s)?;
+        }
+        return Ok(netlist);
+    }
     let file = circuitc_syntax::read_source(path)?;
     let ast = circuitc_syntax::write::parse_circuit_file(&file)?;
     netlist_with_sets(&ast, sets)

@@ -28,6 +28,13 @@ fn with_initial_state(case: &mut Case) -> Result<String, Failure> {
     Ok(case.yaml())
 }
 
+/// The case as a netlist, from its initial state: what a study runs.
+pub fn netlist(path: &Path, units: Units) -> Result<circuitc_model::Netlist, Failure> {
+    let mut case = load(path, units)?;
+    let yaml = with_initial_state(&mut case)?;
+    Ok(case.netlist(&yaml)?)
+}
+
 /// `circuitc import CASE.json [-o OUT.yaml|OUT.cir]`: the circuit on stdout or in OUT.
 pub fn import(input: &Path, output: Option<&Path>, units: Units) -> Result<(), Failure> {
     let mut case = load(input, units)?;

@@ -400,8 +400,12 @@ impl Case {
         self.circuit.yaml(&Render { units: Some(self.units), steady: false, init: &self.init, simulation: &sim })
     }
 
-    /// The steady variant svZeroDSolver's `steady_initial` starts from: tables at their mean,
-    /// run for one period with every compliance and inertance a billion times smaller.
+    /// The steady variant `steady_initial` starts from: tables at their plain mean, run for one
+    /// period with every compliance and inertance a billion times smaller, which reaches the
+    /// steady solution exactly. svZeroDSolver (Solver::setup_initial, Model::to_steady) instead
+    /// takes 31 generalized-alpha steps of T/10 with the means and its Windkessel capacitors at
+    /// zero, from the zero state: the same state wherever its vessels' own time constants are
+    /// short against those 3.1 periods.
     pub fn steady_yaml(&self) -> String {
         let sim = vec![
             ("duration".to_string(), format!("{:?} s", self.period)),

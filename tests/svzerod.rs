@@ -265,3 +265,43 @@ fn study_sweeps_a_parameter_of_an_imported_case() {
         assert!((got - want).abs() < 1e-4 * want.abs().max(1.0), "Rd x {k}: {got} %, expected {want} %");
     }
 }
+
+/// import -> export -> import gives the same circuit (netlist and initial state) for every case
+/// in the exportable subset, and the export refuses what it cannot write by name.
+#[test]
+fn export_round_trips_the_mappable_subset() {
+    let mut round_trips = 0;
+    for entry in std::fs::read_dir(common::repo_path("tests/svzerod/cases")).unwrap() {
+        let path = entry.unwrap().path();
+        let file = circuitc_syntax::read_source(&path).unwrap();
+        let Ok(mut case) = circuitc_svzerod::import(&file, Units::Cgs) else { continue };
+        // The cases the compiler refuses (known.txt) have no circuit to export.
+        if case.steady_initial {
+            let Ok(init) = circuitc_svzerod::steady_state(&case) else { continue };
+            case.init = init;
+        }
+        let yaml = case.yaml();
+        let ast = circuitc_syntax::parse_circuit_yaml(&circuitc_syntax::SourceFile::new("a.yaml", yaml.clone())).unwrap();
+        let json = match circuitc_svzerod::export(&ast, Units::Cgs) {
+            Ok(j) => j,
+            Err(d) => {
+                let text = d.to_string();
+                assert!(
+                    text.contains("has no svZeroDSolver block") || text.contains("neither its own connection"),
+                    "{}: {text}",
+                    path.display()
+                );
+                continue;
+            }
+        };
+        let again = circuitc_syntax::SourceFile::new(path.display().to_string(), json.clone());
+        let mut back = circuitc_svzerod::import(&again, Units::Cgs).unwrap_or_else(|d| panic!("{}: {d}\n{json}", path.display()));
+        if back.steady_initial {
+            back.init = circuitc_svzerod::steady_state(&back).unwrap();
+        }
+        let ast_back = circuitc_syntax::parse_circuit_yaml(&circuitc_syntax::SourceFile::new("b.yaml", back.yaml())).unwrap();
+        assert!(circuitc_syntax::circuit_eq(&ast, &ast_back), "{}:\n{yaml}\n---\n{}", path.display(), back.yaml());
+        round_trips += 1;
+    }
+    assert!(round_trips >= 15, "only {round_trips} cases round-trip");
+}

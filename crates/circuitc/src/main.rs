@@ -71,6 +71,18 @@ enum Command {
         #[arg(long, value_name = "SYSTEM", default_value = "cgs", value_parser = svzerod::units)]
         units: circuitc_svzerod::Units,
     },
+    /// Write a circuit in another tool's format: `--format svzerod` (the subset `import` maps)
+    Export {
+        circuit: PathBuf,
+        /// Output format (only `svzerod`)
+        #[arg(long, value_name = "FORMAT")]
+        format: String,
+        #[arg(short = 'o', long = "output", value_name = "OUT")]
+        output: Option<PathBuf>,
+        /// Unit system of the written numbers: cgs, si, mmhg
+        #[arg(long, value_name = "SYSTEM", default_value = "cgs", value_parser = svzerod::units)]
+        units: circuitc_svzerod::Units,
+    },
     /// Translate an svZeroDSolver JSON file into a circuit (YAML on stdout, or OUT.yaml / OUT.cir)
     Import {
         input: PathBuf,
@@ -322,6 +334,7 @@ fn main() -> ExitCode {
             Ok(false) => Err(Diagnostic::new(format!("`{}` is not formatted", file.display())).label("run `circuitc fmt` on it").into()),
             Err(d) => Err(d.into()),
         },
+        Command::Export { circuit, format, output, units } => svzerod::export(&circuit, &format, output.as_deref(), units),
         Command::Import { input, output, units } => svzerod::import(&input, output.as_deref(), units),
         Command::Elements => {
             print!("{}", catalog::render());

@@ -86,3 +86,19 @@ pub fn run(input: &Path, out: Option<&Path>, units: Units) -> Result<(), Failure
     }
     Ok(())
 }
+
+/// `circuitc export --format svzerod CIRCUIT [-o CASE.json]`.
+pub fn export(circuit: &Path, format: &str, output: Option<&Path>, units: Units) -> Result<(), Failure> {
+    if format != "svzerod" {
+        return Err(Diagnostic::new(format!("unknown export format `{format}`")).label("expected `--format svzerod`").into());
+    }
+    let file = circuitc_syntax::read_source(circuit)?;
+    let json = circuitc_svzerod::export(&circuitc_syntax::write::parse_circuit_file(&file)?, units)?;
+    match output {
+        Some(out) => std::fs::write(out, json).map_err(|e| Failure::Run(format!("cannot write `{}`: {e}", out.display()))),
+        None => {
+            print!("{json}");
+            Ok(())
+        }
+    }
+}

@@ -11,11 +11,13 @@
 
 mod blocks;
 mod circuit;
+mod export;
 mod json;
 mod output;
 
 pub use blocks::{Probe, Variable};
 pub use circuit::{Dim, Units};
+pub use export::export;
 pub use output::{run, steady_state, Output, Table};
 
 use blocks::{Builder, Conn};

@@ -237,6 +237,10 @@ fn unknown_blocks_and_fields_are_located() {
         assert!(r.stderr.contains(message) && r.stderr.contains(hint), "{}", r.stderr);
         assert!(r.stderr.contains(&format!("bad.json:{line}:")), "expected line {line}:\n{}", r.stderr);
     }
+    // Circuit options would be ignored by an svZeroDSolver run: refused.
+    let case = common::repo_path("tests/svzerod/cases/steadyFlow_R_R.json");
+    let r = common::circuitc(&["run", case.to_str().unwrap(), "--set", "OUT.R=2"]);
+    assert!(r.code == 2 && r.stderr.contains("svZeroDSolver file"), "{}", r.stderr);
 }
 
 /// A study over an imported case (`circuit: case.json`): scaling the RCR's distal resistance

@@ -261,6 +261,27 @@ fn main() -> ExitCode {
             units,
         } => (|| {
             if svzerod::is_svzerod(&file) {
+                // An svZeroDSolver file runs as svZeroDSolver runs it; circuit options would
+                // be silently ignored, so they are refused.
+                if !set.is_empty()
+                    || json
+                    || cycles.is_some()
+                    || whole_run
+                    || no_merge
+                    || study.is_some()
+                    || samples.is_some()
+                    || shard.is_some()
+                    || resume
+                    || overwrite
+                    || threads.is_some()
+                    || chunk_rows.is_some()
+                {
+                    return Err(Failure::Input(
+                        Diagnostic::new(format!("`{}` is an svZeroDSolver file: it runs with its own settings", file.display()))
+                            .label("expected only --out and --units; `circuitc import` it to a circuit to use the other options")
+                            .into(),
+                    ));
+                }
                 return svzerod::run(&file, out.as_deref(), units);
             }
             let shard = shard.as_deref().map(circuitc_batch::parse_shard).transpose().map_err(|e| {

@@ -85,7 +85,7 @@ pub fn import(file: &Arc<SourceFile>, units: Units) -> Result<Case, Diagnostic> 
     top.allow(TOP_KEYS)?;
     for key in ["chambers", "closed_loop_blocks"] {
         if let Some(first) = top.list(key)?.first() {
-            let name = first.get("name").and_then(|v| v.as_str()).unwrap_or(key);
+            let name = ["name", "closed_loop_type", "type"].iter().find_map(|k| first.get(*k).and_then(|v| v.as_str())).unwrap_or(key);
             return Err(doc.error(name, "", format!("`{key}` (here `{name}`) are not mapped yet")).label(
                 "circuitc's chamber kinds mirror these blocks (see `circuitc elements`), but this importer does not translate them yet",
             ));

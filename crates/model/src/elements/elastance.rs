@@ -11,8 +11,10 @@
 //! With A = 0 this is P = E(t) (V - Vr), E(t) = Emin + (Emax - Emin) a(t). How svZeroDSolver's
 //! chamber blocks map onto it (their sources, `src/model/`):
 //!
-//! - `LinearElastanceChamber` (Regazzoni et al. 2022): E(t) = (Emax - Epass) a + Epass,
-//!   P = E (V - Vrest). Here Emin = Epass, V0 = Vrest, A = 0, dV0 = 0; the same law exactly.
+//! - `LinearElastanceChamber` (Regazzoni et al. 2022): E(t) = Epass + Emax a (its Emax is the
+//!   active elastance added to Epass; LinearElastanceChamber.cpp, get_elastance_values),
+//!   P = E (V - Vrest). Here Emin = Epass, Emax = Epass + its Emax, V0 = Vrest, A = 0, dV0 = 0;
+//!   the same law exactly.
 //! - `ChamberElastanceInductor`: E(t) = (Emax - Emin) a + Emin, Vrest = (1 - a)(Vrd - Vrs) + Vrs,
 //!   P_in = E (V - Vrest), L dQ_out/dt = P_in - P_out. Here V0 = Vrd, dV0 = Vrs - Vrd, A = 0,
 //!   L = Impedance with the port `out`; the same law exactly.

@@ -15,6 +15,14 @@ pub fn units(arg: &str) -> Result<Units, String> {
     Units::parse(arg).ok_or_else(|| format!("unknown unit system `{arg}`; expected cgs, si or mmhg"))
 }
 
+/// A refused circuit is bad input (exit 2), a failed run a run failure (exit 1).
+fn failure(e: circuitc_svzerod::RunError) -> Failure {
+    match e {
+        circuitc_svzerod::RunError::Input(d) => Failure::Input(d),
+        circuitc_svzerod::RunError::Run(m) => Failure::Run(m),
+    }
+}
+
 fn load(path: &Path, units: Units) -> Result<Case, Failure> {
     let file = circuitc_syntax::read_source(path)?;
     Ok(circuitc_svzerod::import(&file, units)?)
@@ -23,7 +31,7 @@ fn load(path: &Path, units: Units) -> Result<Case, Failure> {
 /// The circuit with the case's initial state (svZeroDSolver's steady one when it asks for it).
 fn with_initial_state(case: &mut Case) -> Result<String, Failure> {
     if case.steady_initial {
-        case.init = circuitc_svzerod::steady_state(case).map_err(Failure::Run)?;
+        case.init = circuitc_svzerod::steady_state(case).map_err(failure)?;
     }
     Ok(case.yaml())
 }
@@ -64,7 +72,7 @@ pub fn import(input: &Path, output: Option<&Path>, units: Units) -> Result<(), F
 pub fn run(input: &Path, out: Option<&Path>, units: Units) -> Result<(), Failure> {
     let mut case = load(input, units)?;
     let started = std::time::Instant::now();
-    let output = circuitc_svzerod::run(&mut case).map_err(Failure::Run)?;
+    let output = circuitc_svzerod::run(&mut case).map_err(failure)?;
     let elapsed = started.elapsed().as_secs_f64();
     println!(
         "{}: {} cycles of {} s, {} variables at {} times ({elapsed:.2} s)",

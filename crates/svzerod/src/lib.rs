@@ -18,7 +18,7 @@ mod output;
 pub use blocks::{Probe, Variable};
 pub use circuit::{Dim, Units};
 pub use export::export;
-pub use output::{run, steady_state, Output, Table};
+pub use output::{run, steady_state, Output, RunError, Table};
 
 use blocks::{Builder, Conn};
 use circuit::{Circuit, Render};

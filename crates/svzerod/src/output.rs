@@ -5,6 +5,7 @@ use crate::blocks::Probe;
 use crate::Case;
 use circuitc_analysis::{RunOptions, SetupError, Simulator, Waveforms};
 use circuitc_compile::System;
+use circuitc_syntax::Diagnostics;
 use std::collections::HashMap;
 use std::fmt::Write;
 
@@ -24,20 +25,48 @@ pub struct Output {
     pub yaml: String,
 }
 
-fn setup(case: &Case, yaml: &str) -> Result<(Simulator, circuitc_model::Netlist, circuitc_model::Resolved), String> {
-    let netlist = case.netlist(yaml).map_err(|d| format!("{d}"))?;
+/// Why a case did not run: its circuit is refused (bad input) or the run failed.
+#[derive(Debug)]
+pub enum RunError {
+    Input(Diagnostics),
+    Run(String),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Input(d) => write!(f, "{d}"),
+            RunError::Run(m) => f.write_str(m),
+        }
+    }
+}
+
+impl From<String> for RunError {
+    fn from(m: String) -> Self {
+        RunError::Run(m)
+    }
+}
+
+impl From<Diagnostics> for RunError {
+    fn from(d: Diagnostics) -> Self {
+        RunError::Input(d)
+    }
+}
+
+fn setup(case: &Case, yaml: &str) -> Result<(Simulator, circuitc_model::Netlist, circuitc_model::Resolved), RunError> {
+    let netlist = case.netlist(yaml)?;
     let (sim, resolved) = Simulator::from_netlist(&netlist).map_err(|e| match e {
-        SetupError::Input(d) => format!("{d}"),
-        SetupError::Run(r) => r.to_string(),
+        SetupError::Input(d) => RunError::Input(d),
+        SetupError::Run(r) => RunError::Run(r.to_string()),
     })?;
     Ok((sim, netlist, resolved))
 }
 
 /// svZeroDSolver's steady initial state: the state the steady variant settles in, by state name.
-pub fn steady_state(case: &Case) -> Result<HashMap<String, f64>, String> {
+pub fn steady_state(case: &Case) -> Result<HashMap<String, f64>, RunError> {
     let yaml = case.steady_yaml();
-    let netlist = case.netlist(&yaml).map_err(|d| format!("{d}"))?;
-    if circuitc_compile::compile_netlist(&netlist).map_err(|d| format!("{d}"))?.1.len() == 0 {
+    let netlist = case.netlist(&yaml)?;
+    if circuitc_compile::compile_netlist(&netlist)?.1.len() == 0 {
         return Ok(HashMap::new());
     }
     let (mut sim, _, _) = setup(case, &yaml)?;
@@ -47,13 +76,13 @@ pub fn steady_state(case: &Case) -> Result<HashMap<String, f64>, String> {
 
 /// Run the case (its steady initial state first, when it asks for one) and tabulate every
 /// svZeroDSolver variable at its output times.
-pub fn run(case: &mut Case) -> Result<Output, String> {
+pub fn run(case: &mut Case) -> Result<Output, RunError> {
     if case.steady_initial {
         case.init = steady_state(case)?;
     }
     let yaml = case.yaml();
-    let netlist = case.netlist(&yaml).map_err(|d| format!("{d}"))?;
-    let (_, mut system) = circuitc_compile::compile_netlist(&netlist).map_err(|d| format!("{d}"))?;
+    let netlist = case.netlist(&yaml)?;
+    let (_, mut system) = circuitc_compile::compile_netlist(&netlist)?;
     let (waves, start) = if system.len() == 0 { algebraic(case, &mut system)? } else { integrate(case, &yaml)? };
     let rows: Vec<&Vec<f64>> = waves.rows.iter().filter(|r| r[0] >= start - 1e-9).collect();
     let col: HashMap<&str, usize> = waves.columns.iter().enumerate().map(|(i, c)| (c.as_str(), i)).collect();
@@ -65,7 +94,8 @@ pub fn run(case: &mut Case) -> Result<Output, String> {
         let y = &r[first_state..first_state + system.len()];
         system.rhs(r[0], y, &mut ydot).map_err(|_| format!("the right-hand side failed at t = {}", r[0]))?;
         for (k, v) in case.variables.iter().enumerate() {
-            let x = probe(&v.probe, r, y, &y0, &ydot, &col, &system).ok_or_else(|| format!("no circuit quantity for `{}`", v.name))?;
+            let x = probe(&v.probe, r, y, &y0, &ydot, &col, &system)
+                .ok_or_else(|| RunError::Run(format!("no circuit quantity for `{}`", v.name)))?;
             values[k].push(case.units.from_internal(v.dim, x));
         }
     }
@@ -76,12 +106,12 @@ pub fn run(case: &mut Case) -> Result<Output, String> {
 }
 
 /// Integrate the case: the waveforms and the start time of what svZeroDSolver writes.
-fn integrate(case: &Case, yaml: &str) -> Result<(Waveforms, f64), String> {
+fn integrate(case: &Case, yaml: &str) -> Result<(Waveforms, f64), RunError> {
     let (mut sim, _, _) = setup(case, yaml)?;
     let opts = RunOptions { cycles: None, waveforms: true, whole_run: case.all_cycles };
     let outcome = sim.run(&opts, None).map_err(|e| e.to_string())?;
     let start = if case.all_cycles { 0.0 } else { outcome.final_cycle_start };
-    Ok((outcome.waveforms.ok_or("the run kept no waveforms")?, start))
+    Ok((outcome.waveforms.ok_or_else(|| "the run kept no waveforms".to_string())?, start))
 }
 
 /// A circuit without states (resistors and sources only) has nothing to integrate: its

@@ -7,6 +7,7 @@ mod catalog;
 mod convert;
 mod run;
 mod study;
+mod svzerod;
 
 use circuitc_model::Netlist;
 use circuitc_syntax::{Diagnostic, Diagnostics};
@@ -25,6 +26,27 @@ struct Cli {
 enum Command {
     /// Simulate a circuit to periodic steady state and print its metrics
     Run(RunArgs),
+    /// Write a circuit in another tool's format: `--format svzerod` (the subset `import` maps)
+    Export {
+        circuit: PathBuf,
+        /// Output format (only `svzerod`)
+        #[arg(long, value_name = "FORMAT")]
+        format: String,
+        #[arg(short = 'o', long = "output", value_name = "OUT")]
+        output: Option<PathBuf>,
+        /// Unit system of the written numbers: cgs, si, mmhg
+        #[arg(long, value_name = "SYSTEM", default_value = "cgs", value_parser = svzerod::units)]
+        units: circuitc_svzerod::Units,
+    },
+    /// Translate an svZeroDSolver JSON file into a circuit (YAML on stdout, or OUT.yaml / OUT.cir)
+    Import {
+        input: PathBuf,
+        #[arg(short = 'o', long = "output", value_name = "OUT")]
+        output: Option<PathBuf>,
+        /// Unit system of the file's bare numbers: cgs (dyn/cm^2, ml/s), si (Pa, m^3/s), mmhg (mmHg, ml/s)
+        #[arg(long, value_name = "SYSTEM", default_value = "cgs", value_parser = svzerod::units)]
+        units: circuitc_svzerod::Units,
+    },
     /// Join the shard directories of a batch study: `merge OUT SHARD...` into the batch
     /// directory OUT, or `merge --out ROOT SHARD...` into ROOT/<study>; then
     /// `run STUDY.yaml --study NAME --out ROOT --resume` analyses it
@@ -112,6 +134,9 @@ struct RunArgs {
     /// Rows per chunk file of a batch study (default 4096; must match on --resume and merge)
     #[arg(long, value_name = "N")]
     chunk_rows: Option<u64>,
+    /// Unit system of an svZeroDSolver file's bare numbers: cgs (dyn/cm^2, ml/s), si, mmhg
+    #[arg(long, value_name = "SYSTEM", default_value = "cgs", value_parser = svzerod::units)]
+    units: circuitc_svzerod::Units,
 }
 
 /// `--cycles N`: the metrics are read from the last cycle, so there must be one; at most a
@@ -187,6 +212,14 @@ impl Input {
 
 /// Read and check a circuit file, applying `--set` overrides.
 pub fn load_circuit(path: &Path, sets: &[String]) -> Result<Netlist, Failure> {
+    if svzerod::is_svzerod(path) {
+        // An svZeroDSolver file (`circuit: case.json` in a study), in its default CGS units.
+        let mut netlist = svzerod::netlist(path, circuitc_svzerod::Units::Cgs)?;
+        for s in sets {
+            netlist.set_from_arg(s)?;
+        }
+        return Ok(netlist);
+    }
     let file = circuitc_syntax::read_source(path)?;
     let ast = circuitc_syntax::parse_circuit_file(&file)?;
     netlist_with_sets(&ast, sets)
@@ -231,6 +264,8 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             .map_err(|e| Failure::Input(Diagnostic::new(format!("cannot write the report: {e}")).into())),
         Command::Convert { input, output } => convert::convert(&input, &output).map_err(Failure::from),
         Command::Fmt { file, check } => fmt_command(&file, check),
+        Command::Export { circuit, format, output, units } => svzerod::export(&circuit, &format, output.as_deref(), units),
+        Command::Import { input, output, units } => svzerod::import(&input, output.as_deref(), units),
         Command::Elements => {
             print!("{}", catalog::render());
             Ok(())
@@ -269,6 +304,9 @@ fn batch_args(a: &RunArgs) -> Result<batch::BatchArgs, Failure> {
 /// `circuitc run`: a circuit is simulated; a study file runs its studies (a batch study only
 /// when selected). The batch flags are refused for a circuit file.
 fn run_command(a: RunArgs) -> Result<(), Failure> {
+    if svzerod::is_svzerod(&a.file) {
+        return svzerod_run(&a);
+    }
     let args = batch_args(&a)?;
     let batch_only = a.samples.is_some() || args.shard.is_some() || a.resume || a.overwrite || a.chunk_rows.is_some();
     match Input::load(&a.file, &a.set, a.no_merge)? {
@@ -286,6 +324,31 @@ fn run_command(a: RunArgs) -> Result<(), Failure> {
         }
         Input::Study(s) => study::run(&s, a.json, a.out.as_deref(), a.cycles, a.study.as_deref(), &args, batch_only),
     }
+}
+
+/// `circuitc run CASE.json`: an svZeroDSolver file runs as svZeroDSolver runs it; circuit
+/// options would be silently ignored, so they are refused.
+fn svzerod_run(a: &RunArgs) -> Result<(), Failure> {
+    let circuit_options = !a.set.is_empty()
+        || a.json
+        || a.cycles.is_some()
+        || a.whole_run
+        || a.no_merge
+        || a.study.is_some()
+        || a.samples.is_some()
+        || a.shard.is_some()
+        || a.resume
+        || a.overwrite
+        || a.threads.is_some()
+        || a.chunk_rows.is_some();
+    if circuit_options {
+        return Err(Failure::Input(
+            Diagnostic::new(format!("`{}` is an svZeroDSolver file: it runs with its own settings", a.file.display()))
+                .label("expected only --out and --units; `circuitc import` it to a circuit to use the other options")
+                .into(),
+        ));
+    }
+    svzerod::run(&a.file, a.out.as_deref(), a.units)
 }
 
 /// `circuitc merge OUT SHARD...` or `circuitc merge --out ROOT SHARD...`.

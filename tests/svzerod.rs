@@ -1,0 +1,311 @@
+//! svZeroDSolver's own test cases (tests/svzerod/, BSD-3, upstream commit in SOURCE_COMMIT)
+//! imported and run, every stored variable compared at every stored time with svZeroDSolver's
+//! stored result: worst |circuitc - svZeroDSolver| / peak |svZeroDSolver| <= 1e-3. A case that
+//! cannot pass is listed in tests/svzerod/known.txt with its measured worst error (or
+//! `unmapped`) and why; the test checks each entry still holds.
+
+mod common;
+
+use circuitc_svzerod::{Table, Units};
+use serde_json::Value;
+use std::collections::HashMap;
+
+const TOLERANCE: f64 = 1e-3;
+
+/// A known case: the worst error measured (None: the importer refuses it) and why.
+struct Known {
+    worst: Option<f64>,
+    reason: String,
+}
+
+fn known() -> HashMap<String, Known> {
+    let text = std::fs::read_to_string(common::repo_path("tests/svzerod/known.txt")).unwrap();
+    let mut out = HashMap::new();
+    for line in text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')) {
+        let mut parts = line.splitn(3, char::is_whitespace);
+        let (case, worst, reason) = (parts.next().unwrap(), parts.next().unwrap_or(""), parts.next().unwrap_or("").trim());
+        let worst = if worst == "unmapped" {
+            None
+        } else {
+            Some(worst.parse::<f64>().unwrap_or_else(|_| panic!("known.txt: bad figure in `{line}`")))
+        };
+        assert!(reason.len() > 20, "known.txt: `{case}` needs a reason");
+        out.insert(case.to_string(), Known { worst, reason: reason.to_string() });
+    }
+    out
+}
+
+/// The stored result as (variable, time) -> value; vessel-based files become
+/// `flow:<in>`-style names through the case's vessel table, so rows are keyed by
+/// (vessel, column) there.
+fn stored(path: &std::path::Path) -> Vec<(String, Option<f64>, f64)> {
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let names = v["name"].as_object().unwrap();
+    let mut rows = Vec::new();
+    let columns: Vec<&str> =
+        ["y", "flow_in", "flow_out", "pressure_in", "pressure_out"].into_iter().filter(|c| v.get(*c).is_some()).collect();
+    for (k, name) in names {
+        let time = v["time"][k].as_f64();
+        for c in &columns {
+            let key = if *c == "y" { name.as_str().unwrap().to_string() } else { format!("{}|{c}", name.as_str().unwrap()) };
+            rows.push((key, time, v[*c][k].as_f64().unwrap()));
+        }
+    }
+    rows
+}
+
+/// Our series for a stored key: a variable name, or `vessel|column`.
+fn ours<'a>(case: &circuitc_svzerod::Case, table: &'a Table, key: &str) -> Option<&'a [f64]> {
+    let index = match key.split_once('|') {
+        Some((vessel, col)) => {
+            let (_, idx) = case.vessels.iter().find(|(n, _)| n == vessel)?;
+            let k = ["flow_in", "flow_out", "pressure_in", "pressure_out"].iter().position(|c| *c == col)?;
+            idx[k]
+        }
+        None => table.names.iter().position(|n| n == key)?,
+    };
+    Some(&table.values[index])
+}
+
+/// Worst relative error over every stored variable circuitc has (and the ones it lacks, and
+/// the worst after t = 0), or why there is none.
+fn compare(name: &str) -> Result<(f64, String, Vec<String>, f64), String> {
+    let dir = common::repo_path("tests/svzerod");
+    let file = circuitc_syntax::read_source(&dir.join(format!("cases/{name}.json"))).unwrap();
+    let mut case = circuitc_svzerod::import(&file, Units::Cgs).map_err(|d| format!("import: {d}"))?;
+    let out = circuitc_svzerod::run(&mut case).map_err(|e| format!("run: {e}"))?;
+    let rows = stored(&dir.join(format!("results/result_{name}.json")));
+    let dt = case.period / f64::from(case.points_per_cycle - 1);
+    let mut series: HashMap<&str, Vec<(Option<f64>, f64)>> = HashMap::new();
+    for (key, t, y) in &rows {
+        series.entry(key.as_str()).or_default().push((*t, *y));
+    }
+    let mut worst = (0.0, String::new(), Vec::new(), 0.0_f64);
+    for (key, points) in series {
+        let Some(mine) = ours(&case, &out.table, key) else {
+            worst.2.push(key.to_string());
+            continue;
+        };
+        let peak = points.iter().map(|p| p.1.abs()).fold(0.0, f64::max).max(1e-300);
+        for (t, y) in points {
+            let value = match t {
+                Some(t) => *mine.get((t / dt).round() as usize).ok_or_else(|| format!("no output at t = {t} for `{key}`"))?,
+                None => mine.iter().sum::<f64>() / mine.len() as f64,
+            };
+            let e = (value - y).abs() / peak;
+            if t.is_some_and(|t| t > 0.0) {
+                worst.3 = worst.3.max(e);
+            }
+            if e > worst.0 {
+                worst.0 = e;
+                worst.1 = format!("{key} at t = {t:?}: {value} vs {y}");
+            }
+        }
+    }
+    Ok(worst)
+}
+
+#[test]
+fn every_stored_case_matches_or_is_known() {
+    let known = known();
+    let mut cases: Vec<String> = std::fs::read_dir(common::repo_path("tests/svzerod/cases"))
+        .unwrap()
+        .map(|e| e.unwrap().path().file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    cases.sort();
+    assert!(cases.len() >= 30, "the svZeroDSolver cases are missing");
+    let mut failures = Vec::new();
+    for name in &cases {
+        let started = std::time::Instant::now();
+        let result = compare(name);
+        let secs = started.elapsed().as_secs_f64();
+        match (&result, known.get(name)) {
+            (Ok((w, at, missing, _)), None) => {
+                eprintln!("{name}: worst {w:.2e} ({at}) {secs:.2} s");
+                if *w > TOLERANCE {
+                    failures.push(format!("{name}: worst {w:.3e} > {TOLERANCE:e} at {at}"));
+                }
+                if !missing.is_empty() {
+                    failures.push(format!("{name}: circuitc has no variable {}", missing.join(", ")));
+                }
+            }
+            (Err(e), None) => failures.push(format!("{name}: {e}")),
+            (Ok((w, at, missing, after)), Some(k)) => {
+                eprintln!("{name}: worst {w:.2e} ({at}), after t = 0 {after:.2e}, lacking {missing:?}, {secs:.2} s; known: {}", k.reason);
+                match k.worst {
+                    // The entry's figure must still be what a run measures (within 20 %).
+                    Some(kw) if (w / kw - 1.0).abs() <= 0.2 => {}
+                    Some(kw) => failures.push(format!("{name}: measured {w:.3e}, known.txt says {kw:.3e}: update the entry")),
+                    None => failures.push(format!("{name}: now runs (worst {w:.3e}); known.txt says unmapped")),
+                }
+            }
+            (Err(e), Some(k)) => {
+                eprintln!("{name}: {} known: {}", e.lines().next().unwrap_or(""), k.reason);
+                if k.worst.is_some() {
+                    failures.push(format!("{name}: known.txt has a measured figure, but: {e}"));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+fn scratch(test: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("circuitc-svzerod-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `circuitc run CASE.json --out DIR` writes svZeroDSolver's vessel-based CSV; the bifurcation
+/// case's values are its file's own closed-form solution (Q1 = Q2 = 2.5, junction 600,
+/// outlets 350, inlet 1100).
+#[test]
+fn run_writes_svzerod_csv_with_the_analytic_bifurcation() {
+    let dir = scratch("run");
+    let case = common::repo_path("tests/svzerod/cases/steadyFlow_bifurcationR_R1.json");
+    let r = common::circuitc(&["run", case.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let text = std::fs::read_to_string(dir.join("svzerod.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("name,time,flow_in,flow_out,pressure_in,pressure_out"));
+    let expect = [
+        ("branch0_seg0", [5.0, 5.0, 1100.0, 600.0]),
+        ("branch1_seg0", [2.5, 2.5, 600.0, 350.0]),
+        ("branch2_seg0", [2.5, 2.5, 600.0, 350.0]),
+    ];
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 3 * 5, "3 vessels at the 5 points of the last cycle");
+    for row in rows {
+        let f: Vec<&str> = row.split(',').collect();
+        let (_, want) = expect.iter().find(|(n, _)| *n == f[0]).unwrap();
+        for (k, w) in want.iter().enumerate() {
+            let got: f64 = f[2 + k].parse().unwrap();
+            assert!((got - w).abs() < 1e-9 * w.abs(), "{row}: column {k} is {got}, expected {w}");
+        }
+    }
+}
+
+/// `circuitc import` writes a circuit both readers accept, with the steady initial state.
+#[test]
+fn import_writes_yaml_and_cir() {
+    let dir = scratch("import");
+    let case = common::repo_path("tests/svzerod/cases/pulsatileFlow_R_RCR.json");
+    for out in ["case.yaml", "case.cir"] {
+        let path = dir.join(out);
+        let r = common::circuitc(&["import", case.to_str().unwrap(), "-o", path.to_str().unwrap()]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let check = common::circuitc(&["check", path.to_str().unwrap()]);
+        assert_eq!(check.code, 0, "{}", check.stderr);
+        assert!(check.stdout.contains("OUT.Pc"), "{}", check.stdout);
+    }
+    // The steady initial state: the RCR's capacitor starts at the mean inflow through Rd
+    // plus Pd (a closed form of the file's numbers: Pc = Pd + Rd mean(Q)).
+    let yaml = std::fs::read_to_string(dir.join("case.yaml")).unwrap();
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&case).unwrap()).unwrap();
+    let bc = v["boundary_conditions"].as_array().unwrap();
+    let q: Vec<f64> = bc.iter().find(|b| b["bc_type"] == "FLOW").unwrap()["bc_values"]["Q"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let rcr = &bc.iter().find(|b| b["bc_type"] == "RCR").unwrap()["bc_values"];
+    let pc = rcr["Pd"].as_f64().unwrap() + rcr["Rd"].as_f64().unwrap() * q.iter().sum::<f64>() / q.len() as f64;
+    let line = yaml.lines().find(|l| l.trim_start().starts_with("OUT:")).unwrap();
+    let init: f64 = line.split("Pc: ").nth(1).unwrap().split(' ').next().unwrap().trim_matches('"').parse().unwrap();
+    assert!((init * 1333.22387415 - pc).abs() < 1e-6 * pc, "{line}: expected Pc = {pc} dyn/cm^2");
+}
+
+/// An unknown block type or field is an error at its line and column, naming it.
+#[test]
+fn unknown_blocks_and_fields_are_located() {
+    let dir = scratch("errors");
+    let case = std::fs::read_to_string(common::repo_path("tests/svzerod/cases/steadyFlow_R_R.json")).unwrap();
+    let cases = [
+        ("\"RESISTANCE\"", "\"RESISTANCEE\"", "unknown or unmapped bc_type `RESISTANCEE`", "did you mean `RESISTANCE`"),
+        ("\"R_poiseuille\"", "\"R_poisseuille\"", "unknown field `R_poisseuille`", "did you mean `R_poiseuille`"),
+        ("\"BloodVessel\"", "\"BloodVesselXYZ\"", "unknown or unmapped zero_d_element_type `BloodVesselXYZ`", "expected one of"),
+    ];
+    for (from, to, message, hint) in cases {
+        let bad = case.replacen(from, to, 1);
+        let offset = bad.find(to).unwrap();
+        let line = bad[..offset].matches('\n').count() + 1;
+        let path = dir.join("bad.json");
+        std::fs::write(&path, &bad).unwrap();
+        let r = common::circuitc(&["run", path.to_str().unwrap()]);
+        assert_eq!(r.code, 2, "{}", r.stderr);
+        assert!(r.stderr.contains(message) && r.stderr.contains(hint), "{}", r.stderr);
+        assert!(r.stderr.contains(&format!("bad.json:{line}:")), "expected line {line}:\n{}", r.stderr);
+    }
+    // Circuit options would be ignored by an svZeroDSolver run: refused.
+    let case = common::repo_path("tests/svzerod/cases/steadyFlow_R_R.json");
+    let r = common::circuitc(&["run", case.to_str().unwrap(), "--set", "OUT.R=2"]);
+    assert!(r.code == 2 && r.stderr.contains("svZeroDSolver file"), "{}", r.stderr);
+}
+
+/// A study over an imported case (`circuit: case.json`): scaling the RCR's distal resistance
+/// Rd by k changes the mean outlet pressure, mean(Q) (Rp + k Rd) + Pd at periodic steady state
+/// (the mean of a linear circuit's periodic response is its response to the mean inflow), by
+/// (Rp + k Rd) / (Rp + Rd) - 1.
+#[test]
+fn study_sweeps_a_parameter_of_an_imported_case() {
+    let dir = scratch("study");
+    let case = common::repo_path("tests/svzerod/cases/pulsatileFlow_R_RCR.json");
+    let study = dir.join("study.yaml");
+    let text = format!(
+        "circuit: {}\nstudies:\n  distal:\n    sweep: {{OUT.R: {{from: 100 %, to: 200 %, step: 50 %, relative: true}}}}\n",
+        case.display()
+    );
+    std::fs::write(&study, text).unwrap();
+    let out = common::json(&common::circuitc(&["run", study.to_str().unwrap(), "--json"]));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&case).unwrap()).unwrap();
+    let rcr = &v["boundary_conditions"].as_array().unwrap().iter().find(|b| b["bc_type"] == "RCR").unwrap()["bc_values"];
+    let (rp, rd) = (rcr["Rp"].as_f64().unwrap(), rcr["Rd"].as_f64().unwrap());
+    let points = out["studies"]["distal"]["points"].as_array().unwrap();
+    assert_eq!(points.len(), 3);
+    for (p, k) in points.iter().zip([1.0, 1.5, 2.0]) {
+        let got = p["change_pct"]["mBRANCH0_SEG0__OUTP"].as_f64().unwrap();
+        let want = 100.0 * ((rp + k * rd) / (rp + rd) - 1.0);
+        assert!((got - want).abs() < 1e-4 * want.abs().max(1.0), "Rd x {k}: {got} %, expected {want} %");
+    }
+}
+
+/// import -> export -> import gives the same circuit (netlist and initial state) for every case
+/// in the exportable subset, and the export refuses what it cannot write by name.
+#[test]
+fn export_round_trips_the_mappable_subset() {
+    let mut round_trips = 0;
+    for entry in std::fs::read_dir(common::repo_path("tests/svzerod/cases")).unwrap() {
+        let path = entry.unwrap().path();
+        let file = circuitc_syntax::read_source(&path).unwrap();
+        let Ok(mut case) = circuitc_svzerod::import(&file, Units::Cgs) else { continue };
+        // The cases the compiler refuses (known.txt) have no circuit to export.
+        if case.steady_initial {
+            let Ok(init) = circuitc_svzerod::steady_state(&case) else { continue };
+            case.init = init;
+        }
+        let yaml = case.yaml();
+        let ast = circuitc_syntax::parse_circuit_yaml(&circuitc_syntax::SourceFile::new("a.yaml", yaml.clone())).unwrap();
+        let json = match circuitc_svzerod::export(&ast, Units::Cgs) {
+            Ok(j) => j,
+            Err(d) => {
+                let text = d.to_string();
+                assert!(
+                    text.contains("has no svZeroDSolver block") || text.contains("neither its own connection"),
+                    "{}: {text}",
+                    path.display()
+                );
+                continue;
+            }
+        };
+        let again = circuitc_syntax::SourceFile::new(path.display().to_string(), json.clone());
+        let mut back = circuitc_svzerod::import(&again, Units::Cgs).unwrap_or_else(|d| panic!("{}: {d}\n{json}", path.display()));
+        if back.steady_initial {
+            back.init = circuitc_svzerod::steady_state(&back).unwrap();
+        }
+        let ast_back = circuitc_syntax::parse_circuit_yaml(&circuitc_syntax::SourceFile::new("b.yaml", back.yaml())).unwrap();
+        assert!(circuitc_syntax::circuit_eq(&ast, &ast_back), "{}:\n{yaml}\n---\n{}", path.display(), back.yaml());
+        round_trips += 1;
+    }
+    assert!(round_trips >= 15, "only {round_trips} cases round-trip");
+}

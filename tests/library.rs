@@ -106,7 +106,7 @@ fn regazzoni2022_matches_its_independent_reference() {
         let Some(expected) = ref_metrics.get(name.as_str()).and_then(|v| v.as_f64()) else { continue };
         let rel = (value - expected).abs() / expected.abs();
         eprintln!("{name:10} {value:12.6} reference {expected:12.6}  rel {rel:.1e}");
-        // Bar 0.5 %; measured at most 4.4e-7 (LASV).
+        // Bar 0.5 %; measured at most 1.4e-7.
         assert!(rel < 1e-5, "{name}: {value} against the reference's {expected}");
         checked += 1;
     }

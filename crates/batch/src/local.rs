@@ -13,9 +13,10 @@ use serde::{Deserialize, Serialize};
 use crate::engine::{new_evaluator, run_batch_with};
 use crate::error::{invalid, BatchError};
 use crate::plan::{check_names, fingerprint, BatchPlan, EvaluatorFactory, RunConfig};
-use crate::report::{strings, write_csv, write_json, Cell, Named};
+use crate::report::{strings, write_csv, write_results, Cell, Named};
 use crate::store::{failed_count, for_each_chunk, read_manifest};
 use crate::study::{check_whole, is_complete_whole, select_metrics, StudyRun};
+use circuitc_results::BatchResult;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -36,33 +37,7 @@ impl Default for LocalOptions {
     }
 }
 
-/// One entry of the full table.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LocalEntry {
-    pub metric: String,
-    pub parameter: String,
-    pub sigma: f64,
-    /// The metric at the baseline, and with the parameter stepped up (and down).
-    pub y0: f64,
-    pub y_plus: f64,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub y_minus: Option<f64>,
-}
-
-/// `local.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LocalResult {
-    pub rel_step: f64,
-    pub central: bool,
-    pub baseline: Named<f64>,
-    /// `sigma[metric][parameter]`; `null` where undefined (a zero baseline metric, a failed run).
-    pub sigma: Named<Named<f64>>,
-    /// Every (metric, parameter) pair, metric-major.
-    pub table: Vec<LocalEntry>,
-    /// The `top_k` pairs by |sigma| (undefined ones excluded), largest first.
-    pub top: Vec<LocalEntry>,
-    pub failed: u64,
-}
+pub use circuitc_results::{LocalEntry, LocalResult};
 
 fn check_local(params: &[(String, f64)], opts: &LocalOptions) -> Result<(), BatchError> {
     if params.is_empty() {
@@ -188,7 +163,7 @@ pub fn local_analyze(dir: &Path, params: &[(String, f64)], opts: &LocalOptions) 
 }
 
 fn write_local_files(dir: &Path, r: &LocalResult) -> Result<(), BatchError> {
-    write_json(dir, "local.json", r)?;
+    write_results(dir, BatchResult::Local(r.clone()))?;
     let head = strings(&["metric", "parameter", "sigma", "y0", "y_plus", "y_minus"]);
     let rows = |v: &[LocalEntry]| -> Vec<Vec<Cell>> {
         v.iter()

@@ -1,77 +1,28 @@
 //! Summary files (CSV and JSON) and a name-ordered map for readable JSON.
 
-use std::fmt;
-use std::marker::PhantomData;
 use std::path::Path;
 
-use serde::de::{MapAccess, Visitor};
-use serde::ser::SerializeMap;
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use circuitc_results::{BatchResult, BatchResults, SCHEMA_VERSION};
+use serde::Serialize;
 
 use crate::error::BatchError;
 use crate::store::{fmt_f64, write_atomic};
 
-/// Name -> value pairs in a meaningful order (parameters as declared, metrics as the
-/// evaluator lists them), serialised as a JSON object in that order.
-#[derive(Clone, Debug, PartialEq, Default)]
-pub struct Named<V>(pub Vec<(String, V)>);
-
-impl<V> Named<V> {
-    pub fn get(&self, name: &str) -> Option<&V> {
-        self.0.iter().find(|(n, _)| n == name).map(|(_, v)| v)
-    }
-    pub fn iter(&self) -> impl Iterator<Item = (&str, &V)> {
-        self.0.iter().map(|(n, v)| (n.as_str(), v))
-    }
-    pub fn len(&self) -> usize {
-        self.0.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
-    }
-}
-
-impl<V> FromIterator<(String, V)> for Named<V> {
-    fn from_iter<I: IntoIterator<Item = (String, V)>>(iter: I) -> Self {
-        Named(iter.into_iter().collect())
-    }
-}
-
-impl<V: Serialize> Serialize for Named<V> {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut m = s.serialize_map(Some(self.0.len()))?;
-        for (k, v) in &self.0 {
-            m.serialize_entry(k, v)?;
-        }
-        m.end()
-    }
-}
-
-impl<'de, V: Deserialize<'de>> Deserialize<'de> for Named<V> {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V2<V>(PhantomData<V>);
-        impl<'de, V: Deserialize<'de>> Visitor<'de> for V2<V> {
-            type Value = Named<V>;
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a map")
-            }
-            fn visit_map<A: MapAccess<'de>>(self, mut a: A) -> Result<Named<V>, A::Error> {
-                let mut out = Vec::new();
-                while let Some((k, v)) = a.next_entry()? {
-                    out.push((k, v));
-                }
-                Ok(Named(out))
-            }
-        }
-        d.deserialize_map(V2(PhantomData))
-    }
-}
+pub use circuitc_results::Named;
 
 /// JSON has no NaN: serde_json writes non-finite floats as `null`, which is what we want.
 pub(crate) fn write_json<T: Serialize>(dir: &Path, name: &str, value: &T) -> Result<(), BatchError> {
     let mut text = serde_json::to_string_pretty(value).map_err(|e| BatchError::Run(format!("cannot serialise {name}: {e}")))?;
     text.push('\n');
     write_atomic(&dir.join(name), text.as_bytes())
+}
+
+/// Writes a study's summary (`sobol.json`, ...) in the results schema: versioned, tagged
+/// with its kind and the study's name (from the directory's manifest).
+pub(crate) fn write_results(dir: &Path, result: BatchResult) -> Result<(), BatchError> {
+    let study = crate::store::read_manifest(dir)?.study;
+    let name = result.file_name();
+    write_json(dir, name, &BatchResults { schema_version: SCHEMA_VERSION, study, result })
 }
 
 /// A CSV cell.

@@ -7,66 +7,17 @@ use std::sync::Arc;
 
 use circuitc_gsa::{nelder_mead, Bounds, NelderMeadOptions};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use crate::designs::{check_params, sampler_rows, Sampler};
 use crate::engine::{evaluate_guarded, new_evaluator, run_batch_with};
 use crate::error::{invalid, BatchError};
 use crate::plan::{fingerprint, BatchPlan, Evaluator, EvaluatorFactory, RunConfig};
-use crate::report::{strings, write_csv, write_json, Cell, Named};
+use crate::report::{strings, write_csv, write_results, Cell, Named};
 use crate::store::{failed_count, for_each_chunk, read_manifest};
 use crate::study::{check_whole, is_complete_whole, StudyRun};
+use circuitc_results::BatchResult;
 
-/// What a metric should be: a value, or anywhere in a range (inclusive).
-/// In JSON a number or a two-element array `[lower, upper]`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum Goal {
-    Value(f64),
-    Range(f64, f64),
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Target {
-    pub metric: String,
-    pub goal: Goal,
-    #[serde(default = "one")]
-    pub weight: f64,
-}
-
-fn one() -> f64 {
-    1.0
-}
-
-impl Target {
-    pub fn value(metric: &str, v: f64) -> Self {
-        Target { metric: metric.into(), goal: Goal::Value(v), weight: 1.0 }
-    }
-    pub fn range(metric: &str, lower: f64, upper: f64) -> Self {
-        Target { metric: metric.into(), goal: Goal::Range(lower, upper), weight: 1.0 }
-    }
-    pub fn weighted(mut self, w: f64) -> Self {
-        self.weight = w;
-        self
-    }
-
-    /// The signed error of `y`: `y - t` for a value, the distance outside a range (zero
-    /// inside), divided by the target (or by the violated bound) when `relative`. A zero
-    /// target or bound has no relative error; the absolute error is used there.
-    fn error(&self, y: f64, relative: bool) -> f64 {
-        let (diff, scale) = match self.goal {
-            Goal::Value(t) => (y - t, t),
-            Goal::Range(lo, _) if y < lo => (y - lo, lo),
-            Goal::Range(_, hi) if y > hi => (y - hi, hi),
-            Goal::Range(..) => return 0.0,
-        };
-        if relative && scale != 0.0 {
-            diff / scale.abs()
-        } else {
-            diff
-        }
-    }
-}
+pub use circuitc_results::{Goal, RankedRow, RefinedPoint, SearchResult, Target};
 
 /// Row outputs (in the evaluator's output order) -> objective; lower is better.
 pub type CustomObjective = Arc<dyn Fn(&[f64]) -> f64 + Send + Sync>;
@@ -115,44 +66,6 @@ pub struct SearchOptions {
     pub objective: Objective,
     pub top_k: usize,
     pub refine: Option<Refine>,
-}
-
-/// A ranked row of the batch.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RankedRow {
-    /// 1 is the best.
-    pub rank: usize,
-    pub row: u64,
-    pub objective: f64,
-    pub inputs: Named<f64>,
-    pub outputs: Named<f64>,
-}
-
-/// A Nelder-Mead polish of one of the best rows.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RefinedPoint {
-    pub start_rank: usize,
-    pub start_row: u64,
-    pub start_objective: f64,
-    pub objective: f64,
-    pub inputs: Named<f64>,
-    /// Outputs at `inputs` (NaN if that evaluation failed).
-    pub outputs: Named<f64>,
-    pub evals: usize,
-    pub converged: bool,
-}
-
-/// `search.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SearchResult {
-    pub rows: u64,
-    pub failed: u64,
-    /// Rows with a finite objective (the rest failed or gave a non-finite target metric).
-    pub scored: u64,
-    pub targets: Vec<Target>,
-    pub top: Vec<RankedRow>,
-    /// In the order of their starting rows' ranks.
-    pub refined: Vec<RefinedPoint>,
 }
 
 /// The search design over `params` as a batch plan, and design warnings.
@@ -399,7 +312,7 @@ fn eval_safe(ev: &mut Box<dyn Evaluator>, make: EvaluatorFactory<'_>, x: &[f64])
 }
 
 fn write_search_files(dir: &Path, r: &SearchResult, inputs: &[String], outputs: &[String]) -> Result<(), BatchError> {
-    write_json(dir, "search.json", r)?;
+    write_results(dir, BatchResult::Search(r.clone()))?;
     let mut head = strings(&["rank", "row", "objective"]);
     head.extend(inputs.iter().cloned());
     head.extend(outputs.iter().cloned());

@@ -21,9 +21,10 @@ use crate::designs::{check_params, power_of_two_warning};
 use crate::engine::{new_evaluator, run_batch_with};
 use crate::error::{invalid, BatchError};
 use crate::plan::{fingerprint, BatchPlan, EvaluatorFactory, RunConfig};
-use crate::report::{strings, write_csv, write_json, Cell, Named};
+use crate::report::{strings, write_csv, write_results, Cell, Named};
 use crate::store::{read_column, read_manifest};
 use crate::study::{check_whole, is_complete_whole, select_metrics, StudyRun};
+use circuitc_results::BatchResult;
 
 /// Settings of a Sobol study. Only the design fields (`base_samples`, `second_order`,
 /// `scramble`, `skip`) enter the batch fingerprint: the analysis settings can be changed and
@@ -64,51 +65,7 @@ impl Default for SobolOptions {
     }
 }
 
-/// One parameter's indices for one metric. `S2[q]` is the second-order index of this
-/// parameter with each later parameter `q` (the upper triangle), present with second order.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ParamIndices {
-    #[serde(rename = "S1")]
-    pub s1: f64,
-    #[serde(rename = "S1_conf")]
-    pub s1_conf: f64,
-    #[serde(rename = "ST")]
-    pub st: f64,
-    #[serde(rename = "ST_conf")]
-    pub st_conf: f64,
-    #[serde(rename = "S2", default, skip_serializing_if = "Option::is_none")]
-    pub s2: Option<Named<f64>>,
-    #[serde(rename = "S2_conf", default, skip_serializing_if = "Option::is_none")]
-    pub s2_conf: Option<Named<f64>>,
-}
-
-/// The indices from the first `base_samples` base samples.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ConvergenceStep {
-    pub base_samples: u64,
-    /// Groups left after excluding failed ones (equal to `base_samples` without failures).
-    pub groups_used: u64,
-    pub indices: Named<ParamIndices>,
-}
-
-/// The result; its JSON (`sobol.json`) is
-/// `{"indices": {"<metric>": {"<parameter>": {"S1": .., "S1_conf": .., "ST": .., "ST_conf": ..}}},
-///   "convergence": {"<metric>": [{"base_samples": .., "groups_used": .., "indices": {..}}]},
-///   "failed": n, ...}`. Undefined values (no usable group) are `null`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SobolResult {
-    pub indices: Named<Named<ParamIndices>>,
-    pub convergence: Named<Vec<ConvergenceStep>>,
-    /// Failed rows of the batch.
-    pub failed: u64,
-    /// Base-sample groups excluded per metric (see the module docs).
-    pub groups_excluded: Named<u64>,
-    pub base_samples: u64,
-    pub second_order: bool,
-    pub rows: u64,
-    pub num_resamples: usize,
-    pub conf_level: f64,
-}
+pub use circuitc_results::{ConvergenceStep, ParamIndices, SobolResult};
 
 /// The Saltelli design over `params` as a batch plan, and design warnings (a base count
 /// that is not a power of two, as SALib warns).
@@ -293,7 +250,7 @@ fn named_indices(ix: &SobolIndices, names: &[String]) -> Named<ParamIndices> {
 }
 
 fn write_sobol_files(dir: &Path, r: &SobolResult) -> Result<(), BatchError> {
-    write_json(dir, "sobol.json", r)?;
+    write_results(dir, BatchResult::Sobol(r.clone()))?;
     let head = strings(&["metric", "parameter", "S1", "S1_conf", "ST", "ST_conf"]);
     let mut rows = Vec::new();
     let mut s2_rows = Vec::new();

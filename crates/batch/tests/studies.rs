@@ -9,7 +9,18 @@ use circuitc_batch::{
     NelderMeadOptions, Objective, Refine, RunConfig, Sampler, SearchOptions, SobolOptions, Target,
 };
 use circuitc_gsa::{sobol_indices, SaltelliDesign};
+use circuitc_results::{BatchResult, BatchResults, Redo, SCHEMA_VERSION};
 use common::*;
+
+/// The study's summary file reads back, typed, as what the study returned (writer -> reader
+/// through the results schema), with its version, kind and study name.
+fn reads_back(dir: &std::path::Path, study: &str, expected: BatchResult) {
+    let path = dir.join(expected.file_name());
+    let f: BatchResults = circuitc_results::read(&path, Redo::Batch).unwrap().unwrap();
+    assert_eq!((f.schema_version, f.study.as_str(), f.result.kind()), (SCHEMA_VERSION, study, expected.kind()));
+    // NaN != NaN: compare the serialised forms (NaN is `null` in both).
+    assert_eq!(serde_json::to_string(&f.result).unwrap(), serde_json::to_string(&expected).unwrap());
+}
 
 fn cfg(dir: &std::path::Path) -> RunConfig {
     let mut c = RunConfig::new(dir);
@@ -32,10 +43,11 @@ fn ishigami_make() -> Box<dyn circuitc_batch::Evaluator> {
 fn ishigami_first_and_total_order_within_bootstrap_intervals() {
     let dir = test_dir("ishigami");
     let opts = SobolOptions { base_samples: 4096, ..Default::default() };
-    let run = sobol_study("sobol", "ishigami", &ishigami_params(), &opts, &ishigami_make, &cfg(&dir)).unwrap();
+    let run = sobol_study("gsa_small", "ishigami", &ishigami_params(), &opts, &ishigami_make, &cfg(&dir)).unwrap();
     assert!(run.warnings.is_empty(), "{:?}", run.warnings);
     assert_eq!(run.summary.rows, 4096 * 5);
     let r = run.result.unwrap();
+    reads_back(&dir, "gsa_small", BatchResult::Sobol(r.clone()));
     assert_eq!(r.failed, 0);
     let (s1, st, _) = ishigami_indices();
     let y = r.indices.get("y").unwrap();
@@ -73,7 +85,7 @@ fn ishigami_first_and_total_order_within_bootstrap_intervals() {
     let opts2 = SobolOptions { num_resamples: 50, metrics: Some(vec!["y".into()]), ..opts.clone() };
     let mut c = cfg(&dir);
     c.resume = true;
-    let run2 = sobol_study("sobol", "ishigami", &ishigami_params(), &opts2, &ishigami_make, &c).unwrap();
+    let run2 = sobol_study("gsa_small", "ishigami", &ishigami_params(), &opts2, &ishigami_make, &c).unwrap();
     assert_eq!(run2.summary.chunks_run, 0);
     let r2 = run2.result.unwrap();
     assert_eq!(r2.indices.len(), 1);
@@ -304,6 +316,7 @@ fn search_recovers_the_optimum_of_a_quadratic_bowl() {
     let run = search_study("search", "bowl", &params, &opts, &bowl_make, &cfg(&dir)).unwrap();
     assert!(run.warnings.is_empty());
     let r = run.result.unwrap();
+    reads_back(&dir, "search", BatchResult::Search(r.clone()));
     assert_eq!((r.rows, r.failed, r.scored), (4096, 0, 4096));
     assert_eq!(r.top.len(), 5);
 
@@ -432,6 +445,8 @@ fn local_sensitivity_of_a_power_law() {
 
     let dir = test_dir("local-fwd");
     let r = local_study("local", "power", &params, &LocalOptions::default(), &make, &cfg(&dir)).unwrap().result.unwrap();
+    // Undefined sigmas (`null`) read back as NaN.
+    reads_back(&dir, "local", BatchResult::Local(r.clone()));
     let y = r.sigma.get("y").unwrap();
     let (s1, s2) = (*y.get("x1").unwrap(), *y.get("x2").unwrap());
     // Forward differences: ((1 + h)^p - 1) / h = p + p (p - 1) h / 2 + O(h^2).
@@ -455,6 +470,7 @@ fn local_sensitivity_of_a_power_law() {
     let run = local_study("local", "power", &params, &opts, &make, &cfg(&dir)).unwrap();
     assert_eq!(run.summary.rows, 5);
     let r = run.result.unwrap();
+    reads_back(&dir, "local", BatchResult::Local(r.clone()));
     let y = r.sigma.get("y").unwrap();
     // Central: ((1 + h)^p - (1 - h)^p) / (2h): exactly 2 for p = 2, -1 / (1 - h^2) for p = -1.
     assert!((y.get("x1").unwrap() - 2.0).abs() < 1e-12);

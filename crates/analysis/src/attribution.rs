@@ -8,9 +8,9 @@
 //! likelihood-ratio region when the sd are the observations' standard errors.
 
 use crate::study::StudyResult;
+use circuitc_results::{Attribution, Axis, BestFit, Cohort as CohortResult, CohortFit, FitEntry, Named};
 use circuitc_syntax::circuit::{check_unique_keys, expect_list, expect_map, expect_scalar};
 use circuitc_syntax::{Diagnostic, Spanned, Tree};
-use serde_json::json;
 
 /// chi-square quantile, 2 degrees of freedom, 95 %: -2 ln(0.05).
 pub const DELTA_CHI2_95: f64 = 5.991464547107979;
@@ -112,8 +112,8 @@ pub fn spec_from_tree(tree: &Spanned<Tree>) -> Result<AttributionSpec, Diagnosti
     Ok(AttributionSpec { grid, cohorts })
 }
 
-/// Fit every cohort on the grid's points; returns the JSON the report and figures read.
-pub fn attribute(spec: &AttributionSpec, grid: &StudyResult) -> serde_json::Value {
+/// Fit every cohort on the grid's points: the attribution as `results.json` holds it.
+pub fn attribute(spec: &AttributionSpec, grid: &StudyResult) -> Attribution {
     let (px, py) = (&grid.parameters[0], &grid.parameters[1]);
     let coord = |p: &crate::study::PointResult, k: &str| p.values.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
     let mut xs: Vec<f64> = grid.points.iter().map(|p| coord(p, px)).collect();
@@ -122,7 +122,7 @@ pub fn attribute(spec: &AttributionSpec, grid: &StudyResult) -> serde_json::Valu
         v.sort_by(f64::total_cmp);
         v.dedup();
     }
-    let mut cohorts = serde_json::Map::new();
+    let mut cohorts = Vec::new();
     for c in &spec.cohorts {
         let chi2: Vec<Option<f64>> = grid
             .points
@@ -141,7 +141,7 @@ pub fn attribute(spec: &AttributionSpec, grid: &StudyResult) -> serde_json::Valu
             .collect();
         let best = chi2.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).min_by(|a, b| a.1.total_cmp(&b.1));
         let Some((bi, bmin)) = best else {
-            cohorts.insert(c.name.clone(), json!({"error": "no grid point has all the cohort's metrics"}));
+            cohorts.push((c.name.clone(), CohortResult::Error { error: "no grid point has all the cohort's metrics".into() }));
             continue;
         };
         let objective: Vec<Vec<Option<f64>>> = ys
@@ -162,25 +162,26 @@ pub fn attribute(spec: &AttributionSpec, grid: &StudyResult) -> serde_json::Valu
             [vals.iter().cloned().fold(f64::INFINITY, f64::min), vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max)]
         };
         let bp = &grid.points[bi];
-        let fit: serde_json::Map<String, serde_json::Value> = c
+        let fit = c
             .observations
             .iter()
-            .map(|o| (o.metric.clone(), json!({"observed": o.change_pct, "sd": o.sd, "model": bp.change_pct.get(&o.metric)})))
+            .map(|o| (o.metric.clone(), FitEntry { observed: o.change_pct, sd: o.sd, model: bp.change_pct.get(&o.metric) }))
             .collect();
-        cohorts.insert(
-            c.name.clone(),
-            json!({
-                "description": c.description,
-                "x": {"name": px, "values": xs},
-                "y": {"name": py, "values": ys},
-                "objective": objective,
-                "best": {"x": coord(bp, px), "y": coord(bp, py), "objective": bmin},
-                "region": region,
-                "region_range": {px.clone(): range(0), py.clone(): range(1)},
-                "fit": fit,
-                "on_edge": region.iter().any(|r| r[0] == xs[0] || r[0] == xs[xs.len() - 1] || r[1] == ys[0] || r[1] == ys[ys.len() - 1]),
-            }),
-        );
+        let on_edge = region.iter().any(|r| r[0] == xs[0] || r[0] == xs[xs.len() - 1] || r[1] == ys[0] || r[1] == ys[ys.len() - 1]);
+        let fit = CohortFit {
+            description: c.description.clone(),
+            x: Axis { name: px.clone(), values: xs.clone() },
+            y: Axis { name: py.clone(), values: ys.clone() },
+            objective,
+            best: BestFit { x: coord(bp, px), y: coord(bp, py), objective: bmin },
+            region_range: Named(vec![(px.clone(), range(0)), (py.clone(), range(1))]),
+            region,
+            fit,
+            on_edge,
+        };
+        cohorts.push((c.name.clone(), CohortResult::Fit(Box::new(fit))));
     }
-    json!({"grid": spec.grid.value, "delta_chi2": DELTA_CHI2_95, "cohorts": cohorts})
+    // By name, as the files before the schema held them (a JSON object's keys, sorted).
+    cohorts.sort_by(|a, b| a.0.cmp(&b.0));
+    Attribution { grid: spec.grid.value.clone(), delta_chi2: DELTA_CHI2_95, cohorts: Named(cohorts) }
 }

@@ -4,9 +4,11 @@
 use crate::metrics::{MetricPlan, Metrics};
 use circuitc_compile::System;
 use circuitc_model::{Netlist, PrimitiveKind, Resolved, Role, Roles};
+use circuitc_results::{ChamberColumns, ModelSummary, Named, RunResults, SolverCounts};
 use circuitc_solve::{run_periodic, sample_range, Cvode, PeriodicOptions, SolveError, SolverOptions, SolverStats};
 use circuitc_syntax::Diagnostics;
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 /// How to run, beyond what the circuit file's `simulation:` section says.
 #[derive(Clone, Debug, Default)]
@@ -81,6 +83,26 @@ pub struct Outcome {
 }
 
 impl Outcome {
+    /// `metrics.json`: this run in the results schema, with the circuit's summary.
+    pub fn to_results(&self, model: Option<ModelSummary>) -> RunResults {
+        let mode = match self.mode {
+            RunMode::Periodic => "periodic",
+            RunMode::FixedCycles => "fixed_cycles",
+            RunMode::Transient => "transient",
+        };
+        RunResults {
+            schema_version: circuitc_results::SCHEMA_VERSION,
+            mode: mode.to_string(),
+            metrics: Named(self.metrics.0.clone()),
+            cycles: self.cycles,
+            converged: self.converged,
+            fixed_cycles: self.fixed_cycles,
+            solver: SolverCounts { steps: self.solver.steps, rhs_evals: self.solver.rhs_evals, jac_evals: self.solver.jac_evals },
+            warnings: self.warnings.clone(),
+            model,
+        }
+    }
+
     /// A run to periodic steady state that did not get there (a failure; a fixed count or
     /// a transient that ends anywhere is not).
     pub fn unconverged(&self) -> bool {
@@ -177,27 +199,31 @@ impl Simulator {
     /// Which waveform columns hold each chamber's volume and pressure and each reported
     /// node's pressure (for plots and reports), which of them has which role
     /// (`"roles": {"left_ventricle": "LV"}`), and the period.
-    pub fn model_info(&self, name: &str) -> serde_json::Value {
+    pub fn model_info(&self, name: &str) -> ModelSummary {
         let sys = self.system();
-        let chambers: serde_json::Map<String, serde_json::Value> = self
+        let chambers: BTreeMap<String, ChamberColumns> = self
             .plan
             .chambers
             .iter()
             .map(|(c, state, node)| {
-                (c.clone(), serde_json::json!({"volume": sys.state_names[*state], "pressure": format!("P[{}]", sys.node_names[*node])}))
+                let columns = ChamberColumns {
+                    volume: Some(sys.state_names[*state].clone()),
+                    pressure: Some(format!("P[{}]", sys.node_names[*node])),
+                };
+                (c.clone(), columns)
             })
             .collect();
-        let pressures: serde_json::Map<String, serde_json::Value> =
-            self.plan.pressures.iter().map(|(p, node)| (p.clone(), serde_json::json!(format!("P[{}]", sys.node_names[*node])))).collect();
-        let roles: serde_json::Map<String, serde_json::Value> = self
+        let pressures: BTreeMap<String, String> =
+            self.plan.pressures.iter().map(|(p, node)| (p.clone(), format!("P[{}]", sys.node_names[*node]))).collect();
+        let roles: BTreeMap<String, String> = self
             .roles
             .assigned
             .iter()
             .map(|(role, _)| (role.name(), role.prefix()))
             .filter(|(_, key)| chambers.contains_key(*key) || pressures.contains_key(*key))
-            .map(|(role, key)| (role.to_string(), serde_json::json!(key)))
+            .map(|(role, key)| (role.to_string(), key.to_string()))
             .collect();
-        serde_json::json!({"name": name, "period": self.settings.period, "chambers": chambers, "pressures": pressures, "roles": roles})
+        ModelSummary { name: Some(name.to_string()), period: Some(self.settings.period), chambers, pressures, roles }
     }
 
     pub fn system(&self) -> &System {

@@ -21,6 +21,7 @@ use crate::simulate::{Outcome, RunOptions, Simulator, Waveforms};
 use circuitc_compile::System;
 use circuitc_model::transform::{Transform, RESECT_ARGS};
 use circuitc_model::{Netlist, Value};
+use circuitc_results::{Named, StudyEntry, StudyKind as ResultsKind, StudyResults};
 use circuitc_syntax::circuit::{check_unique_keys, expect_list, expect_map, expect_scalar};
 use circuitc_syntax::{circuit_from_tree, CirFile, Diagnostic, Diagnostics, SourceFile, Span, Spanned, Tree};
 use rayon::prelude::*;
@@ -31,13 +32,7 @@ use std::sync::Arc;
 pub use circuitc_syntax::circuit::STUDY_KEYS;
 const STUDY_FIELDS: &[&str] = &["description", "transforms", "sweep", "grid", "scenarios", "attribution", "search", "local", "sobol"];
 
-/// A value a study point gives a path: a number (internal units) or a name (a lobe).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(untagged)]
-pub enum PointValue {
-    Number(f64),
-    Name(String),
-}
+pub use circuitc_results::PointValue;
 
 #[derive(Clone, Debug)]
 pub struct Point {
@@ -60,6 +55,8 @@ pub enum StudyKind {
 #[derive(Clone, Debug)]
 pub struct Study {
     pub name: Spanned<String>,
+    /// What the study is (`sweep`, `grid`, ...), as its results record it.
+    pub results_kind: ResultsKind,
     pub description: Option<String>,
     pub parameters: Vec<String>,
     pub transforms: Vec<Transform>,
@@ -191,6 +188,7 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
     let mut transforms = netlist.transforms.clone();
     let mut description = None;
     let mut kind = None;
+    let mut results_kind = ResultsKind::Sweep;
     let mut parameters = Vec::new();
     for (key, value) in fields {
         match key.value.as_str() {
@@ -233,6 +231,7 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
                         .collect();
                 }
                 kind = Some(StudyKind::Points(points));
+                results_kind = if key.value == "sweep" { ResultsKind::Sweep } else { ResultsKind::Grid };
             }
             "scenarios" => {
                 let cases = expect_map(value, "`scenarios`", "scenario names mapped to `{path: value, ...}`")?;
@@ -249,9 +248,20 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
                     points.push(Point { label: Some(label.value.clone()), values });
                 }
                 kind = Some(StudyKind::Points(points));
+                results_kind = ResultsKind::Scenarios;
             }
-            "attribution" => kind = Some(StudyKind::Attribution(attribution::spec_from_tree(value)?)),
-            "search" | "local" | "sobol" => kind = Some(StudyKind::Batch { kind: key.value.clone(), settings: value.clone() }),
+            "attribution" => {
+                kind = Some(StudyKind::Attribution(attribution::spec_from_tree(value)?));
+                results_kind = ResultsKind::Attribution;
+            }
+            "search" | "local" | "sobol" => {
+                kind = Some(StudyKind::Batch { kind: key.value.clone(), settings: value.clone() });
+                results_kind = match key.value.as_str() {
+                    "search" => ResultsKind::Search,
+                    "local" => ResultsKind::Local,
+                    _ => ResultsKind::Sobol,
+                };
+            }
             other => {
                 return Err(Diagnostic::at(&key.span, format!("unknown study field `{other}`"))
                     .label(format!("expected one of: {}", STUDY_FIELDS.join(", ")))
@@ -263,7 +273,7 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
         return Err(Diagnostic::at(&name.span, format!("study `{}` says nothing to run", name.value))
             .label("expected `sweep`, `grid`, `scenarios`, `attribution`, `search`, `local` or `sobol`"));
     };
-    Ok(Study { name: name.clone(), description, parameters, transforms, kind })
+    Ok(Study { name: name.clone(), results_kind, description, parameters, transforms, kind })
 }
 
 /// The current value of a path, for relative ranges (`RV.Emax: {from: 100 %, ...}`);
@@ -415,29 +425,54 @@ pub fn apply_point(base: &Netlist, transforms: &[Transform], point: &Point) -> R
     Ok(netlist)
 }
 
-#[derive(Clone, Debug, Serialize)]
+/// One simulated point; [`PointResult::to_results`] is its entry in `results.json`.
+#[derive(Clone, Debug)]
 pub struct PointResult {
-    pub values: serde_json::Map<String, serde_json::Value>,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    pub values: Named<PointValue>,
     pub label: Option<String>,
     pub metrics: Metrics,
     pub change_pct: Metrics,
     pub status: String,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub message: Option<String>,
-    #[serde(skip)]
     pub waveforms: Option<Waveforms>,
 }
 
-#[derive(Clone, Debug, Serialize)]
+impl PointResult {
+    pub fn to_results(&self) -> circuitc_results::PointResult {
+        circuitc_results::PointResult {
+            values: self.values.clone(),
+            label: self.label.clone(),
+            metrics: Named(self.metrics.0.clone()),
+            change_pct: Named(self.change_pct.0.clone()),
+            status: self.status.clone(),
+            message: self.message.clone(),
+        }
+    }
+}
+
+/// One points study's (or attribution's) results; [`StudyResult::to_results`] is its entry
+/// in `results.json`.
+#[derive(Clone, Debug)]
 pub struct StudyResult {
+    pub kind: ResultsKind,
     pub parameters: Vec<String>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub description: Option<String>,
     pub points: Vec<PointResult>,
     pub failed: usize,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub attribution: Option<serde_json::Value>,
+    pub attribution: Option<circuitc_results::Attribution>,
+}
+
+impl StudyResult {
+    pub fn to_results(&self) -> StudyEntry {
+        StudyEntry {
+            kind: self.kind,
+            parameters: self.parameters.clone(),
+            description: self.description.clone(),
+            points: self.points.iter().map(PointResult::to_results).collect(),
+            failed: self.failed,
+            attribution: self.attribution.clone(),
+        }
+    }
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -450,14 +485,39 @@ pub struct Baseline {
     pub warnings: Vec<String>,
 }
 
+impl Baseline {
+    pub fn to_results(&self) -> circuitc_results::Baseline {
+        circuitc_results::Baseline {
+            metrics: Named(self.metrics.0.clone()),
+            cycles: self.cycles,
+            converged: self.converged,
+            warnings: self.warnings.clone(),
+        }
+    }
+}
+
+/// What [`run_studies`] returns; its JSON (`--json`) is `{"baseline": .., "studies": ..}`,
+/// and [`StudyReport::to_results`] the `results.json` document.
 #[derive(Clone, Debug, Serialize)]
 pub struct StudyReport {
     pub baseline: Baseline,
-    pub studies: serde_json::Map<String, serde_json::Value>,
+    pub studies: Named<StudyEntry>,
     #[serde(skip)]
     pub results: Vec<(String, StudyResult)>,
     #[serde(skip)]
     pub baseline_outcome: Option<Outcome>,
+}
+
+impl StudyReport {
+    /// `results.json`, with the circuit's summary for figures.
+    pub fn to_results(&self, model: Option<circuitc_results::ModelSummary>) -> StudyResults {
+        StudyResults {
+            schema_version: circuitc_results::SCHEMA_VERSION,
+            baseline: self.baseline.to_results(),
+            studies: self.studies.clone(),
+            model,
+        }
+    }
 }
 
 fn change_pct(m: &Metrics, base: &Metrics) -> Metrics {
@@ -510,7 +570,7 @@ pub fn run_studies(sf: &StudyFile, opts: &RunOptions, progress: &(dyn Fn(usize, 
                 let netlist = apply_point(base_netlist, &study.transforms, point).map_err(|d| d.to_string());
                 let outcome = netlist
                     .and_then(|n| simulate(slot, &n, &RunOptions { waveforms: one_d, whole_run: false, ..opts.clone() }, warm.as_deref()));
-                let values = point.values.iter().map(|(k, v, _)| (k.clone(), serde_json::to_value(v).unwrap_or_default())).collect();
+                let values = point.values.iter().map(|(k, v, _)| (k.clone(), v.clone())).collect();
                 let r = match outcome {
                     // An unphysical orbit keeps its metrics, marked, with the reason.
                     Ok(o) => PointResult {
@@ -549,27 +609,35 @@ pub fn run_studies(sf: &StudyFile, opts: &RunOptions, progress: &(dyn Fn(usize, 
                 let failed = points.iter().filter(|p| p.status == "failed").count();
                 out.push((
                     s.name.value.clone(),
-                    StudyResult { parameters: s.parameters.clone(), description: s.description.clone(), points, failed, attribution: None },
+                    StudyResult {
+                        kind: s.results_kind,
+                        parameters: s.parameters.clone(),
+                        description: s.description.clone(),
+                        points,
+                        failed,
+                        attribution: None,
+                    },
                 ));
             }
             StudyKind::Attribution(spec) => {
                 let grid = out.iter().find(|(n, _)| *n == spec.grid.value).map(|(_, r)| r);
-                let value = grid.map(|g| attribution::attribute(spec, g)).unwrap_or(serde_json::Value::Null);
+                let value = grid.map(|g| attribution::attribute(spec, g));
                 out.push((
                     s.name.value.clone(),
                     StudyResult {
+                        kind: ResultsKind::Attribution,
                         parameters: grid.map(|g| g.parameters.clone()).unwrap_or_default(),
                         description: s.description.clone(),
                         points: Vec::new(),
                         failed: 0,
-                        attribution: Some(value),
+                        attribution: value,
                     },
                 ));
             }
             StudyKind::Batch { .. } => {}
         }
     }
-    let studies = out.iter().map(|(n, r)| (n.clone(), serde_json::to_value(r).unwrap_or_default())).collect();
+    let studies = out.iter().map(|(n, r)| (n.clone(), r.to_results())).collect();
     Ok(StudyReport {
         baseline: Baseline {
             metrics: baseline.metrics.clone(),

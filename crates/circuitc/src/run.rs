@@ -95,10 +95,9 @@ pub fn unit_of(metric: &str) -> &'static str {
 
 /// metrics.json (metrics, run facts, which columns are which), waveforms.csv (final
 /// cycle), waveforms_run.csv (the whole run) and a copy of the circuit file.
-fn write_outputs(dir: &Path, circuit: &Path, o: &Outcome, model: serde_json::Value) -> std::io::Result<()> {
+fn write_outputs(dir: &Path, circuit: &Path, o: &Outcome, model: circuitc_results::ModelSummary) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let mut doc = serde_json::to_value(o).unwrap_or_default();
-    doc["model"] = model;
+    let doc = o.to_results(Some(model));
     std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n")?;
     if let Some(w) = &o.waveforms {
         let final_cycle = w.rows.iter().filter(|r| r[0] >= o.final_cycle_start - 1e-12);

@@ -5,6 +5,7 @@ use crate::Failure;
 use circuitc_analysis::study::{run_studies, StudyFile, StudyReport};
 use circuitc_analysis::RunOptions;
 use circuitc_model::Netlist;
+use circuitc_results::{Attribution, Cohort, PointValue};
 use circuitc_syntax::{Diagnostic, Diagnostics, SourceFile, Span, Spanned, Tree};
 use std::io::{IsTerminal, Write};
 use std::path::Path;
@@ -141,6 +142,35 @@ fn run_points(sf: &StudyFile, json: bool, out: Option<&Path>, cycles: Option<u32
     Ok(())
 }
 
+/// An attribution's best fit and 95 % region per cohort.
+fn print_attribution(o: &mut impl Write, name: &str, a: &Attribution) {
+    let _ = writeln!(o, "{name}: attribution on grid `{}` (95% region: chi2 - min <= {:.2})", a.grid, a.delta_chi2);
+    for (c, v) in a.cohorts.iter() {
+        let v = match v {
+            Cohort::Fit(v) => v,
+            Cohort::Error { error } => {
+                let _ = writeln!(o, "  {c:<28} no fit: {error}");
+                continue;
+            }
+        };
+        let (xn, yn) = (v.x.name.as_str(), v.y.name.as_str());
+        let range = |k: &str| v.region_range.get(k).copied().unwrap_or([f64::NAN; 2]);
+        let (rx, ry) = (range(xn), range(yn));
+        let _ = writeln!(
+            o,
+            "  {c:<28} best {xn} = {:.3}, {yn} = {:.4} (chi2 {:.2}); region {xn} [{:.3}, {:.3}], {yn} [{:.4}, {:.4}]{}",
+            v.best.x,
+            v.best.y,
+            v.best.objective,
+            rx[0],
+            rx[1],
+            ry[0],
+            ry[1],
+            if v.on_edge { "  (region reaches the grid's edge)" } else { "" }
+        );
+    }
+}
+
 fn fmt_change(v: Option<f64>) -> String {
     v.map_or_else(|| "-".to_string(), |v| format!("{v:+.2}%"))
 }
@@ -155,31 +185,7 @@ fn print_report(sf: &StudyFile, r: &StudyReport, elapsed: std::time::Duration) {
     for (name, s) in &r.results {
         let _ = writeln!(o);
         if let Some(a) = &s.attribution {
-            let _ = writeln!(
-                o,
-                "{name}: attribution on grid `{}` (95% region: chi2 - min <= {:.2})",
-                a["grid"].as_str().unwrap_or(""),
-                a["delta_chi2"].as_f64().unwrap_or(0.0)
-            );
-            if let Some(cohorts) = a["cohorts"].as_object() {
-                for (c, v) in cohorts {
-                    let best = &v["best"];
-                    let (xn, yn) = (v["x"]["name"].as_str().unwrap_or("x"), v["y"]["name"].as_str().unwrap_or("y"));
-                    let rr = &v["region_range"];
-                    let _ = writeln!(
-                        o,
-                        "  {c:<28} best {xn} = {:.3}, {yn} = {:.4} (chi2 {:.2}); region {xn} [{:.3}, {:.3}], {yn} [{:.4}, {:.4}]{}",
-                        best["x"].as_f64().unwrap_or(f64::NAN),
-                        best["y"].as_f64().unwrap_or(f64::NAN),
-                        best["objective"].as_f64().unwrap_or(f64::NAN),
-                        rr[xn][0].as_f64().unwrap_or(f64::NAN),
-                        rr[xn][1].as_f64().unwrap_or(f64::NAN),
-                        rr[yn][0].as_f64().unwrap_or(f64::NAN),
-                        rr[yn][1].as_f64().unwrap_or(f64::NAN),
-                        if v["on_edge"].as_bool().unwrap_or(false) { "  (region reaches the grid's edge)" } else { "" }
-                    );
-                }
-            }
+            print_attribution(&mut o, name, a);
             continue;
         }
         let _ = writeln!(
@@ -196,7 +202,14 @@ fn print_report(sf: &StudyFile, r: &StudyReport, elapsed: std::time::Duration) {
         let _ = writeln!(o, "  {:<key_width$}{}", s.parameters.join(", "), shown.iter().map(|m| format!("{m:>8}")).collect::<String>());
         for p in &s.points {
             let key = p.label.clone().unwrap_or_else(|| {
-                p.values.values().map(|v| v.as_f64().map_or_else(|| v.to_string(), |x| format!("{x:.4}"))).collect::<Vec<_>>().join(", ")
+                p.values
+                    .iter()
+                    .map(|(_, v)| match v {
+                        PointValue::Number(x) => format!("{x:.4}"),
+                        PointValue::Name(s) => s.clone(),
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
             });
             if p.status == "failed" {
                 let _ = writeln!(o, "  {key:<key_width$}failed: {}", p.message.as_deref().unwrap_or(""));
@@ -221,12 +234,11 @@ fn print_report(sf: &StudyFile, r: &StudyReport, elapsed: std::time::Duration) {
 /// and of every 1-D sweep point, and a copy of the study and circuit files.
 fn write_outputs(dir: &Path, sf: &StudyFile, r: &StudyReport) -> std::io::Result<()> {
     std::fs::create_dir_all(dir.join("waveforms"))?;
-    let mut doc = serde_json::to_value(r).unwrap_or_default();
     let model = match &r.baseline_outcome {
         Some(_) => circuitc_analysis::Simulator::from_netlist(&sf.netlist).ok().map(|(s, _)| s.model_info(&sf.netlist.name)),
         None => None,
     };
-    doc["model"] = model.unwrap_or_default();
+    let doc = r.to_results(model);
     std::fs::write(dir.join("results.json"), serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n")?;
     if let Some(w) = r.baseline_outcome.as_ref().and_then(|b| b.waveforms.as_ref()) {
         let start = r.baseline_outcome.as_ref().map_or(0.0, |b| b.final_cycle_start);
@@ -247,9 +259,10 @@ fn write_outputs(dir: &Path, sf: &StudyFile, r: &StudyReport) -> std::io::Result
         for p in &s.points {
             let mut row = vec![p.label.clone().unwrap_or_default()];
             row.extend(s.parameters.iter().map(|k| {
-                p.values
-                    .get(k)
-                    .map_or_else(String::new, |v| v.as_f64().map_or_else(|| v.as_str().unwrap_or("").to_string(), |x| format!("{x}")))
+                p.values.get(k).map_or_else(String::new, |v| match v {
+                    PointValue::Number(x) => format!("{x}"),
+                    PointValue::Name(s) => s.clone(),
+                })
             }));
             row.extend(metrics.iter().map(|m| p.metrics.get(m).map_or_else(String::new, |v| format!("{v}"))));
             row.extend(metrics.iter().map(|m| p.change_pct.get(m).map_or_else(String::new, |v| format!("{v}"))));

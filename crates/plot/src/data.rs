@@ -1,9 +1,10 @@
 //! Reading a results directory: every reader returns `Ok(None)` when its file is absent, and
-//! an error naming the file when it exists but cannot be read. JSON is read loosely (missing
-//! fields, `null` numbers) so partial or older outputs still plot.
+//! an error naming the file when it exists but cannot be read. The JSON files are read as
+//! the results schema's types (crates/results), their version checked: a study's kind comes
+//! from its file, never from its name or the shape of its data.
 
 use crate::PlotError;
-use serde_json::Value;
+use circuitc_results::{BatchResult, BatchResults, ModelSummary, ReadError, Redo, RunResults, SobolResult, StudyResults, BATCH_FILES};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -56,24 +57,15 @@ pub(crate) fn waveform_column(name: &str) -> bool {
     name == "t" || name == "time" || name.starts_with("P[") || name.ends_with(".V")
 }
 
-pub(crate) fn read_json(path: &Path) -> Result<Option<Value>, PlotError> {
-    if !path.is_file() {
-        return Ok(None);
-    }
-    let text = std::fs::read_to_string(path).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
-    serde_json::from_str(&text).map(Some).map_err(|e| PlotError::Parse { path: path.to_path_buf(), message: e.to_string() })
+/// A results file in the schema, or the schema reader's message (file, problem, what to do).
+fn read<T: serde::de::DeserializeOwned>(path: &Path, redo: Redo) -> Result<Option<T>, PlotError> {
+    circuitc_results::read(path, redo)
+        .map_err(|e: ReadError| PlotError::Parse { path: e.path, message: format!("{}; {}", e.problem, e.advice) })
 }
 
-pub(crate) fn num(v: &Value) -> Option<f64> {
-    v.as_f64().filter(|x| x.is_finite())
-}
-
-pub(crate) fn num_map(v: Option<&Value>) -> BTreeMap<String, f64> {
-    v.and_then(Value::as_object).map(|m| m.iter().filter_map(|(k, v)| num(v).map(|x| (k.clone(), x))).collect()).unwrap_or_default()
-}
-
-fn nums(v: Option<&Value>) -> Vec<f64> {
-    v.and_then(Value::as_array).map(|a| a.iter().map(|x| num(x).unwrap_or(f64::NAN)).collect()).unwrap_or_default()
+/// The finite values of a name -> number map (an undefined value is left out).
+fn finite<'a>(m: impl IntoIterator<Item = (&'a str, &'a f64)>) -> BTreeMap<String, f64> {
+    m.into_iter().filter(|(_, v)| v.is_finite()).map(|(k, v)| (k.to_string(), *v)).collect()
 }
 
 /// A chamber and the CSV columns of its volume and pressure.
@@ -105,42 +97,20 @@ fn rank(roles: &BTreeMap<String, String>, order: &[&str], name: &str) -> usize {
 }
 
 impl ModelInfo {
-    pub fn from_json(v: Option<&Value>) -> ModelInfo {
+    pub fn from_summary(v: Option<&ModelSummary>) -> ModelInfo {
         let Some(v) = v else {
             return ModelInfo::default();
         };
         let mut chambers: Vec<Chamber> = v
-            .get("chambers")
-            .and_then(Value::as_object)
-            .map(|m| {
-                m.iter()
-                    .map(|(name, c)| Chamber {
-                        name: name.clone(),
-                        volume: c.get("volume").and_then(Value::as_str).map(String::from),
-                        pressure: c.get("pressure").and_then(Value::as_str).map(String::from),
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        let roles: BTreeMap<String, String> = v
-            .get("roles")
-            .and_then(Value::as_object)
-            .map(|m| m.iter().filter_map(|(role, name)| name.as_str().map(|n| (n.to_string(), role.clone()))).collect())
-            .unwrap_or_default();
+            .chambers
+            .iter()
+            .map(|(name, c)| Chamber { name: name.clone(), volume: c.volume.clone(), pressure: c.pressure.clone() })
+            .collect();
+        let roles: BTreeMap<String, String> = v.roles.iter().map(|(role, name)| (name.clone(), role.clone())).collect();
         chambers.sort_by_key(|c| rank(&roles, &CHAMBER_ROLES, &c.name));
-        let mut vessels: Vec<(String, String)> = v
-            .get("pressures")
-            .and_then(Value::as_object)
-            .map(|m| m.iter().filter_map(|(k, c)| c.as_str().map(|c| (k.clone(), c.to_string()))).collect())
-            .unwrap_or_default();
+        let mut vessels: Vec<(String, String)> = v.pressures.iter().map(|(k, c)| (k.clone(), c.clone())).collect();
         vessels.sort_by_key(|(n, _)| rank(&roles, &VESSEL_ROLES, n));
-        ModelInfo {
-            name: v.get("name").and_then(Value::as_str).map(String::from),
-            period: v.get("period").and_then(num),
-            chambers,
-            vessels,
-            roles,
-        }
+        ModelInfo { name: v.name.clone(), period: v.period.filter(|p| p.is_finite()), chambers, vessels, roles }
     }
 
     /// Fills chambers and vessels from a waveform header (`LV.V`, `P[lv]`) when the model
@@ -205,7 +175,7 @@ impl ModelInfo {
 #[derive(Debug, Clone)]
 pub(crate) struct Run {
     pub metrics: BTreeMap<String, f64>,
-    pub raw: Value,
+    pub results: RunResults,
     pub model: ModelInfo,
 }
 
@@ -214,6 +184,19 @@ pub(crate) enum StudyKind {
     Sweep,
     Grid,
     Scenario,
+}
+
+impl StudyKind {
+    /// The points kinds figures are drawn for; `None` for the others (an attribution's
+    /// cohorts are read separately, batch studies live in their own directories).
+    fn of(kind: circuitc_results::StudyKind) -> Option<StudyKind> {
+        match kind {
+            circuitc_results::StudyKind::Sweep => Some(StudyKind::Sweep),
+            circuitc_results::StudyKind::Grid => Some(StudyKind::Grid),
+            circuitc_results::StudyKind::Scenarios => Some(StudyKind::Scenario),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -252,7 +235,7 @@ impl Study {
 
 /// A study run: results.json and its waveforms.
 #[derive(Debug, Clone)]
-pub(crate) struct StudyResults {
+pub(crate) struct PointsStudies {
     pub model: ModelInfo,
     pub baseline: BTreeMap<String, f64>,
     pub studies: Vec<Study>,
@@ -270,12 +253,19 @@ pub(crate) type IndexTable = BTreeMap<String, BTreeMap<String, Index>>;
 
 #[derive(Debug, Clone)]
 pub(crate) struct Sobol {
+    pub study: String,
+    /// Added to the figures' names: empty for the only Sobol study of a directory,
+    /// `_<study>` when there are several.
+    pub suffix: String,
     pub indices: IndexTable,
     pub convergence: Vec<(f64, IndexTable)>,
 }
 
 #[derive(Debug, Clone)]
 pub(crate) struct Local {
+    pub study: String,
+    /// As [`Sobol::suffix`].
+    pub suffix: String,
     pub sigma: BTreeMap<String, BTreeMap<String, f64>>,
     pub top: Vec<(String, String, f64)>,
 }
@@ -300,10 +290,11 @@ pub(crate) struct Results {
     pub run: Option<Run>,
     pub final_cycle: Option<Table>,
     pub whole_run: Option<Table>,
-    pub study: Option<StudyResults>,
+    pub study: Option<PointsStudies>,
     pub baseline_waves: Option<Table>,
-    pub sobol: Option<Sobol>,
-    pub local: Option<Local>,
+    /// Every Sobol study found (in the directory itself or one level down), by study name.
+    pub sobol: Vec<Sobol>,
+    pub local: Vec<Local>,
     pub cohorts: Vec<Cohort>,
 }
 
@@ -314,8 +305,8 @@ impl Results {
             && self.whole_run.is_none()
             && self.study.is_none()
             && self.baseline_waves.is_none()
-            && self.sobol.is_none()
-            && self.local.is_none()
+            && self.sobol.is_empty()
+            && self.local.is_empty()
             && self.cohorts.is_empty()
     }
 
@@ -335,192 +326,133 @@ impl Results {
 
     pub fn load(dir: &Path) -> Result<Results, PlotError> {
         let mut r = Results::default();
-        if let Some(v) = read_json(&dir.join("metrics.json"))? {
-            r.run = Some(Run { metrics: num_map(v.get("metrics")), model: ModelInfo::from_json(v.get("model")), raw: v });
+        if let Some(v) = read::<RunResults>(&dir.join("metrics.json"), Redo::Run)? {
+            r.run = Some(Run { metrics: finite(v.metrics.iter()), model: ModelInfo::from_summary(v.model.as_ref()), results: v });
         }
         r.final_cycle = Table::read(&dir.join("waveforms.csv"), &waveform_column)?;
         r.whole_run = Table::read(&dir.join("waveforms_run.csv"), &waveform_column)?;
         r.baseline_waves = Table::read(&dir.join("waveforms/baseline.csv"), &waveform_column)?;
-        if let Some(v) = read_json(&dir.join("results.json"))? {
+        if let Some(v) = read::<StudyResults>(&dir.join("results.json"), Redo::Study)? {
+            r.cohorts = attribution_cohorts(&v);
             r.study = Some(read_study(dir, v)?);
         }
-        if let Some(v) = read_json(&dir.join("sobol/indices.json"))? {
-            r.sobol = Some(Sobol {
-                indices: index_table(v.get("indices")),
-                convergence: v
-                    .get("convergence")
-                    .and_then(Value::as_array)
-                    .map(|a| {
-                        a.iter()
-                            .filter_map(|step| {
-                                let n = step.get("base_samples").and_then(num)?;
-                                Some((n, index_table(step.get("indices"))))
-                            })
-                            .collect()
-                    })
-                    .unwrap_or_default(),
-            });
-        }
-        if let Some(v) = read_json(&dir.join("local/sensitivity.json"))? {
-            let sigma = v
-                .get("sigma")
-                .and_then(Value::as_object)
-                .map(|m| m.iter().map(|(metric, row)| (metric.clone(), num_map(Some(row)))).collect())
-                .unwrap_or_default();
-            let top = v
-                .get("top")
-                .and_then(Value::as_array)
-                .map(|a| {
-                    a.iter()
-                        .filter_map(|e| {
-                            Some((
-                                e.get("metric")?.as_str()?.to_string(),
-                                e.get("parameter")?.as_str()?.to_string(),
-                                e.get("sigma").and_then(num)?,
-                            ))
-                        })
-                        .collect()
-                })
-                .unwrap_or_default();
-            r.local = Some(Local { sigma, top });
-        }
-        if let Some(v) = read_json(&dir.join("attribution/attribution.json"))? {
-            r.cohorts.extend(cohorts(&v));
-        }
-        // Attribution studies inside results.json (`studies.<name>.attribution`), unless the
-        // same cohorts came from attribution/attribution.json.
-        if r.cohorts.is_empty() {
-            if let Some(v) = read_json(&dir.join("results.json"))? {
-                if let Some(m) = v.get("studies").and_then(Value::as_object) {
-                    for s in m.values() {
-                        if let Some(a) = s.get("attribution") {
-                            r.cohorts.extend(cohorts(a));
-                        }
-                    }
-                }
-            }
-        }
+        r.read_batches(dir)?;
         Ok(r)
     }
-}
 
-/// The cohorts of an attribution result (`{"cohorts": {name: {x, y, objective, best, region}}}`);
-/// cohorts without a grid (an `error` entry) are left out.
-fn cohorts(v: &Value) -> Vec<Cohort> {
-    let mut out = Vec::new();
-    let Some(m) = v.get("cohorts").and_then(Value::as_object) else {
-        return out;
-    };
-    for (name, c) in m {
-        let axis = |k: &str| {
-            let a = c.get(k);
-            (a.and_then(|a| a.get("name")).and_then(Value::as_str).unwrap_or(k).to_string(), nums(a.and_then(|a| a.get("values"))))
-        };
-        let (x_name, x) = axis("x");
-        let (y_name, y) = axis("y");
-        if x.is_empty() || y.is_empty() {
-            continue;
+    /// The batch studies' summaries in `dir` (a batch directory) and in its subdirectories
+    /// (a results root, `ROOT/<study>/`), each drawn as its kind says.
+    fn read_batches(&mut self, dir: &Path) -> Result<(), PlotError> {
+        let mut dirs = vec![dir.to_path_buf()];
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            let mut subs: Vec<PathBuf> = entries.flatten().map(|e| e.path()).filter(|p| p.is_dir()).collect();
+            subs.sort();
+            dirs.extend(subs);
         }
-        let objective =
-            c.get("objective").and_then(Value::as_array).map(|rows| rows.iter().map(|row| nums(Some(row))).collect()).unwrap_or_default();
-        let best =
-            c.get("best").and_then(|b| Some((b.get("x").and_then(num)?, b.get("y").and_then(num)?, b.get("objective").and_then(num))));
-        let region = c
-            .get("region")
-            .and_then(Value::as_array)
-            .map(|a| {
-                a.iter()
-                    .filter_map(|p| {
-                        let p = p.as_array()?;
-                        Some((num(p.first()?)?, num(p.get(1)?)?))
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        out.push(Cohort {
-            name: name.clone(),
-            description: c.get("description").and_then(Value::as_str).map(String::from),
-            x_name,
-            x,
-            y_name,
-            y,
-            objective,
-            best,
-            region,
-        });
-    }
-    out
-}
-
-fn index_table(v: Option<&Value>) -> IndexTable {
-    let mut out = IndexTable::new();
-    let Some(m) = v.and_then(Value::as_object) else {
-        return out;
-    };
-    for (metric, params) in m {
-        let Some(params) = params.as_object() else {
-            continue;
-        };
-        let row = out.entry(metric.clone()).or_default();
-        for (param, ix) in params {
-            let g = |k: &str| ix.get(k).and_then(num).unwrap_or(f64::NAN);
-            row.insert(param.clone(), Index { s1: g("S1"), s1_conf: g("S1_conf"), st: g("ST"), st_conf: g("ST_conf") });
-        }
-    }
-    out
-}
-
-fn read_study(dir: &Path, v: Value) -> Result<StudyResults, PlotError> {
-    let mut studies = Vec::new();
-    if let Some(m) = v.get("studies").and_then(Value::as_object) {
-        for (name, s) in m {
-            let parameters: Vec<String> = s
-                .get("parameters")
-                .and_then(Value::as_array)
-                .map(|a| a.iter().filter_map(|p| p.as_str().map(String::from)).collect())
-                .unwrap_or_default();
-            let points: Vec<StudyPoint> = s
-                .get("points")
-                .and_then(Value::as_array)
-                .map(|a| {
-                    a.iter()
-                        .map(|p| StudyPoint {
-                            values: num_map(p.get("values")),
-                            metrics: num_map(p.get("metrics")),
-                            change_pct: num_map(p.get("change_pct")),
-                            status: p.get("status").and_then(Value::as_str).unwrap_or("ok").to_string(),
-                            label: p.get("label").and_then(Value::as_str).map(String::from),
-                            message: p.get("message").and_then(Value::as_str).map(String::from),
-                        })
-                        .collect()
-                })
-                .unwrap_or_default();
-            let scenario = s.get("labels").is_some() || points.iter().any(|p| p.label.is_some());
-            let kind = if scenario {
-                StudyKind::Scenario
-            } else if parameters.len() == 1 {
-                StudyKind::Sweep
-            } else {
-                StudyKind::Grid
-            };
-            // Scenario labels may also come as a list beside the points.
-            let mut points = points;
-            if let Some(labels) = s.get("labels").and_then(Value::as_array) {
-                for (p, l) in points.iter_mut().zip(labels) {
-                    if p.label.is_none() {
-                        p.label = l.as_str().map(String::from);
-                    }
+        for d in dirs {
+            for file in BATCH_FILES {
+                let Some(b) = read::<BatchResults>(&d.join(file), Redo::Batch)? else { continue };
+                match b.result {
+                    BatchResult::Sobol(s) => self.sobol.push(sobol(b.study, &s)),
+                    BatchResult::Local(l) => self.local.push(Local {
+                        study: b.study,
+                        suffix: String::new(),
+                        sigma: l.sigma.iter().map(|(m, row)| (m.to_string(), finite(row.iter()))).collect(),
+                        top: l
+                            .top
+                            .iter()
+                            .filter(|e| e.sigma.is_finite())
+                            .map(|e| (e.metric.clone(), e.parameter.clone(), e.sigma))
+                            .collect(),
+                    }),
+                    // No figure shows a search; its tables are in the directory.
+                    BatchResult::Search(_) => {}
                 }
             }
-            let waveforms = waveform_files(&dir.join("waveforms").join(name))?;
-            studies.push(Study { name: name.clone(), parameters, points, kind, waveforms });
+        }
+        if self.sobol.len() > 1 {
+            for s in &mut self.sobol {
+                s.suffix = format!("_{}", crate::file_stem(&s.study));
+            }
+        }
+        if self.local.len() > 1 {
+            for l in &mut self.local {
+                l.suffix = format!("_{}", crate::file_stem(&l.study));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A Sobol result as the figures use it: the indices, and the convergence table as steps
+/// (base samples, every metric's indices from that many).
+fn sobol(study: String, r: &SobolResult) -> Sobol {
+    let table = |ix: &circuitc_results::Named<circuitc_results::ParamIndices>| -> BTreeMap<String, Index> {
+        ix.iter().map(|(p, v)| (p.to_string(), Index { s1: v.s1, s1_conf: v.s1_conf, st: v.st, st_conf: v.st_conf })).collect()
+    };
+    let indices: IndexTable = r.indices.iter().map(|(m, ix)| (m.to_string(), table(ix))).collect();
+    let steps = r.convergence.0.first().map_or(0, |(_, s)| s.len());
+    let convergence = (0..steps)
+        .map(|i| {
+            let n = r.convergence.0[0].1[i].base_samples as f64;
+            let t: IndexTable = r.convergence.iter().filter_map(|(m, s)| s.get(i).map(|st| (m.to_string(), table(&st.indices)))).collect();
+            (n, t)
+        })
+        .collect();
+    Sobol { study, suffix: String::new(), indices, convergence }
+}
+
+/// The cohorts of the attribution studies in `results.json` (cohorts without a fit left out).
+fn attribution_cohorts(v: &StudyResults) -> Vec<Cohort> {
+    let mut out = Vec::new();
+    for (_, s) in v.studies.iter() {
+        let Some(a) = &s.attribution else { continue };
+        for (name, c) in a.cohorts.iter() {
+            let circuitc_results::Cohort::Fit(c) = c else { continue };
+            if c.x.values.is_empty() || c.y.values.is_empty() {
+                continue;
+            }
+            out.push(Cohort {
+                name: name.to_string(),
+                description: c.description.clone(),
+                x_name: c.x.name.clone(),
+                x: c.x.values.clone(),
+                y_name: c.y.name.clone(),
+                y: c.y.values.clone(),
+                objective: c.objective.iter().map(|row| row.iter().map(|v| v.unwrap_or(f64::NAN)).collect()).collect(),
+                best: Some((c.best.x, c.best.y, Some(c.best.objective).filter(|o| o.is_finite()))),
+                region: c.region.iter().map(|p| (p[0], p[1])).collect(),
+            });
         }
     }
-    Ok(StudyResults {
-        model: ModelInfo::from_json(v.get("model")),
-        baseline: num_map(v.get("baseline").and_then(|b| b.get("metrics"))),
-        studies,
-    })
+    out
+}
+
+fn read_study(dir: &Path, v: StudyResults) -> Result<PointsStudies, PlotError> {
+    let mut studies = Vec::new();
+    for (name, s) in v.studies.iter() {
+        let Some(kind) = StudyKind::of(s.kind) else { continue };
+        let points = s
+            .points
+            .iter()
+            .map(|p| StudyPoint {
+                values: p
+                    .values
+                    .iter()
+                    .filter_map(|(k, v)| v.as_f64().map(|x| (k.to_string(), x)))
+                    .filter(|(_, x)| x.is_finite())
+                    .collect(),
+                metrics: finite(p.metrics.iter()),
+                change_pct: finite(p.change_pct.iter()),
+                status: p.status.clone(),
+                label: p.label.clone(),
+                message: p.message.clone(),
+            })
+            .collect();
+        let waveforms = waveform_files(&dir.join("waveforms").join(name))?;
+        studies.push(Study { name: name.to_string(), parameters: s.parameters.clone(), points, kind, waveforms });
+    }
+    Ok(PointsStudies { model: ModelInfo::from_summary(v.model.as_ref()), baseline: finite(v.baseline.metrics.iter()), studies })
 }
 
 fn waveform_files(dir: &Path) -> Result<BTreeMap<usize, PathBuf>, PlotError> {

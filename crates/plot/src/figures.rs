@@ -795,7 +795,7 @@ pub(crate) struct LocalHeatmap {
 
 impl Figure for LocalHeatmap {
     fn name(&self) -> String {
-        "local_sensitivity".into()
+        format!("local_sensitivity{}", self.local.suffix)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
@@ -843,6 +843,8 @@ pub(crate) struct SobolHeatmap {
     pub indices: BTreeMap<String, BTreeMap<String, Index>>,
     pub order: Order,
     pub base_samples: Option<f64>,
+    /// As [`crate::data::Sobol::suffix`].
+    pub suffix: String,
 }
 
 pub(crate) fn pm(v: f64, conf: f64) -> String {
@@ -855,11 +857,11 @@ pub(crate) fn pm(v: f64, conf: f64) -> String {
 
 impl Figure for SobolHeatmap {
     fn name(&self) -> String {
-        match self.order {
+        let kind = match self.order {
             Order::First => "sobol_s1",
             Order::Total => "sobol_st",
-        }
-        .into()
+        };
+        format!("{kind}{}", self.suffix)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
@@ -909,7 +911,7 @@ pub(crate) struct SobolConvergence {
 
 impl Figure for SobolConvergence {
     fn name(&self) -> String {
-        "sobol_convergence".into()
+        format!("sobol_convergence{}", self.sobol.suffix)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
@@ -1149,7 +1151,7 @@ impl Figure for Attribution {
 
 /// A caption for each figure, used by the report.
 pub(crate) fn caption(name: &str) -> String {
-    match name {
+    match crate::figure_kind(name) {
         "waveforms" => "Chamber pressures and volumes, aortic (AO) and pulmonary artery (PA) pressure over the final cycle at periodic steady state.".into(),
         "waveforms_run" => "The same waveforms over the whole run from the initial state: the approach to periodic steady state.".into(),
         "pv_loops" => "Pressure–volume loops of the four chambers over the final cycle (● end-diastole, ■ end-systole).".into(),

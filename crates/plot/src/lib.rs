@@ -79,7 +79,7 @@ impl fmt::Display for PlotError {
             PlotError::NoResults { dir } => write!(
                 f,
                 "{}: no results to plot (expected metrics.json, waveforms.csv, results.json, \
-                 sobol/indices.json, local/sensitivity.json or attribution/attribution.json)",
+                 or a batch study's sobol.json or local.json, in it or one level down)",
                 dir.display()
             ),
         }
@@ -125,8 +125,24 @@ pub fn attribution_size(cohorts: usize) -> (u32, u32) {
 /// The size in pixels of the figure called `name` (a file stem under `figures/`); for
 /// `attribution`, the size with one row of cohorts (see [`attribution_size`]).
 pub fn figure_size(name: &str) -> Option<(u32, u32)> {
-    let key = if name.starts_with("scenarios_") { "scenarios_<study>" } else { name };
+    let key = figure_kind(name);
     FIGURES.iter().find(|(n, _)| *n == key).map(|(_, s)| *s)
+}
+
+/// The entry of [`FIGURES`] a figure's name is of: `scenarios_<study>` for every scenario
+/// study, and a batch figure's own name without its study suffix (`sobol_s1_gsa` is a
+/// `sobol_s1`: a directory with several Sobol studies names their figures by study).
+pub(crate) fn figure_kind(name: &str) -> &str {
+    if FIGURES.iter().any(|(n, _)| *n == name) {
+        return name;
+    }
+    if name.starts_with("scenarios_") {
+        return "scenarios_<study>";
+    }
+    ["local_sensitivity", "sobol_s1", "sobol_st", "sobol_convergence"]
+        .into_iter()
+        .find(|k| name.strip_prefix(k).is_some_and(|rest| rest.starts_with('_')))
+        .unwrap_or(name)
 }
 
 /// A study or cohort name made safe for a file name.
@@ -250,12 +266,12 @@ fn build(results: &Results) -> Result<Vec<AnyFigure>, PlotError> {
             }
         }
     }
-    if let Some(local) = &results.local {
+    for local in &results.local {
         if local.sigma.values().any(|r| !r.is_empty()) {
             out.push(AnyFigure::Local(LocalHeatmap { local: local.clone() }));
         }
     }
-    if let Some(sobol) = &results.sobol {
+    for sobol in &results.sobol {
         let indices = if sobol.indices.is_empty() {
             sobol.convergence.last().map(|c| c.1.clone()).unwrap_or_default()
         } else {
@@ -264,7 +280,7 @@ fn build(results: &Results) -> Result<Vec<AnyFigure>, PlotError> {
         if indices.values().any(|r| !r.is_empty()) {
             let n = sobol.convergence.last().map(|c| c.0);
             for order in [Order::First, Order::Total] {
-                out.push(AnyFigure::Sobol(SobolHeatmap { indices: indices.clone(), order, base_samples: n }));
+                out.push(AnyFigure::Sobol(SobolHeatmap { indices: indices.clone(), order, base_samples: n, suffix: sobol.suffix.clone() }));
             }
         }
         if sobol.convergence.len() >= 2 {

@@ -230,11 +230,9 @@ fn run_section(page: &mut Page, results: &Results) {
     };
     page.section("run", "Circuit run");
     page.body.push_str("<table>\n");
-    if let Some(c) = run.raw.get("cycles") {
-        let _ = writeln!(page.body, "<tr><th class=\"l\">cycles</th><td class=\"l\">{}</td></tr>", esc(&value_text(c)));
-    }
-    if let Some(c) = run.raw.get("converged") {
-        let ok = c.as_bool() == Some(true);
+    let r = &run.results;
+    let _ = writeln!(page.body, "<tr><th class=\"l\">cycles</th><td class=\"l\">{}</td></tr>", r.cycles);
+    if let Some(ok) = r.converged {
         let _ = writeln!(
             page.body,
             "<tr><th class=\"l\">periodic steady state</th><td class=\"l{}\">{}</td></tr>",
@@ -242,10 +240,8 @@ fn run_section(page: &mut Page, results: &Results) {
             if ok { "converged" } else { "not converged" }
         );
     }
-    if let Some(s) = run.raw.get("solver").and_then(Value::as_object) {
-        for (k, v) in s {
-            let _ = writeln!(page.body, "<tr><th class=\"l\">solver: {}</th><td class=\"l\">{}</td></tr>", esc(k), esc(&value_text(v)));
-        }
+    for (k, v) in [("jac_evals", r.solver.jac_evals), ("rhs_evals", r.solver.rhs_evals), ("steps", r.solver.steps)] {
+        let _ = writeln!(page.body, "<tr><th class=\"l\">solver: {k}</th><td class=\"l\">{v}</td></tr>");
     }
     page.body.push_str("</table>\n<h3>Metrics (final cycle)</h3>\n");
     metrics_table(page, &run.metrics);
@@ -341,13 +337,13 @@ fn study_section(page: &mut Page, results: &Results) {
 }
 
 fn sensitivity_section(page: &mut Page, results: &Results) {
-    if results.local.is_none() && results.sobol.is_none() {
+    if results.local.is_empty() && results.sobol.is_empty() {
         return;
     }
     page.section("sensitivity", "Sensitivity");
-    if let Some(local) = &results.local {
-        page.body.push_str("<h3>Local sensitivity</h3>\n");
-        page.figure("local_sensitivity");
+    for local in &results.local {
+        let _ = writeln!(page.body, "<h3>Local sensitivity <small>({})</small></h3>", esc(&local.study));
+        page.figure(&format!("local_sensitivity{}", local.suffix));
         let mut top = local.top.clone();
         if top.is_empty() {
             for (m, row) in &local.sigma {
@@ -371,11 +367,11 @@ fn sensitivity_section(page: &mut Page, results: &Results) {
         }
         page.body.push_str("</table>\n");
     }
-    if let Some(sobol) = &results.sobol {
-        page.body.push_str("<h3>Sobol indices</h3>\n");
-        page.figure("sobol_s1");
-        page.figure("sobol_st");
-        page.figure("sobol_convergence");
+    for sobol in &results.sobol {
+        let _ = writeln!(page.body, "<h3>Sobol indices <small>({})</small></h3>", esc(&sobol.study));
+        for f in ["sobol_s1", "sobol_st", "sobol_convergence"] {
+            page.figure(&format!("{f}{}", sobol.suffix));
+        }
         let idx = if sobol.indices.is_empty() {
             sobol.convergence.last().map(|c| c.1.clone()).unwrap_or_default()
         } else {

@@ -98,10 +98,10 @@ fn only_what_exists_is_drawn() {
     assert_eq!(names(&set.files), expected(&["waveforms", "pv_loops"]));
     check_all(&set.files);
 
-    // A study directory holding only Sobol indices.
+    // A results root holding only a Sobol study.
     let dir = empty("sobol_only");
     std::fs::create_dir_all(dir.join("sobol")).unwrap();
-    std::fs::copy(fixture("study").join("sobol/indices.json"), dir.join("sobol/indices.json")).unwrap();
+    std::fs::copy(fixture("study").join("sobol/sobol.json"), dir.join("sobol/sobol.json")).unwrap();
     let set = plot_dir(&dir).unwrap();
     assert_eq!(names(&set.files), expected(&["sobol_s1", "sobol_st", "sobol_convergence"]));
     check_all(&set.files);
@@ -158,11 +158,11 @@ fn an_empty_directory_is_an_error_that_says_what_was_expected() {
 #[test]
 fn a_broken_results_file_is_reported_with_its_path() {
     let dir = scratch("study", "broken");
-    std::fs::write(dir.join("local/sensitivity.json"), "{\"sigma\": [1, 2").unwrap();
+    std::fs::write(dir.join("local/local.json"), "{\"sigma\": [1, 2").unwrap();
     match plot_dir(&dir) {
         Err(e @ PlotError::Parse { .. }) => {
             let msg = e.to_string();
-            assert!(msg.contains("sensitivity.json"), "{msg}");
+            assert!(msg.contains("local.json") && msg.contains("not valid JSON"), "{msg}");
         }
         other => panic!("expected a parse error, got {other:?}"),
     }
@@ -242,25 +242,21 @@ fn report_embeds_every_figure_with_tables_model_and_version() {
         ],
     );
     let dir = scratch("run", "report_run");
-    check_report(&dir, &RUN_FIGURES, &["circuitc 9.8.7-test", "converged", "CVODE BDF", "LVEDV", "mmHg"]);
+    check_report(&dir, &RUN_FIGURES, &["circuitc 9.8.7-test", "converged", "solver: rhs_evals", "LVEDV", "mmHg"]);
 }
 
 #[test]
 fn attribution_inside_results_json_is_drawn_and_sized_by_its_cohorts() {
     // The CLI keeps an attribution study's result in results.json (`studies.<name>.attribution`).
     let dir = scratch("study", "attribution_in_results");
-    let attribution: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("attribution/attribution.json")).unwrap()).unwrap();
-    std::fs::remove_dir_all(dir.join("attribution")).unwrap();
     let path = dir.join("results.json");
     let mut results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let mut cohorts = attribution["cohorts"].as_object().unwrap().clone();
-    // Four cohorts (two rows of panels), one of them without a grid.
-    for (k, v) in attribution["cohorts"].as_object().unwrap() {
-        cohorts.insert(format!("{k}_again"), v.clone());
+    let cohorts = results["studies"]["attribution"]["attribution"]["cohorts"].as_object_mut().unwrap();
+    // Four cohorts (two rows of panels), and one without a grid.
+    for (k, v) in cohorts.clone() {
+        cohorts.insert(format!("{k}_again"), v);
     }
     cohorts.insert("no_grid".into(), serde_json::json!({"error": "no grid point has all the cohort's metrics"}));
-    results["studies"]["attribution"] = serde_json::json!({"parameters": [], "points": [], "attribution": {"cohorts": cohorts}});
     std::fs::write(&path, results.to_string()).unwrap();
     let set = plot_dir(&dir).unwrap();
     let png = dir.join("figures/attribution.png");
@@ -269,4 +265,82 @@ fn attribution_inside_results_json_is_drawn_and_sized_by_its_cohorts() {
     assert_eq!(size, (1800, 900 + 640));
     check_png(&png, size);
     check_svg(&dir.join("figures/attribution.svg"), size);
+}
+
+/// The study fixture's Sobol summary with another study name, in `root/<name>/sobol.json`.
+fn sobol_study_named(root: &Path, name: &str) {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("study").join("sobol/sobol.json")).unwrap()).unwrap();
+    v["study"] = name.into();
+    std::fs::create_dir_all(root.join(name)).unwrap();
+    std::fs::write(root.join(name).join("sobol.json"), v.to_string()).unwrap();
+}
+
+#[test]
+fn heatmaps_follow_the_study_kind_not_its_name() {
+    // A Sobol study called `gsa_small` gets the Sobol figures, from its own directory or from
+    // the results root above it.
+    let dir = empty("gsa_small");
+    sobol_study_named(&dir, "gsa_small");
+    for d in [dir.clone(), dir.join("gsa_small")] {
+        let set = plot_dir(&d).unwrap();
+        assert_eq!(names(&set.files), expected(&["sobol_s1", "sobol_st", "sobol_convergence"]), "{}", d.display());
+        check_all(&set.files);
+    }
+    // A local study under any name gets its heatmap.
+    let dir = empty("local_named");
+    std::fs::create_dir_all(dir.join("one_at_a_time")).unwrap();
+    let text = std::fs::read_to_string(fixture("study").join("local/local.json")).unwrap();
+    std::fs::write(dir.join("one_at_a_time/local.json"), text.replace("\"study\": \"local\"", "\"study\": \"one_at_a_time\"")).unwrap();
+    assert_eq!(names(&plot_dir(&dir).unwrap().files), expected(&["local_sensitivity"]));
+    // Two Sobol studies in one root: each its own figures, named by study.
+    let dir = empty("two_sobol");
+    sobol_study_named(&dir, "gsa_small");
+    sobol_study_named(&dir, "gsa_large");
+    let set = plot_dir(&dir).unwrap();
+    let stems: Vec<String> =
+        ["gsa_large", "gsa_small"].iter().flat_map(|s| ["sobol_s1", "sobol_st", "sobol_convergence"].map(|f| format!("{f}_{s}"))).collect();
+    assert_eq!(names(&set.files), expected(&stems.iter().map(String::as_str).collect::<Vec<_>>()));
+    check_all(&set.files);
+}
+
+#[test]
+fn old_or_foreign_results_files_are_refused_with_what_to_do() {
+    // Written before the schema: the same layout without `schema_version` (or, for a Sobol
+    // study, the plot-only `indices.json` layout, which is no longer read).
+    let refused = |dir: &Path, file: &str, says: &[&str]| match plot_dir(dir) {
+        Err(e @ PlotError::Parse { .. }) => {
+            let msg = e.to_string();
+            assert!(msg.contains(file), "{msg}");
+            for s in says {
+                assert!(msg.contains(s), "`{s}` missing in: {msg}");
+            }
+        }
+        other => panic!("expected a refusal naming {file}, got {other:?}"),
+    };
+    let unversioned = |path: &Path| {
+        let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        v.as_object_mut().unwrap().remove("schema_version");
+        std::fs::write(path, v.to_string()).unwrap();
+    };
+    let dir = scratch("run", "old_run");
+    unversioned(&dir.join("metrics.json"));
+    refused(&dir, "metrics.json", &["no `schema_version`", "re-run the circuit", "circuitc run CIRCUIT --out DIR"]);
+    let dir = scratch("study", "old_study");
+    unversioned(&dir.join("results.json"));
+    refused(&dir, "results.json", &["no `schema_version`", "circuitc run STUDY.yaml --out DIR"]);
+    let dir = scratch("study", "old_sobol");
+    unversioned(&dir.join("sobol/sobol.json"));
+    refused(&dir, "sobol.json", &["no `schema_version`", "--resume", "no sample is recomputed"]);
+    // A newer schema: read it with a newer circuitc.
+    let dir = scratch("study", "newer");
+    let path = dir.join("local/local.json");
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    v["schema_version"] = 99.into();
+    std::fs::write(&path, v.to_string()).unwrap();
+    refused(&dir, "local.json", &["results schema 99", "newer"]);
+    // Someone else's results.json: versioned like ours but not our fields.
+    let dir = scratch("study", "foreign");
+    std::fs::write(dir.join("results.json"), "{\"schema_version\": 1,\n \"rows\": [1, 2, 3]}").unwrap();
+    refused(&dir, "results.json", &["not a results file of schema 1", "missing field", "line 2"]);
 }

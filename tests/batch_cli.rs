@@ -4,6 +4,7 @@
 
 mod common;
 
+use circuitc_results::{BatchResult, BatchResults, Redo};
 use common::{circuitc, json, repo_path};
 use std::path::{Path, PathBuf};
 
@@ -62,16 +63,19 @@ fn sobol_prints_indices_and_writes_the_plot_files() {
     assert!(ix["RVEF"]["RV.Emax"]["ST"].as_f64().unwrap() > ix["RVEF"]["pulmonary.R"]["ST"].as_f64().unwrap());
     assert_eq!(v["rows"], 32, "N (D + 2) = 8 x 4 runs");
     assert!(r.stderr.contains("32 simulations"), "{}", r.stderr);
-    // The batch crate's layout under OUT/<study>, and the files crates/plot reads.
+    // The batch crate's layout under OUT/<study>; sobol.json in the results schema, what
+    // crates/plot reads.
     let dir = out.join("sobol");
-    for f in ["manifest.json", "sobol.json", "sobol_indices.csv", "indices.json"] {
+    for f in ["manifest.json", "sobol.json", "sobol_indices.csv"] {
         assert!(dir.join(f).exists(), "{f}");
     }
-    let plot: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("indices.json")).unwrap()).unwrap();
-    assert!(plot["indices"]["RVEF"]["RV.Emax"]["S1"].is_number());
-    let conv = plot["convergence"].as_array().unwrap();
-    assert!(conv.len() >= 2 && conv.last().unwrap()["base_samples"] == 8, "{conv:?}");
-    assert!(conv[0]["indices"]["LVSV"]["pulmonary.R"]["ST"].is_number());
+    let file: BatchResults = circuitc_results::read(&dir.join("sobol.json"), Redo::Batch).unwrap().unwrap();
+    assert_eq!((file.schema_version, file.study.as_str()), (circuitc_results::SCHEMA_VERSION, "sobol"));
+    let BatchResult::Sobol(r) = &file.result else { panic!("sobol.json holds a {:?}", file.result.kind()) };
+    assert!(r.indices.get("RVEF").unwrap().get("RV.Emax").unwrap().s1.is_finite());
+    let conv = r.convergence.get("LVSV").unwrap();
+    assert!(conv.len() >= 2 && conv.last().unwrap().base_samples == 8, "{conv:?}");
+    assert!(conv[0].indices.get("pulmonary.R").unwrap().st.is_finite());
     assert!(out.join("figures/sobol_s1.svg").exists(), "figures drawn");
     // The same command again (no --resume) finds the same batch there and analyses it again:
     // nothing recomputed, the same indices.
@@ -202,7 +206,7 @@ fn search_and_local_run() {
     let studies = format!(
         "  search:\n    search:\n      samples: 8\n      parameters: {{systemic.R: [0.8, 1.4], pulmonary.C: [2, 6]}}\n      \
          targets: {{LVSV: 73, LVEF: {{range: [50, 60], weight: 2}}}}\n      top: 3\n      {SOLVER}\n\
-         \x20 local:\n    local: {{parameters: [RV.Emax, pulmonary.R], step: 1 %, metrics: [RVEF, PASP], top: 2}}\n"
+         \x20 one_at_a_time:\n    local: {{parameters: [RV.Emax, pulmonary.R], step: 1 %, metrics: [RVEF, PASP], top: 2}}\n"
     );
     let (d, study) = setup("search_local", &studies);
     let out = d.join("out");
@@ -212,13 +216,17 @@ fn search_and_local_run() {
     assert!(top[0]["objective"].as_f64().unwrap() <= top[1]["objective"].as_f64().unwrap());
     assert!(top[0]["inputs"]["systemic.R"].is_number() && top[0]["outputs"]["LVSV"].is_number());
     assert_eq!(v["rows"], 8);
-    let l = json(&circuitc(&["run", s(&study), "--study", "local", "--out", s(&out), "--json"]));
+    // A local study under a name of its own: its heatmap is drawn by its kind.
+    let l = json(&circuitc(&["run", s(&study), "--study", "one_at_a_time", "--out", s(&out), "--json"]));
     assert!(l["sigma"]["RVEF"]["RV.Emax"].as_f64().unwrap() > 0.0, "{l}");
     assert_eq!(l["top"].as_array().unwrap().len(), 2);
-    let plot: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("local/sensitivity.json")).unwrap()).unwrap();
-    assert!(plot["sigma"]["PASP"]["pulmonary.R"].is_number() && plot["top"][0]["metric"].is_string());
+    let file: BatchResults = circuitc_results::read(&out.join("one_at_a_time/local.json"), Redo::Batch).unwrap().unwrap();
+    assert_eq!(file.study, "one_at_a_time");
+    let BatchResult::Local(r) = &file.result else { panic!("local.json holds a {:?}", file.result.kind()) };
+    assert!(r.sigma.get("PASP").unwrap().get("pulmonary.R").unwrap().is_finite() && !r.top[0].metric.is_empty());
+    assert!(out.join("figures/local_sensitivity.svg").exists(), "the local heatmap, for a study not named `local`");
     // --samples does not apply to a local study.
-    let r = circuitc(&["run", s(&study), "--study", "local", "--samples", "4", "--out", s(&out)]);
+    let r = circuitc(&["run", s(&study), "--study", "one_at_a_time", "--samples", "4", "--out", s(&out)]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -36,9 +36,9 @@
 //! (`pulmonary.alpha`).
 //!
 //! Outputs go to `OUT/<study>/` (the batch crate's layout: `manifest.json`, `chunks/*.parquet`,
-//! summary CSV and JSON). A Sobol study also writes `indices.json` and a local study
-//! `sensitivity.json` there, the files `circuitc plot OUT` draws heatmaps from (for studies
-//! named `sobol` and `local`).
+//! summary CSV and JSON). The summary JSON (`sobol.json`, `local.json`, `search.json`) is in
+//! the results schema (crates/results) and names its kind; `circuitc plot OUT` draws the
+//! heatmaps of every Sobol and local study it finds there, whatever the study is called.
 
 use crate::Failure;
 use circuitc_analysis::study::{Study, StudyFile, StudyKind};
@@ -958,8 +958,8 @@ pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failur
             rows_note(rows);
             let run = sobol_study(name, &model_fp, &ps, &opts, &make, &cfg).map_err(batch_failure)?;
             report_warnings(&run);
-            if let Some(r) = &run.result {
-                write_for_plot(&root, &dir, "indices.json", &plot_sobol(r), name, args)?;
+            if run.result.is_some() {
+                draw(&root, args);
             }
             print_sobol(name, &run, &ps, args.json, started.elapsed());
         }
@@ -995,9 +995,8 @@ pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failur
             rows_note(rows);
             let run = local_study(name, &model_fp, &ps, &opts, &make, &cfg).map_err(batch_failure)?;
             report_warnings(&run);
-            if let Some(r) = &run.result {
-                // `sensitivity.json` as crates/plot reads it (`{"sigma": .., "top": [..]}`): the local result.
-                write_for_plot(&root, &dir, "sensitivity.json", r, name, args)?;
+            if run.result.is_some() {
+                draw(&root, args);
             }
             print_local(name, &run, args.json, started.elapsed());
         }
@@ -1037,6 +1036,7 @@ fn clear_batch_dir(dir: &Path) -> std::io::Result<()> {
         "local.json",
         "local_sensitivity.csv",
         "local_top.csv",
+        // Written for the figures before the results schema (sobol.json and local.json now).
         "indices.json",
         "sensitivity.json",
     ] {
@@ -1060,39 +1060,9 @@ fn report_warnings<R>(run: &StudyRun<R>) {
     }
 }
 
-/// `indices.json` as crates/plot reads it: the indices, and the convergence table as a list
-/// of steps (`{"base_samples": n, "indices": {metric: {parameter: ..}}}`).
-fn plot_sobol(r: &SobolResult) -> serde_json::Value {
-    let steps = r.convergence.0.first().map_or(0, |(_, s)| s.len());
-    let convergence: Vec<serde_json::Value> = (0..steps)
-        .map(|i| {
-            let n = r.convergence.0[0].1[i].base_samples;
-            let ix: serde_json::Map<String, serde_json::Value> = r
-                .convergence
-                .iter()
-                .filter_map(|(m, s)| s.get(i).map(|st| (m.to_string(), serde_json::to_value(&st.indices).unwrap_or_default())))
-                .collect();
-            serde_json::json!({"base_samples": n, "indices": ix})
-        })
-        .collect();
-    serde_json::json!({"indices": r.indices, "convergence": convergence, "base_samples": r.base_samples, "failed": r.failed})
-}
-
-/// Writes `dir/file`, a results file crates/plot reads, and draws the figures of `root`.
-fn write_for_plot(root: &Path, dir: &Path, file: &str, doc: &impl serde::Serialize, name: &str, args: &BatchArgs) -> Result<(), Failure> {
-    let path = dir.join(file);
-    std::fs::write(&path, serde_json::to_string_pretty(doc).unwrap_or_default() + "\n")
-        .map_err(|e| Failure::Run(format!("cannot write {}: {e}", path.display())))?;
-    draw(root, name, args);
-    Ok(())
-}
-
-/// Draws the heatmaps of `root`, for a study named `sobol` or `local` (where the plot crate
-/// looks); a drawing failure is a warning, the batch results stand.
-fn draw(root: &Path, name: &str, args: &BatchArgs) {
-    if name != "sobol" && name != "local" {
-        return;
-    }
+/// Draws the figures of `root` (the heatmaps of its Sobol and local studies); a drawing
+/// failure is a warning, the batch results stand.
+fn draw(root: &Path, args: &BatchArgs) {
     match circuitc_plot::plot_dir(root) {
         Ok(f) if !args.json => eprintln!("{} figure files in {}", f.files.len(), root.join("figures").display()),
         Ok(_) => {}

@@ -1,7 +1,7 @@
 //! Figures and the report of a circuitc results directory.
 //!
 //! [`plot_dir`] reads whatever results a directory holds (a circuit run's `metrics.json` and
-//! waveforms, a study run's `results.json`, `sobol/`, `local/`, `attribution/`), draws every
+//! waveforms, a study run's `results.json`, batch studies' `sobol.json` and `local.json` here or in `<study>/`), draws every
 //! figure those results support into `DIR/figures/` as PNG and SVG, and returns the files.
 //! [`write_report`] writes `DIR/report.html`, one self-contained page with the figures
 //! embedded, the tables, the model and the software version.
@@ -21,10 +21,10 @@
 //! | `sweep_overlay` | 1-D sweeps in `results.json` with `waveforms/<study>/<k>.csv` |
 //! | `change_volumes`, `change_pressures` | 1-D sweeps in `results.json` |
 //! | `scenarios_<study>` | studies with labelled points (e.g. lobectomies) |
-//! | `local_sensitivity` | `local/sensitivity.json` |
-//! | `sobol_s1`, `sobol_st` | `sobol/indices.json` |
-//! | `sobol_convergence` | `sobol/indices.json` with two or more convergence steps |
-//! | `attribution` | `attribution/attribution.json` |
+//! | `local_sensitivity` | a local study's `local.json` (in the directory or `<study>/`) |
+//! | `sobol_s1`, `sobol_st` | a Sobol study's `sobol.json` (in the directory or `<study>/`) |
+//! | `sobol_convergence` | `sobol.json` with two or more convergence steps |
+//! | `attribution` | attribution studies in `results.json` |
 
 mod bitmap;
 mod data;

@@ -136,20 +136,20 @@ mod study;
 pub use designs::{uniform_row, Sampler};
 pub use engine::{run_batch, run_batch_with, BatchSummary};
 pub use error::BatchError;
-pub use local::{local_analyze, local_plan, local_study, LocalEntry, LocalOptions, LocalResult};
+pub use local::{local_analyze, local_plan, local_study, LocalEntry, LocalOptions, LocalResult, LocalStudy};
 pub use merge::merge;
 pub use plan::{fingerprint, parse_shard, BatchPlan, Evaluator, EvaluatorFactory, RowInputs, RunConfig, DEFAULT_CHUNK_ROWS};
 pub use report::Named;
 pub use search::{
     search_analyze, search_plan, search_study, CustomObjective, Goal, Objective, RankedRow, Refine, RefinedPoint, SearchOptions,
-    SearchResult, Target,
+    SearchResult, SearchStudy, Target,
 };
-pub use sobol::{sobol_analyze, sobol_plan, sobol_study, ConvergenceStep, ParamIndices, SobolOptions, SobolResult};
+pub use sobol::{sobol_analyze, sobol_plan, sobol_study, ConvergenceStep, ParamIndices, SobolOptions, SobolResult, SobolStudy};
 pub use store::{
     chunk_path, export_csv, export_npy, for_each_chunk, read_column, read_manifest, read_status, shard_chunks, ChunkTable, DirLock,
     FailedRow, Manifest, Shard, StatusReport, CHUNK_DIR, FORMAT, LOCK, MANIFEST,
 };
-pub use study::StudyRun;
+pub use study::{run_study, BatchStudy, StudyRun};
 
 /// Re-exported so callers need not depend on `circuitc-gsa` for the common types.
 pub use circuitc_gsa::{Bounds, NelderMeadOptions, Scale};

@@ -10,12 +10,11 @@ use std::path::Path;
 use circuitc_gsa::{local_sensitivity_central, local_sensitivity_forward};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{new_evaluator, run_batch_with};
 use crate::error::{invalid, BatchError};
 use crate::plan::{check_names, fingerprint, BatchPlan, EvaluatorFactory, RunConfig};
 use crate::report::{strings, write_csv, write_results, Cell, Named};
 use crate::store::{failed_count, for_each_chunk, read_manifest};
-use crate::study::{check_whole, is_complete_whole, select_metrics, StudyRun};
+use crate::study::{check_whole, run_study, select_metrics, BatchStudy, StudyRun};
 use circuitc_results::BatchResult;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -82,6 +81,26 @@ pub fn local_plan(study: &str, model_fingerprint: &str, params: &[(String, f64)]
     })
 }
 
+/// The local study over `params` (name, baseline value), as a [`BatchStudy`].
+#[derive(Clone, Copy, Debug)]
+pub struct LocalStudy<'a> {
+    pub params: &'a [(String, f64)],
+    pub opts: &'a LocalOptions,
+}
+
+impl BatchStudy for LocalStudy<'_> {
+    type Result = LocalResult;
+    fn plan(&self, study: &str, model_fingerprint: &str) -> Result<(BatchPlan, Vec<String>), BatchError> {
+        Ok((local_plan(study, model_fingerprint, self.params, self.opts)?, Vec::new()))
+    }
+    fn check(&self, outputs: &[String]) -> Result<(), BatchError> {
+        select_metrics(self.opts.metrics.as_deref(), outputs).map(|_| ())
+    }
+    fn analyze(&self, dir: &Path, _: EvaluatorFactory<'_>, _: &RunConfig) -> Result<LocalResult, BatchError> {
+        local_analyze(dir, self.params, self.opts)
+    }
+}
+
 /// Runs (or resumes) the local study and, when complete, analyses it ([`local_analyze`]),
 /// writing `local.json`, `local_sensitivity.csv` and `local_top.csv`.
 pub fn local_study(
@@ -92,12 +111,7 @@ pub fn local_study(
     make_evaluator: EvaluatorFactory<'_>,
     cfg: &RunConfig,
 ) -> Result<StudyRun<LocalResult>, BatchError> {
-    let plan = local_plan(study, model_fingerprint, params, opts)?;
-    let first = new_evaluator(make_evaluator)?;
-    select_metrics(opts.metrics.as_deref(), first.output_names())?;
-    let summary = run_batch_with(&plan, make_evaluator, cfg, Some(first))?;
-    let result = if is_complete_whole(&summary) { Some(local_analyze(&cfg.out_dir, params, opts)?) } else { None };
-    Ok(StudyRun { warnings: summary.warnings.clone(), summary, result })
+    run_study(&LocalStudy { params, opts }, study, model_fingerprint, make_evaluator, cfg)
 }
 
 pub fn local_analyze(dir: &Path, params: &[(String, f64)], opts: &LocalOptions) -> Result<LocalResult, BatchError> {

@@ -9,12 +9,12 @@ use circuitc_gsa::{nelder_mead, Bounds, NelderMeadOptions};
 use rayon::prelude::*;
 
 use crate::designs::{check_params, sampler_rows, Sampler};
-use crate::engine::{evaluate_guarded, new_evaluator, run_batch_with};
+use crate::engine::{evaluate_guarded, new_evaluator};
 use crate::error::{invalid, BatchError};
 use crate::plan::{fingerprint, BatchPlan, Evaluator, EvaluatorFactory, RunConfig};
 use crate::report::{strings, write_csv, write_results, Cell, Named};
 use crate::store::{failed_count, for_each_chunk, read_manifest};
-use crate::study::{check_whole, is_complete_whole, StudyRun};
+use crate::study::{check_whole, run_study, BatchStudy, StudyRun};
 use circuitc_results::BatchResult;
 
 pub use circuitc_results::{Goal, RankedRow, RefinedPoint, SearchResult, Target};
@@ -151,6 +151,26 @@ impl Scorer {
     }
 }
 
+/// The search over `params`, as a [`BatchStudy`].
+#[derive(Clone, Copy, Debug)]
+pub struct SearchStudy<'a> {
+    pub params: &'a [(String, Bounds)],
+    pub opts: &'a SearchOptions,
+}
+
+impl BatchStudy for SearchStudy<'_> {
+    type Result = SearchResult;
+    fn plan(&self, study: &str, model_fingerprint: &str) -> Result<(BatchPlan, Vec<String>), BatchError> {
+        search_plan(study, model_fingerprint, self.params, &self.opts.sampler, self.opts.samples)
+    }
+    fn check(&self, outputs: &[String]) -> Result<(), BatchError> {
+        Scorer::new(self.opts, outputs).map(|_| ())
+    }
+    fn analyze(&self, dir: &Path, make_evaluator: EvaluatorFactory<'_>, cfg: &RunConfig) -> Result<SearchResult, BatchError> {
+        search_analyze(dir, self.params, self.opts, Some(make_evaluator), cfg.threads)
+    }
+}
+
 /// Runs (or resumes) the search into `cfg.out_dir`; once complete, ranks the rows and
 /// refines ([`search_analyze`]), writing `search.json`, `search_top.csv` (and
 /// `search_refined.csv`).
@@ -162,17 +182,7 @@ pub fn search_study(
     make_evaluator: EvaluatorFactory<'_>,
     cfg: &RunConfig,
 ) -> Result<StudyRun<SearchResult>, BatchError> {
-    let (plan, mut warnings) = search_plan(study, model_fingerprint, params, &opts.sampler, opts.samples)?;
-    let first = new_evaluator(make_evaluator)?;
-    Scorer::new(opts, first.output_names())?;
-    let summary = run_batch_with(&plan, make_evaluator, cfg, Some(first))?;
-    warnings.extend(summary.warnings.iter().cloned());
-    let result = if is_complete_whole(&summary) {
-        Some(search_analyze(&cfg.out_dir, params, opts, Some(make_evaluator), cfg.threads)?)
-    } else {
-        None
-    };
-    Ok(StudyRun { summary, result, warnings })
+    run_study(&SearchStudy { params, opts }, study, model_fingerprint, make_evaluator, cfg)
 }
 
 /// Ranks a complete (or merged) search directory, streaming one chunk at a time, and runs

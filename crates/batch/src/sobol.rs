@@ -18,12 +18,11 @@ use circuitc_gsa::{sobol_indices, Bounds, SaltelliDesign, SobolIndices, CONVERGE
 use serde::{Deserialize, Serialize};
 
 use crate::designs::{check_params, power_of_two_warning};
-use crate::engine::{new_evaluator, run_batch_with};
 use crate::error::{invalid, BatchError};
 use crate::plan::{fingerprint, BatchPlan, EvaluatorFactory, RunConfig};
 use crate::report::{strings, write_csv, write_results, Cell, Named};
 use crate::store::{read_column, read_manifest};
-use crate::study::{check_whole, is_complete_whole, select_metrics, StudyRun};
+use crate::study::{check_whole, run_study, select_metrics, BatchStudy, StudyRun};
 use circuitc_results::BatchResult;
 
 /// Settings of a Sobol study. Only the design fields (`base_samples`, `second_order`,
@@ -113,11 +112,30 @@ fn check_analysis_opts(opts: &SobolOptions) -> Result<(), BatchError> {
     Ok(())
 }
 
+/// The Sobol study over `params`, as a [`BatchStudy`].
+#[derive(Clone, Copy, Debug)]
+pub struct SobolStudy<'a> {
+    pub params: &'a [(String, Bounds)],
+    pub opts: &'a SobolOptions,
+}
+
+impl BatchStudy for SobolStudy<'_> {
+    type Result = SobolResult;
+    fn plan(&self, study: &str, model_fingerprint: &str) -> Result<(BatchPlan, Vec<String>), BatchError> {
+        sobol_plan(study, model_fingerprint, self.params, self.opts)
+    }
+    fn check(&self, outputs: &[String]) -> Result<(), BatchError> {
+        check_analysis_opts(self.opts)?;
+        select_metrics(self.opts.metrics.as_deref(), outputs).map(|_| ())
+    }
+    fn analyze(&self, dir: &Path, _: EvaluatorFactory<'_>, _: &RunConfig) -> Result<SobolResult, BatchError> {
+        sobol_analyze(dir, self.params, self.opts)
+    }
+}
+
 /// Runs (or resumes) the Sobol study into `cfg.out_dir` and, once the whole batch is there,
 /// analyses it ([`sobol_analyze`]), writing `sobol.json`, `sobol_indices.csv`,
 /// `sobol_convergence.csv` (and `sobol_s2.csv` with second order) next to the chunks.
-/// `model_fingerprint` identifies the model (a hash of its text and settings); it goes into
-/// the batch fingerprint with the design.
 pub fn sobol_study(
     study: &str,
     model_fingerprint: &str,
@@ -126,14 +144,7 @@ pub fn sobol_study(
     make_evaluator: EvaluatorFactory<'_>,
     cfg: &RunConfig,
 ) -> Result<StudyRun<SobolResult>, BatchError> {
-    let (plan, mut warnings) = sobol_plan(study, model_fingerprint, params, opts)?;
-    check_analysis_opts(opts)?;
-    let first = new_evaluator(make_evaluator)?;
-    select_metrics(opts.metrics.as_deref(), first.output_names())?;
-    let summary = run_batch_with(&plan, make_evaluator, cfg, Some(first))?;
-    warnings.extend(summary.warnings.iter().cloned());
-    let result = if is_complete_whole(&summary) { Some(sobol_analyze(&cfg.out_dir, params, opts)?) } else { None };
-    Ok(StudyRun { summary, result, warnings })
+    run_study(&SobolStudy { params, opts }, study, model_fingerprint, make_evaluator, cfg)
 }
 
 /// Analyses a complete (or merged) Sobol batch directory: one metric column in memory at a

@@ -1,10 +1,46 @@
 //! What the study runners share.
 
+use std::path::Path;
+
 use serde::{Deserialize, Serialize};
 
-use crate::engine::BatchSummary;
+use crate::engine::{new_evaluator, run_batch_with, BatchSummary};
 use crate::error::{invalid, BatchError};
+use crate::plan::{BatchPlan, EvaluatorFactory, RunConfig};
 use crate::store::Manifest;
+
+/// A batch study (search, local sensitivity, Sobol): a design run as a batch, the checks to
+/// make before the first row, and the analysis of the finished directory. [`run_study`] is
+/// the one skeleton they share.
+pub trait BatchStudy {
+    type Result;
+    /// The design as a batch plan, and warnings about it.
+    fn plan(&self, study: &str, model_fingerprint: &str) -> Result<(BatchPlan, Vec<String>), BatchError>;
+    /// Checks against the evaluator's outputs (requested metrics, targets) and of the
+    /// analysis settings, before any row runs.
+    fn check(&self, outputs: &[String]) -> Result<(), BatchError>;
+    /// Analyses the complete directory `dir`, writing its summary files there.
+    fn analyze(&self, dir: &Path, make_evaluator: EvaluatorFactory<'_>, cfg: &RunConfig) -> Result<Self::Result, BatchError>;
+}
+
+/// Runs (or resumes) a study into `cfg.out_dir` and, once the whole batch is there, analyses
+/// it. `model_fingerprint` identifies the model (a hash of its text and settings); it goes
+/// into the batch fingerprint with the design.
+pub fn run_study<S: BatchStudy>(
+    s: &S,
+    study: &str,
+    model_fingerprint: &str,
+    make_evaluator: EvaluatorFactory<'_>,
+    cfg: &RunConfig,
+) -> Result<StudyRun<S::Result>, BatchError> {
+    let (plan, mut warnings) = s.plan(study, model_fingerprint)?;
+    let first = new_evaluator(make_evaluator)?;
+    s.check(first.output_names())?;
+    let summary = run_batch_with(&plan, make_evaluator, cfg, Some(first))?;
+    warnings.extend(summary.warnings.iter().cloned());
+    let result = if is_complete_whole(&summary) { Some(s.analyze(&cfg.out_dir, make_evaluator, cfg)?) } else { None };
+    Ok(StudyRun { summary, result, warnings })
+}
 
 /// A study run: what the batch did, and the analysis once every row is in.
 ///

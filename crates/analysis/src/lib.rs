@@ -2,6 +2,7 @@
 //! state, and (in later modules) sweeps, searches and sensitivity analyses.
 
 pub mod attribution;
+pub mod batch;
 pub mod metrics;
 pub mod simulate;
 pub mod study;

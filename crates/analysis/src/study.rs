@@ -45,10 +45,11 @@ pub enum StudyKind {
     /// Points to simulate (sweep, grid, scenarios).
     Points(Vec<Point>),
     Attribution(AttributionSpec),
-    /// A batch study (search, local, sobol) with its settings, run by the batch engine.
+    /// A batch study (search, local, sobol), run by the batch engine ([`crate::batch::run`]):
+    /// its settings as written (for fingerprints) and as read.
     Batch {
-        kind: String,
         settings: Spanned<Tree>,
+        batch: Box<crate::batch::Batch>,
     },
 }
 
@@ -189,6 +190,7 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
     let mut description = None;
     let mut kind = None;
     let mut results_kind = ResultsKind::Sweep;
+    let mut batch_tree: Option<(String, Spanned<Tree>)> = None;
     let mut parameters = Vec::new();
     for (key, value) in fields {
         match key.value.as_str() {
@@ -255,7 +257,8 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
                 results_kind = ResultsKind::Attribution;
             }
             "search" | "local" | "sobol" => {
-                kind = Some(StudyKind::Batch { kind: key.value.clone(), settings: value.clone() });
+                // Read once the loop has every transform of the study (they may come later).
+                batch_tree = Some((key.value.clone(), value.clone()));
                 results_kind = match key.value.as_str() {
                     "search" => ResultsKind::Search,
                     "local" => ResultsKind::Local,
@@ -268,6 +271,10 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
                     .suggest(other, STUDY_FIELDS.iter().copied()));
             }
         }
+    }
+    if let Some((k, settings)) = batch_tree {
+        let batch = crate::batch::parse(netlist, &transforms, &k, &settings)?;
+        kind = Some(StudyKind::Batch { settings, batch: Box::new(batch) });
     }
     let Some(kind) = kind else {
         return Err(Diagnostic::at(&name.span, format!("study `{}` says nothing to run", name.value))

@@ -470,151 +470,172 @@ pub fn parse(netlist: &Netlist, transforms: &[Transform], kind: &str, tree: &Spa
     Ok(Batch { settings, common })
 }
 
+/// The settings of one kind; the keys were checked by [`parse`].
 fn parse_kind(netlist: &Netlist, transforms: &[Transform], kind: &str, tree: &Spanned<Tree>) -> Result<Settings, Diagnostic> {
-    let what = format!("`{kind}`");
     match kind {
-        "sobol" => {
-            let f = fields(tree, &what, "`{samples: N, parameters: {path: [lower, upper]}, metrics: [...]}`", SOBOL_KEYS)?;
-            let samples = required(f, tree, "samples", kind)?;
-            let samples = Spanned::new(count(samples, "the base sample count `samples`", 1)?, samples.span.clone());
-            let params = ranged_params(netlist, transforms, required(f, tree, "parameters", kind)?)?;
-            let mut opts = SobolOptions { base_samples: samples.value, ..SobolOptions::default() };
-            if let Some(v) = get(f, "second_order") {
-                opts.second_order = boolean(v, "`second_order`")?;
-            }
-            if let Some(v) = get(f, "scramble") {
-                opts.scramble = scramble(v)?;
-            }
-            if let Some(v) = get(f, "skip") {
-                opts.skip = count(v, "`skip`", 0)?;
-            }
-            if let Some(v) = get(f, "resamples") {
-                opts.num_resamples = count(v, "`resamples`", 2)? as usize;
-            }
-            if let Some(v) = get(f, "confidence") {
-                opts.conf_level = fraction(v, "`confidence`", "the confidence level", "expected e.g. 0.95 or 95 %")?;
-            }
-            if let Some(v) = get(f, "bootstrap_seed") {
-                opts.bootstrap_seed = count(v, "`bootstrap_seed`", 0)?;
-            }
-            if let Some(v) = get(f, "convergence") {
-                opts.convergence = boolean(v, "`convergence`")?;
-            }
-            let metrics = get(f, "metrics").map(metric_list).transpose()?;
-            Ok(Settings::Sobol { samples, params, metrics, opts })
-        }
-        "search" => {
-            let f = fields(tree, &what, "`{samples: N, parameters: {path: [lower, upper]}, targets: {metric: value}}`", SEARCH_KEYS)?;
-            let samples_tree = required(f, tree, "samples", kind)?;
-            let samples = Spanned::new(count(samples_tree, "the sample count `samples`", 1)?, samples_tree.span.clone());
-            let params = ranged_params(netlist, transforms, required(f, tree, "parameters", kind)?)?;
-            let second_order = get(f, "second_order").map(|v| boolean(v, "`second_order`")).transpose()?.unwrap_or(false);
-            let scr = get(f, "scramble").map(scramble).transpose()?.unwrap_or(Some(0));
-            let skip = get(f, "skip").map(|v| count(v, "`skip`", 0)).transpose()?.unwrap_or(0);
-            let seed = get(f, "seed").map(|v| count(v, "`seed`", 0)).transpose()?.unwrap_or(0);
-            let sampler = match get(f, "sampler") {
-                None => Sampler::Sobol { scramble: scr, skip },
-                Some(s) => match expect_scalar(s, "`sampler`")?.value.as_str() {
-                    "sobol" => Sampler::Sobol { scramble: scr, skip },
-                    "saltelli" => Sampler::Saltelli { second_order, scramble: scr, skip },
-                    "lhs" | "latin_hypercube" => Sampler::Lhs { seed },
-                    "uniform" | "random" => Sampler::Uniform { seed },
-                    other => {
-                        return Err(Diagnostic::at(&s.span, format!("unknown sampler `{other}`"))
-                            .label("expected sobol (N points), saltelli (the N (D + 2) rows of a Sobol study's design), lhs or uniform")
-                            .suggest(other, ["sobol", "saltelli", "lhs", "uniform"]))
-                    }
-                },
-            };
-            let targets_tree = required(f, tree, "targets", kind)?;
-            let entries = expect_map(targets_tree, "`targets`", "metric names mapped to a value or `[lower, upper]`")?;
-            check_unique_keys(entries, "target")?;
-            if entries.is_empty() {
-                return Err(Diagnostic::at(&targets_tree.span, "a search needs at least one target").label("expected `{LVEF: 60, ...}`"));
-            }
-            let targets = entries.iter().map(|(k, v)| Ok((k.clone(), target(k, v)?))).collect::<Result<Vec<_>, Diagnostic>>()?;
-            let objective = match get(f, "objective") {
-                None => Objective::SumSquaredRelative,
-                Some(o) => match expect_scalar(o, "`objective`")?.value.as_str() {
-                    "relative" | "sum_squared_relative" => Objective::SumSquaredRelative,
-                    "absolute" | "sum_squared_absolute" => Objective::SumSquaredAbsolute,
-                    other => {
-                        return Err(Diagnostic::at(&o.span, format!("unknown objective `{other}`"))
-                            .label("expected `relative` (sum of squared relative errors, the published one) or `absolute`"))
-                    }
-                },
-            };
-            let top_k = get(f, "top").map(|v| count(v, "`top`", 1)).transpose()?.unwrap_or(10) as usize;
-            let refine = match get(f, "refine") {
-                None => None,
-                Some(r) => {
-                    let rf = fields(r, "`refine`", "`{starts: k, max_evals: ..}`", REFINE_KEYS)?;
-                    let mut o = NelderMeadOptions::default();
-                    let starts = get(rf, "starts").map(|v| count(v, "`starts`", 1)).transpose()?.unwrap_or(1) as usize;
-                    if let Some(v) = get(rf, "max_evals") {
-                        o.max_evals = count(v, "`max_evals`", 1)? as usize;
-                    }
-                    if let Some(v) = get(rf, "max_iters") {
-                        o.max_iters = count(v, "`max_iters`", 1)? as usize;
-                    }
-                    if let Some(v) = get(rf, "xatol") {
-                        o.xatol = number(v, "`xatol`")?;
-                    }
-                    if let Some(v) = get(rf, "fatol") {
-                        o.fatol = number(v, "`fatol`")?;
-                    }
-                    if let Some(v) = get(rf, "initial_step") {
-                        o.initial_step = number(v, "`initial_step`")?;
-                    }
-                    if let Some(v) = get(rf, "adaptive") {
-                        o.adaptive = boolean(v, "`adaptive`")?;
-                    }
-                    Some(Refine { starts, options: o })
-                }
-            };
-            let metrics = get(f, "metrics").map(metric_list).transpose()?;
-            let opts = SearchOptions {
-                sampler,
-                samples: samples.value,
-                targets: targets.iter().map(|(_, t)| t.clone()).collect(),
-                objective,
-                top_k,
-                refine,
-            };
-            Ok(Settings::Search { samples, params, metrics, targets, opts })
-        }
-        "local" => {
-            let f = fields(tree, &what, "`{parameters: [path, ...], step: 1 %, metrics: [...]}`", LOCAL_KEYS)?;
-            let list_tree = required(f, tree, "parameters", kind)?;
-            let list = expect_list(list_tree, "`parameters`")?;
-            if list.is_empty() {
-                return Err(Diagnostic::at(&list_tree.span, "the study has no parameters").label("expected `[RV.Emax, pulmonary.C, ...]`"));
-            }
-            let mut params: Vec<Param> = Vec::new();
-            for p in list {
-                let path = expect_scalar(p, "a parameter")?;
-                if let Some(first) = params.iter().find(|q| q.path.value == path.value) {
-                    return Err(Diagnostic::at(&path.span, format!("parameter `{}` appears twice", path.value))
-                        .label("listed again here")
-                        .related(&first.path.span, "first listed here"));
-                }
-                params.push(param(netlist, transforms, &path, false)?);
-            }
-            let mut opts = LocalOptions::default();
-            if let Some(v) = get(f, "step") {
-                opts.rel_step = fraction(v, "`step`", "the relative step", "expected a relative step such as `1 %` or 0.01")?;
-            }
-            if let Some(v) = get(f, "central") {
-                opts.central = boolean(v, "`central`")?;
-            }
-            if let Some(v) = get(f, "top") {
-                opts.top_k = count(v, "`top`", 1)? as usize;
-            }
-            let metrics = get(f, "metrics").map(metric_list).transpose()?;
-            Ok(Settings::Local { params, metrics, opts })
-        }
+        "sobol" => parse_sobol(netlist, transforms, tree),
+        "search" => parse_search(netlist, transforms, tree),
+        "local" => parse_local(netlist, transforms, tree),
         other => Err(Diagnostic::at(&tree.span, format!("unknown batch study kind `{other}`"))),
     }
+}
+
+fn parse_sobol(netlist: &Netlist, transforms: &[Transform], tree: &Spanned<Tree>) -> Result<Settings, Diagnostic> {
+    let (kind, what) = ("sobol", "`sobol`");
+    let f = fields(tree, what, "`{samples: N, parameters: {path: [lower, upper]}, metrics: [...]}`", SOBOL_KEYS)?;
+    let samples = required(f, tree, "samples", kind)?;
+    let samples = Spanned::new(count(samples, "the base sample count `samples`", 1)?, samples.span.clone());
+    let params = ranged_params(netlist, transforms, required(f, tree, "parameters", kind)?)?;
+    let mut opts = SobolOptions { base_samples: samples.value, ..SobolOptions::default() };
+    if let Some(v) = get(f, "second_order") {
+        opts.second_order = boolean(v, "`second_order`")?;
+    }
+    if let Some(v) = get(f, "scramble") {
+        opts.scramble = scramble(v)?;
+    }
+    if let Some(v) = get(f, "skip") {
+        opts.skip = count(v, "`skip`", 0)?;
+    }
+    if let Some(v) = get(f, "resamples") {
+        opts.num_resamples = count(v, "`resamples`", 2)? as usize;
+    }
+    if let Some(v) = get(f, "confidence") {
+        opts.conf_level = fraction(v, "`confidence`", "the confidence level", "expected e.g. 0.95 or 95 %")?;
+    }
+    if let Some(v) = get(f, "bootstrap_seed") {
+        opts.bootstrap_seed = count(v, "`bootstrap_seed`", 0)?;
+    }
+    if let Some(v) = get(f, "convergence") {
+        opts.convergence = boolean(v, "`convergence`")?;
+    }
+    let metrics = get(f, "metrics").map(metric_list).transpose()?;
+    Ok(Settings::Sobol { samples, params, metrics, opts })
+}
+
+fn parse_search(netlist: &Netlist, transforms: &[Transform], tree: &Spanned<Tree>) -> Result<Settings, Diagnostic> {
+    let kind = "search";
+    let f = fields(tree, "`search`", "`{samples: N, parameters: {path: [lower, upper]}, targets: {metric: value}}`", SEARCH_KEYS)?;
+    let samples_tree = required(f, tree, "samples", kind)?;
+    let samples = Spanned::new(count(samples_tree, "the sample count `samples`", 1)?, samples_tree.span.clone());
+    let params = ranged_params(netlist, transforms, required(f, tree, "parameters", kind)?)?;
+    let sampler = sampler(f)?;
+    let targets = targets(required(f, tree, "targets", kind)?)?;
+    let objective = objective(f)?;
+    let top_k = get(f, "top").map(|v| count(v, "`top`", 1)).transpose()?.unwrap_or(10) as usize;
+    let refine = get(f, "refine").map(refine).transpose()?;
+    let metrics = get(f, "metrics").map(metric_list).transpose()?;
+    let opts = SearchOptions {
+        sampler,
+        samples: samples.value,
+        targets: targets.iter().map(|(_, t)| t.clone()).collect(),
+        objective,
+        top_k,
+        refine,
+    };
+    Ok(Settings::Search { samples, params, metrics, targets, opts })
+}
+
+/// `sampler: sobol | saltelli | lhs | uniform` with its `scramble`, `skip`, `seed`, `second_order`.
+fn sampler(f: &Entries) -> Result<Sampler, Diagnostic> {
+    let second_order = get(f, "second_order").map(|v| boolean(v, "`second_order`")).transpose()?.unwrap_or(false);
+    let scr = get(f, "scramble").map(scramble).transpose()?.unwrap_or(Some(0));
+    let skip = get(f, "skip").map(|v| count(v, "`skip`", 0)).transpose()?.unwrap_or(0);
+    let seed = get(f, "seed").map(|v| count(v, "`seed`", 0)).transpose()?.unwrap_or(0);
+    let Some(s) = get(f, "sampler") else {
+        return Ok(Sampler::Sobol { scramble: scr, skip });
+    };
+    Ok(match expect_scalar(s, "`sampler`")?.value.as_str() {
+        "sobol" => Sampler::Sobol { scramble: scr, skip },
+        "saltelli" => Sampler::Saltelli { second_order, scramble: scr, skip },
+        "lhs" | "latin_hypercube" => Sampler::Lhs { seed },
+        "uniform" | "random" => Sampler::Uniform { seed },
+        other => {
+            return Err(Diagnostic::at(&s.span, format!("unknown sampler `{other}`"))
+                .label("expected sobol (N points), saltelli (the N (D + 2) rows of a Sobol study's design), lhs or uniform")
+                .suggest(other, ["sobol", "saltelli", "lhs", "uniform"]))
+        }
+    })
+}
+
+/// `targets: {metric: value | [lower, upper] | {value | range, weight}}`, at least one.
+fn targets(tree: &Spanned<Tree>) -> Result<Vec<(MetricRef, Target)>, Diagnostic> {
+    let entries = expect_map(tree, "`targets`", "metric names mapped to a value or `[lower, upper]`")?;
+    check_unique_keys(entries, "target")?;
+    if entries.is_empty() {
+        return Err(Diagnostic::at(&tree.span, "a search needs at least one target").label("expected `{LVEF: 60, ...}`"));
+    }
+    entries.iter().map(|(k, v)| Ok((k.clone(), target(k, v)?))).collect()
+}
+
+/// `objective: relative | absolute` (default relative, the published one).
+fn objective(f: &Entries) -> Result<Objective, Diagnostic> {
+    let Some(o) = get(f, "objective") else {
+        return Ok(Objective::SumSquaredRelative);
+    };
+    match expect_scalar(o, "`objective`")?.value.as_str() {
+        "relative" | "sum_squared_relative" => Ok(Objective::SumSquaredRelative),
+        "absolute" | "sum_squared_absolute" => Ok(Objective::SumSquaredAbsolute),
+        other => Err(Diagnostic::at(&o.span, format!("unknown objective `{other}`"))
+            .label("expected `relative` (sum of squared relative errors, the published one) or `absolute`")),
+    }
+}
+
+/// `refine: {starts, max_evals, max_iters, xatol, fatol, initial_step, adaptive}`.
+fn refine(r: &Spanned<Tree>) -> Result<Refine, Diagnostic> {
+    let rf = fields(r, "`refine`", "`{starts: k, max_evals: ..}`", REFINE_KEYS)?;
+    let mut o = NelderMeadOptions::default();
+    let starts = get(rf, "starts").map(|v| count(v, "`starts`", 1)).transpose()?.unwrap_or(1) as usize;
+    if let Some(v) = get(rf, "max_evals") {
+        o.max_evals = count(v, "`max_evals`", 1)? as usize;
+    }
+    if let Some(v) = get(rf, "max_iters") {
+        o.max_iters = count(v, "`max_iters`", 1)? as usize;
+    }
+    if let Some(v) = get(rf, "xatol") {
+        o.xatol = number(v, "`xatol`")?;
+    }
+    if let Some(v) = get(rf, "fatol") {
+        o.fatol = number(v, "`fatol`")?;
+    }
+    if let Some(v) = get(rf, "initial_step") {
+        o.initial_step = number(v, "`initial_step`")?;
+    }
+    if let Some(v) = get(rf, "adaptive") {
+        o.adaptive = boolean(v, "`adaptive`")?;
+    }
+    Ok(Refine { starts, options: o })
+}
+
+fn parse_local(netlist: &Netlist, transforms: &[Transform], tree: &Spanned<Tree>) -> Result<Settings, Diagnostic> {
+    let (kind, what) = ("local", "`local`");
+    let f = fields(tree, what, "`{parameters: [path, ...], step: 1 %, metrics: [...]}`", LOCAL_KEYS)?;
+    let list_tree = required(f, tree, "parameters", kind)?;
+    let list = expect_list(list_tree, "`parameters`")?;
+    if list.is_empty() {
+        return Err(Diagnostic::at(&list_tree.span, "the study has no parameters").label("expected `[RV.Emax, pulmonary.C, ...]`"));
+    }
+    let mut params: Vec<Param> = Vec::new();
+    for p in list {
+        let path = expect_scalar(p, "a parameter")?;
+        if let Some(first) = params.iter().find(|q| q.path.value == path.value) {
+            return Err(Diagnostic::at(&path.span, format!("parameter `{}` appears twice", path.value))
+                .label("listed again here")
+                .related(&first.path.span, "first listed here"));
+        }
+        params.push(param(netlist, transforms, &path, false)?);
+    }
+    let mut opts = LocalOptions::default();
+    if let Some(v) = get(f, "step") {
+        opts.rel_step = fraction(v, "`step`", "the relative step", "expected a relative step such as `1 %` or 0.01")?;
+    }
+    if let Some(v) = get(f, "central") {
+        opts.central = boolean(v, "`central`")?;
+    }
+    if let Some(v) = get(f, "top") {
+        opts.top_k = count(v, "`top`", 1)? as usize;
+    }
+    let metrics = get(f, "metrics").map(metric_list).transpose()?;
+    Ok(Settings::Local { params, metrics, opts })
 }
 
 fn required<'a>(f: &'a Entries, tree: &Spanned<Tree>, key: &str, kind: &str) -> Result<&'a Spanned<Tree>, Diagnostic> {

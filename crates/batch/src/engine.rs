@@ -73,6 +73,46 @@ pub fn run_batch_with(
     first: Option<Box<dyn Evaluator>>,
 ) -> Result<BatchSummary, BatchError> {
     let t0 = Instant::now();
+    check_config(plan, cfg)?;
+    let first = match first {
+        Some(e) => e,
+        None => new_evaluator(make_evaluator)?,
+    };
+    let mut manifest = new_manifest(plan, cfg, first.output_names())?;
+    let dir = &cfg.out_dir;
+    let mut warnings = Vec::new();
+    // Held until this function returns: no other run writes the directory meanwhile.
+    let (_lock, lock_warning) = DirLock::acquire(dir)?;
+    warnings.extend(lock_warning);
+    manifest.checksums = prepare_dir(dir, &manifest, cfg.resume)?;
+    let Done { mut pending, failed: failed_before } = finished_chunks(dir, &mut manifest, &mut warnings)?;
+    let chunks_here = manifest.end_chunk - manifest.first_chunk;
+    let chunks_skipped = chunks_here - pending.len() as u64;
+    if let Some(max) = cfg.max_chunks {
+        pending.truncate(max.min(pending.len() as u64) as usize);
+    }
+    let ran = compute_and_write(plan, &manifest, &pending, cfg, first, make_evaluator, failed_before)?;
+    Ok(BatchSummary {
+        study: manifest.study.clone(),
+        fingerprint: manifest.fingerprint.clone(),
+        out_dir: dir.clone(),
+        input_names: manifest.input_names.clone(),
+        output_names: manifest.output_names.clone(),
+        rows: manifest.rows,
+        shard: manifest.shard,
+        chunks: chunks_here,
+        chunks_skipped,
+        chunks_run: ran.chunks,
+        rows_run: ran.rows,
+        failed: failed_before + ran.failed,
+        complete: chunks_skipped + ran.chunks == chunks_here,
+        elapsed_s: t0.elapsed().as_secs_f64(),
+        warnings,
+    })
+}
+
+/// The plan and the configuration make sense (before anything is created on disk).
+fn check_config(plan: &BatchPlan, cfg: &RunConfig) -> Result<(), BatchError> {
     plan.validate()?;
     if cfg.chunk_rows == 0 {
         return Err(invalid("chunk_rows must be at least 1"));
@@ -83,27 +123,27 @@ pub fn run_batch_with(
     if cfg.threads == Some(0) {
         return Err(invalid("threads must be at least 1"));
     }
-    let first = match first {
-        Some(e) => e,
-        None => new_evaluator(make_evaluator)?,
-    };
-    let output_names = first.output_names().to_vec();
-    check_names("output", &output_names)?;
-    for o in &output_names {
+    Ok(())
+}
+
+/// The manifest of this run: the plan, the evaluator's outputs (checked to be distinct from
+/// each other and from the inputs), the chunking and this shard's chunks; no checksums yet.
+fn new_manifest(plan: &BatchPlan, cfg: &RunConfig, output_names: &[String]) -> Result<Manifest, BatchError> {
+    check_names("output", output_names)?;
+    for o in output_names {
         if plan.input_names.contains(o) {
             return Err(invalid(format!("`{o}` is both an input and an output name; columns must be unique")));
         }
     }
-
     let chunks = plan.rows.div_ceil(cfg.chunk_rows);
     let (first_chunk, end_chunk) = shard_chunks(chunks, cfg.shard);
-    let manifest = Manifest {
+    Ok(Manifest {
         format: FORMAT.into(),
         version: env!("CARGO_PKG_VERSION").into(),
         study: plan.study.clone(),
         fingerprint: plan.fingerprint.clone(),
         input_names: plan.input_names.clone(),
-        output_names,
+        output_names: output_names.to_vec(),
         rows: plan.rows,
         chunk_rows: cfg.chunk_rows,
         chunks,
@@ -111,28 +151,32 @@ pub fn run_batch_with(
         first_chunk,
         end_chunk,
         checksums: Default::default(),
-    };
-    let dir = &cfg.out_dir;
-    let mut warnings = Vec::new();
-    // Held until this function returns: no other run writes the directory meanwhile.
-    let (_lock, lock_warning) = DirLock::acquire(dir)?;
-    warnings.extend(lock_warning);
-    let mut manifest = manifest;
-    manifest.checksums = prepare_dir(dir, &manifest, cfg.resume)?;
+    })
+}
 
-    // Which chunks are finished? A chunk file exists only if it was completely written
-    // (atomic rename); its checksum and footer are still checked, and a damaged one is redone.
+/// What a directory already holds of this shard's chunks.
+struct Done {
+    /// The chunks still to compute, in order.
+    pending: Vec<u64>,
+    /// Failed rows in the finished chunks.
+    failed: u64,
+}
+
+/// Which chunks are finished? A chunk file exists only if it was completely written (atomic
+/// rename); its checksum and footer are still checked, and a damaged one is redone (with a
+/// warning). Checksums of chunks from before checksums were recorded are added.
+fn finished_chunks(dir: &std::path::Path, manifest: &mut Manifest, warnings: &mut Vec<String>) -> Result<Done, BatchError> {
     let mut pending = Vec::new();
     let mut failed = 0u64;
     let mut recorded = false;
-    for c in first_chunk..end_chunk {
+    for c in manifest.first_chunk..manifest.end_chunk {
         let path = chunk_path(dir, c);
         if !path.exists() {
             manifest.checksums.remove(&c);
             pending.push(c);
             continue;
         }
-        match store::verify_chunk(dir, &manifest, c) {
+        match store::verify_chunk(dir, manifest, c) {
             Ok(f) => {
                 failed += f;
                 if !manifest.checksums.contains_key(&c) {
@@ -150,21 +194,37 @@ pub fn run_batch_with(
         }
     }
     if recorded {
-        store::write_manifest(dir, &manifest)?;
+        store::write_manifest(dir, manifest)?;
     }
-    let chunks_here = end_chunk - first_chunk;
-    let chunks_skipped = chunks_here - pending.len() as u64;
-    if let Some(max) = cfg.max_chunks {
-        pending.truncate(max.min(pending.len() as u64) as usize);
-    }
+    Ok(Done { pending, failed })
+}
 
+/// What [`compute_and_write`] did.
+struct Ran {
+    chunks: u64,
+    rows: u64,
+    failed: u64,
+}
+
+/// Computes the `pending` chunks on the worker pool, one chunk at a time, while a writer
+/// thread writes the previous one (its checksum into the manifest). `failed_before` counts
+/// the finished chunks' failures, for the progress bar.
+fn compute_and_write(
+    plan: &BatchPlan,
+    manifest: &Manifest,
+    pending: &[u64],
+    cfg: &RunConfig,
+    first: Box<dyn Evaluator>,
+    make_evaluator: EvaluatorFactory<'_>,
+    failed_before: u64,
+) -> Result<Ran, BatchError> {
+    let dir = &cfg.out_dir;
     let threads = cfg.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("circuitc-batch-{i}"))
         .build()
         .map_err(|e| BatchError::Run(format!("cannot start worker threads: {e}")))?;
-
     let (row_start, row_end) = manifest.row_range();
     let rows_todo: u64 = pending
         .iter()
@@ -177,11 +237,9 @@ pub fn run_batch_with(
 
     install_panic_hook();
     let evaluators = Mutex::new(vec![first]);
-    let mut chunks_run = 0u64;
-    let mut rows_run = 0u64;
+    let mut ran = Ran { chunks: 0, rows: 0, failed: 0 };
     let result: Result<(), BatchError> = std::thread::scope(|s| {
         let (tx, rx) = sync_channel::<(u64, ChunkData)>(1);
-        let m = &manifest;
         // The writer keeps its own copy of the manifest, whose checksums grow chunk by chunk.
         let mut written = manifest.clone();
         let writer = s.spawn(move || -> Result<u64, BatchError> {
@@ -193,9 +251,10 @@ pub fn run_batch_with(
             Ok(failed)
         });
         let mut compute_err = None;
-        for &c in &pending {
-            let data =
-                panic::catch_unwind(AssertUnwindSafe(|| pool.install(|| compute_chunk(plan, m, c, &evaluators, make_evaluator, &bar))));
+        for &c in pending {
+            let data = panic::catch_unwind(AssertUnwindSafe(|| {
+                pool.install(|| compute_chunk(plan, manifest, c, &evaluators, make_evaluator, &bar))
+            }));
             let data = match data {
                 Ok(d) => d,
                 Err(p) => {
@@ -206,18 +265,18 @@ pub fn run_batch_with(
             if let Some(b) = &bar {
                 let f = data.failed();
                 if f > 0 {
-                    b.set_message(format!("{} failed", failed + f));
+                    b.set_message(format!("{} failed", failed_before + f));
                 }
             }
-            rows_run += data.n as u64;
+            ran.rows += data.n as u64;
             if tx.send((c, data)).is_err() {
                 break; // the writer stopped on an error; it is reported below
             }
-            chunks_run += 1;
+            ran.chunks += 1;
         }
         drop(tx);
         match writer.join() {
-            Ok(Ok(f)) => failed += f,
+            Ok(Ok(f)) => ran.failed += f,
             Ok(Err(e)) => return Err(e),
             Err(p) => return Err(BatchError::Run(format!("the chunk writer panicked: {}", panic_text(&*p)))),
         }
@@ -227,25 +286,7 @@ pub fn run_batch_with(
         b.finish();
     }
     result?;
-
-    let complete = chunks_skipped + chunks_run == chunks_here;
-    Ok(BatchSummary {
-        study: manifest.study.clone(),
-        fingerprint: manifest.fingerprint.clone(),
-        out_dir: dir.clone(),
-        input_names: manifest.input_names.clone(),
-        output_names: manifest.output_names.clone(),
-        rows: manifest.rows,
-        shard: manifest.shard,
-        chunks: chunks_here,
-        chunks_skipped,
-        chunks_run,
-        rows_run,
-        failed,
-        complete,
-        elapsed_s: t0.elapsed().as_secs_f64(),
-        warnings,
-    })
+    Ok(ran)
 }
 
 /// Creates the directory and its manifest, or checks an existing manifest against ours: the

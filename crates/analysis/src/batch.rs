@@ -837,7 +837,7 @@ impl From<BatchError> for Failure {
 
 /// What a batch study run returned, by kind.
 #[derive(Debug)]
-pub enum Outcome {
+pub enum BatchOutcome {
     /// With the parameters' bounds, for the table of indices.
     Sobol(StudyRun<SobolResult>, Vec<(String, Bounds)>),
     Search(StudyRun<SearchResult>),
@@ -916,7 +916,7 @@ fn local_params(base: &Netlist, params: &[Param]) -> Result<Vec<(String, f64)>, 
 
 /// Runs one batch study of a study file: the baseline (for the metric names and, with
 /// `start: baseline`, the start of every sample), then the study through the batch engine.
-pub fn run(sf: &StudyFile, study: &Study, batch: &Batch, args: &RunArgs) -> Result<Outcome, Failure> {
+pub fn run(sf: &StudyFile, study: &Study, batch: &Batch, args: &RunArgs) -> Result<BatchOutcome, Failure> {
     let (settings, common) = (&batch.settings, &batch.common);
     let (base, resolved) = base_model(sf, study, common)?;
     let opts = RunOptions { cycles: args.cycles, waveforms: false, whole_run: false };
@@ -943,17 +943,17 @@ pub fn run(sf: &StudyFile, study: &Study, batch: &Batch, args: &RunArgs) -> Resu
         Settings::Sobol { params, opts, .. } => {
             let ps = bounds(params);
             (args.on_start)(settings.rows());
-            Outcome::Sobol(run_study(&SobolStudy { params: &ps, opts }, name, &fp, &make, &args.cfg)?, ps)
+            BatchOutcome::Sobol(run_study(&SobolStudy { params: &ps, opts }, name, &fp, &make, &args.cfg)?, ps)
         }
         Settings::Search { params, opts, .. } => {
             let ps = bounds(params);
             (args.on_start)(settings.rows());
-            Outcome::Search(run_study(&SearchStudy { params: &ps, opts }, name, &fp, &make, &args.cfg)?)
+            BatchOutcome::Search(run_study(&SearchStudy { params: &ps, opts }, name, &fp, &make, &args.cfg)?)
         }
         Settings::Local { params, opts, .. } => {
             let ps = local_params(&base, params)?;
             (args.on_start)(settings.rows());
-            Outcome::Local(run_study(&LocalStudy { params: &ps, opts }, name, &fp, &make, &args.cfg)?)
+            BatchOutcome::Local(run_study(&LocalStudy { params: &ps, opts }, name, &fp, &make, &args.cfg)?)
         }
     })
 }
@@ -1077,7 +1077,7 @@ mod tests {
         std::env::temp_dir().join(format!("circuitc-analysis-batch-{}-{test}", std::process::id()))
     }
 
-    fn run_named(sf: &StudyFile, name: &str, dir: &Path) -> Outcome {
+    fn run_named(sf: &StudyFile, name: &str, dir: &Path) -> BatchOutcome {
         let study = sf.studies.iter().find(|s| s.name.value == name).unwrap();
         let fp = |sim: &str, warm: bool| format!("test {sim} {warm}");
         run(sf, study, &batch(sf, name), &run_args(dir, &fp)).unwrap_or_else(|e| panic!("{e:?}"))
@@ -1095,7 +1095,7 @@ mod tests {
         .unwrap_or_else(|d| panic!("{d}"));
         // mean P = 10 R: sigma = 1 for R (forward step, exact for a linear law), 0 for C.
         let dir = scratch("local");
-        let Outcome::Local(r) = run_named(&sf, "oat", &dir) else { panic!() };
+        let BatchOutcome::Local(r) = run_named(&sf, "oat", &dir) else { panic!() };
         let r = r.result.unwrap();
         let sigma = r.sigma.get("mAP").unwrap();
         assert!((sigma.get("R1.R").unwrap() - 1.0).abs() < 1e-6, "{sigma:?}");
@@ -1105,7 +1105,7 @@ mod tests {
         // mean P depends on R alone: C's total index is 0 (its AB rows repeat A's value), R's
         // first-order index is 1 up to the estimator's sampling error at N = 128.
         let dir = scratch("sobol");
-        let Outcome::Sobol(r, params) = run_named(&sf, "gsa", &dir) else { panic!() };
+        let BatchOutcome::Sobol(r, params) = run_named(&sf, "gsa", &dir) else { panic!() };
         assert_eq!(params.len(), 2);
         let ix = r.result.unwrap();
         let m = ix.indices.get("mAP").unwrap();
@@ -1116,7 +1116,7 @@ mod tests {
         // The target mean pressure 20 mmHg is R = 2: the best of 64 Sobol points over [1, 3]
         // is within one point spacing (2 / 64) of it.
         let dir = scratch("search");
-        let Outcome::Search(r) = run_named(&sf, "fit", &dir) else { panic!() };
+        let BatchOutcome::Search(r) = run_named(&sf, "fit", &dir) else { panic!() };
         let best = &r.result.unwrap().top[0];
         assert!((best.inputs.get("R1.R").unwrap() - 2.0).abs() < 2.0 / 64.0, "{best:?}");
         for d in ["local", "sobol", "search"] {

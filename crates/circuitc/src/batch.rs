@@ -26,7 +26,7 @@
 //! heatmaps of every Sobol and local study it finds there, whatever the study is called.
 
 use crate::Failure;
-use circuitc_analysis::batch::{self as study_batch, Outcome, RunArgs};
+use circuitc_analysis::batch::{self as study_batch, BatchOutcome, RunArgs};
 use circuitc_analysis::study::{Study, StudyFile, StudyKind};
 use circuitc_batch::{fingerprint, BatchError, BatchSummary, Bounds, Goal, LocalResult, RunConfig, SearchResult, SobolResult, StudyRun};
 use circuitc_syntax::{Diagnostic, Tree};
@@ -181,20 +181,20 @@ fn output(name: &str, args: &BatchArgs) -> Result<(PathBuf, RunConfig), Failure>
 }
 
 /// Warnings, the figures of a complete Sobol or local study, and the printed table.
-fn report(name: &str, root: &Path, outcome: &Outcome, args: &BatchArgs, elapsed: std::time::Duration) {
+fn report(name: &str, root: &Path, outcome: &BatchOutcome, args: &BatchArgs, elapsed: std::time::Duration) {
     match outcome {
-        Outcome::Sobol(run, ps) => {
+        BatchOutcome::Sobol(run, ps) => {
             report_warnings(run);
             if run.result.is_some() {
                 draw(root, args);
             }
             print_sobol(name, run, ps, args.json, elapsed);
         }
-        Outcome::Search(run) => {
+        BatchOutcome::Search(run) => {
             report_warnings(run);
             print_search(name, run, args.json, elapsed);
         }
-        Outcome::Local(run) => {
+        BatchOutcome::Local(run) => {
             report_warnings(run);
             if run.result.is_some() {
                 draw(root, args);

@@ -38,8 +38,3 @@ pub const SCHEMA_VERSION: u32 = 1;
 
 /// The key every results file holds its version under.
 pub const VERSION_KEY: &str = "schema_version";
-
-/// `schema_version` of a file being written: always this build's.
-pub fn current_version() -> u32 {
-    SCHEMA_VERSION
-}

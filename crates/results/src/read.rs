@@ -77,3 +77,60 @@ pub fn read<T: DeserializeOwned>(path: &Path, redo: Redo) -> Result<Option<T>, R
     // From the text, not the value: serde_json's errors then give the line and column.
     serde_json::from_str(&text).map(Some).map_err(|e| fail(format!("not a results file of schema {SCHEMA_VERSION} ({e})"), redo.advice()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{LocalResult, Named, RunResults, SolverCounts};
+
+    fn file(test: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("circuitc-results-read-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(format!("{test}.json"));
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    fn run() -> RunResults {
+        RunResults {
+            schema_version: SCHEMA_VERSION,
+            mode: "periodic".into(),
+            metrics: Named(vec![("LVEF".into(), 57.5), ("X".into(), f64::NAN)]),
+            cycles: 12,
+            converged: Some(true),
+            fixed_cycles: false,
+            solver: SolverCounts { steps: 1, rhs_evals: 2, jac_evals: 3 },
+            warnings: vec![],
+            model: None,
+        }
+    }
+
+    #[test]
+    fn a_written_file_reads_back_with_nan_for_null() {
+        let path = file("run", &serde_json::to_string(&run()).unwrap());
+        let back: RunResults = read(&path, Redo::Run).unwrap().unwrap();
+        assert_eq!(back.metrics.0[0], ("LVEF".to_string(), 57.5));
+        assert!(back.metrics.get("X").unwrap().is_nan(), "null reads as NaN");
+        assert_eq!((back.cycles, back.solver.jac_evals), (12, 3));
+        assert_eq!(read::<RunResults>(&path.with_file_name("absent.json"), Redo::Run).unwrap(), None);
+    }
+
+    #[test]
+    fn files_of_another_version_or_layout_are_refused_with_what_to_do() {
+        let err = |text: &str, redo| read::<RunResults>(&file("bad", text), redo).unwrap_err().to_string();
+        let e = err("{\"mode\": \"periodic\", \"metrics\": {}, \"cycles\": 1}", Redo::Run);
+        assert!(e.contains("bad.json") && e.contains("no `schema_version`") && e.contains("circuitc run CIRCUIT --out DIR"), "{e}");
+        let e = err("{\"schema_version\": 2}", Redo::Study);
+        assert!(e.contains("results schema 2, newer than the 1") && e.contains("newer one"), "{e}");
+        let e = err("{\"schema_version\": \"one\"}", Redo::Batch);
+        assert!(e.contains("`schema_version` is \"one\"") && e.contains("--resume"), "{e}");
+        let e = err("{\"schema_version\": 1,\n\"mode\": \"periodic\"}", Redo::Run);
+        assert!(e.contains("missing field `metrics`") && e.contains("line 2"), "{e}");
+        let e = err("[1, 2", Redo::Run);
+        assert!(e.contains("not valid JSON"), "{e}");
+        // The right version but another file's fields.
+        let path = file("local", &serde_json::to_string(&run()).unwrap());
+        let e = read::<LocalResult>(&path, Redo::Batch).unwrap_err().to_string();
+        assert!(e.contains("not a results file of schema 1"), "{e}");
+    }
+}

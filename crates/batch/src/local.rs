@@ -10,12 +10,12 @@ use std::path::Path;
 use circuitc_gsa::{local_sensitivity_central, local_sensitivity_forward};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{new_evaluator, run_batch_with};
 use crate::error::{invalid, BatchError};
 use crate::plan::{check_names, fingerprint, BatchPlan, EvaluatorFactory, RunConfig};
-use crate::report::{strings, write_csv, write_json, Cell, Named};
+use crate::report::{strings, write_csv, write_results, Cell, Named};
 use crate::store::{failed_count, for_each_chunk, read_manifest};
-use crate::study::{check_whole, is_complete_whole, select_metrics, StudyRun};
+use crate::study::{check_whole, run_study, select_metrics, BatchStudy, StudyRun};
+use circuitc_results::BatchResult;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -36,33 +36,7 @@ impl Default for LocalOptions {
     }
 }
 
-/// One entry of the full table.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LocalEntry {
-    pub metric: String,
-    pub parameter: String,
-    pub sigma: f64,
-    /// The metric at the baseline, and with the parameter stepped up (and down).
-    pub y0: f64,
-    pub y_plus: f64,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub y_minus: Option<f64>,
-}
-
-/// `local.json`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LocalResult {
-    pub rel_step: f64,
-    pub central: bool,
-    pub baseline: Named<f64>,
-    /// `sigma[metric][parameter]`; `null` where undefined (a zero baseline metric, a failed run).
-    pub sigma: Named<Named<f64>>,
-    /// Every (metric, parameter) pair, metric-major.
-    pub table: Vec<LocalEntry>,
-    /// The `top_k` pairs by |sigma| (undefined ones excluded), largest first.
-    pub top: Vec<LocalEntry>,
-    pub failed: u64,
-}
+pub use circuitc_results::{LocalEntry, LocalResult};
 
 fn check_local(params: &[(String, f64)], opts: &LocalOptions) -> Result<(), BatchError> {
     if params.is_empty() {
@@ -107,6 +81,26 @@ pub fn local_plan(study: &str, model_fingerprint: &str, params: &[(String, f64)]
     })
 }
 
+/// The local study over `params` (name, baseline value), as a [`BatchStudy`].
+#[derive(Clone, Copy, Debug)]
+pub struct LocalStudy<'a> {
+    pub params: &'a [(String, f64)],
+    pub opts: &'a LocalOptions,
+}
+
+impl BatchStudy for LocalStudy<'_> {
+    type Result = LocalResult;
+    fn plan(&self, study: &str, model_fingerprint: &str) -> Result<(BatchPlan, Vec<String>), BatchError> {
+        Ok((local_plan(study, model_fingerprint, self.params, self.opts)?, Vec::new()))
+    }
+    fn check(&self, outputs: &[String]) -> Result<(), BatchError> {
+        select_metrics(self.opts.metrics.as_deref(), outputs).map(|_| ())
+    }
+    fn analyze(&self, dir: &Path, _: EvaluatorFactory<'_>, _: &RunConfig) -> Result<LocalResult, BatchError> {
+        local_analyze(dir, self.params, self.opts)
+    }
+}
+
 /// Runs (or resumes) the local study and, when complete, analyses it ([`local_analyze`]),
 /// writing `local.json`, `local_sensitivity.csv` and `local_top.csv`.
 pub fn local_study(
@@ -117,12 +111,7 @@ pub fn local_study(
     make_evaluator: EvaluatorFactory<'_>,
     cfg: &RunConfig,
 ) -> Result<StudyRun<LocalResult>, BatchError> {
-    let plan = local_plan(study, model_fingerprint, params, opts)?;
-    let first = new_evaluator(make_evaluator)?;
-    select_metrics(opts.metrics.as_deref(), first.output_names())?;
-    let summary = run_batch_with(&plan, make_evaluator, cfg, Some(first))?;
-    let result = if is_complete_whole(&summary) { Some(local_analyze(&cfg.out_dir, params, opts)?) } else { None };
-    Ok(StudyRun { warnings: summary.warnings.clone(), summary, result })
+    run_study(&LocalStudy { params, opts }, study, model_fingerprint, make_evaluator, cfg)
 }
 
 pub fn local_analyze(dir: &Path, params: &[(String, f64)], opts: &LocalOptions) -> Result<LocalResult, BatchError> {
@@ -188,7 +177,7 @@ pub fn local_analyze(dir: &Path, params: &[(String, f64)], opts: &LocalOptions) 
 }
 
 fn write_local_files(dir: &Path, r: &LocalResult) -> Result<(), BatchError> {
-    write_json(dir, "local.json", r)?;
+    write_results(dir, BatchResult::Local(r.clone()))?;
     let head = strings(&["metric", "parameter", "sigma", "y0", "y_plus", "y_minus"]);
     let rows = |v: &[LocalEntry]| -> Vec<Vec<Cell>> {
         v.iter()

@@ -21,12 +21,13 @@ impl Doc {
         Ok(Doc { file: file.clone(), root })
     }
 
-    /// The span of `"key"` written after the first `"anchor"` (a block's name), or of the
-    /// anchor itself: serde_json keeps no positions, so a block's fields are found by text.
+    /// The span of `"key"` written after `"anchor"` (a block's name) where the block is named,
+    /// or of the anchor itself: serde_json keeps no positions, so a block's fields are found by
+    /// text.
     pub fn span(&self, anchor: &str, key: &str) -> Span {
         let text = &self.file.text;
         let quoted = |s: &str| format!("\"{s}\"");
-        let from = if anchor.is_empty() { None } else { text.find(&quoted(anchor)) };
+        let from = if anchor.is_empty() { None } else { naming(text, &quoted(anchor)) };
         let start = from.unwrap_or(0);
         let at = if key.is_empty() { from } else { text[start..].find(&quoted(key)).map(|k| start + k).or(from) };
         match at {
@@ -41,6 +42,19 @@ impl Doc {
     pub fn error(&self, anchor: &str, key: &str, message: impl Into<String>) -> Diagnostic {
         Diagnostic::at(&self.span(anchor, key), message)
     }
+}
+
+/// Where `quoted` (a block's name, in quotes) is the value of a `..._name` or `name` key, the
+/// block's own entry; else its first appearance. A name also appears earlier wherever another
+/// block refers to it (a junction's `inlet_vessels`, a vessel's `boundary_conditions`).
+fn naming(text: &str, quoted: &str) -> Option<usize> {
+    let is_naming = |at: usize| {
+        let before = text[..at].trim_end();
+        let Some(before) = before.strip_suffix(':') else { return false };
+        let key = before.trim_end();
+        key.ends_with("name\"")
+    };
+    text.match_indices(quoted).map(|(i, _)| i).find(|&i| is_naming(i)).or_else(|| text.find(quoted))
 }
 
 /// A JSON object and the name its errors are anchored at.
@@ -140,5 +154,18 @@ impl<'a> Obj<'a> {
             Some(Value::Array(a)) => Ok(a),
             Some(_) => Err(self.err(key, format!("`{key}` must be a list")).label("expected `[ ... ]`")),
         }
+    }
+}
+
+#[cfg(test)]
+mod naming_tests {
+    use super::naming;
+
+    #[test]
+    fn a_block_is_found_where_it_is_named_not_where_it_is_referred_to() {
+        let text = r#"{"junctions": [{"inlet_vessels": ["V1"]}], "vessels": [{"vessel_name" : "V1", "x": 1}]}"#;
+        let at = naming(text, "\"V1\"").unwrap();
+        assert!(text[..at].ends_with("\"vessel_name\" : "), "{}", &text[..at]);
+        assert_eq!(naming(r#"{"a": ["V2"]}"#, "\"V2\""), Some(7));
     }
 }

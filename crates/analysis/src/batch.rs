@@ -802,7 +802,9 @@ impl Settings {
 /// How a batch study fails: bad input (exit 2), or a run that did not succeed (exit 1).
 #[derive(Debug)]
 pub enum Failure {
+    /// Bad input or usage: exit 2.
     Input(Diagnostics),
+    /// A run failed: exit 1.
     Run(String),
 }
 

@@ -151,7 +151,7 @@ pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failur
     let fingerprint = |sim: &str, warm: bool| model_fingerprint(sf, study, args, sim, warm);
     let started = std::time::Instant::now();
     let run_args = RunArgs { cycles: args.cycles, cfg, fingerprint: &fingerprint, on_start: &rows_note };
-    let outcome = study_batch::run(sf, study, &batch, &run_args).map_err(failure)?;
+    let outcome = study_batch::run(sf, study, &batch, &run_args)?;
     report(name, &root, &outcome, args, started.elapsed());
     Ok(())
 }
@@ -201,13 +201,6 @@ fn report(name: &str, root: &Path, outcome: &BatchOutcome, args: &BatchArgs, ela
             }
             print_local(name, run, args.json, elapsed);
         }
-    }
-}
-
-fn failure(f: study_batch::Failure) -> Failure {
-    match f {
-        study_batch::Failure::Input(d) => Failure::Input(d),
-        study_batch::Failure::Run(m) => Failure::Run(m),
     }
 }
 

@@ -10,7 +10,7 @@ mod study;
 mod svzerod;
 
 use circuitc_model::Netlist;
-use circuitc_syntax::{Diagnostic, Diagnostics};
+use circuitc_syntax::Diagnostic;
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -149,25 +149,9 @@ fn cycle_count(arg: &str) -> Result<u32, String> {
     }
 }
 
-/// What went wrong, mapped to an exit code.
-pub enum Failure {
-    /// Bad input or usage: exit 2.
-    Input(Diagnostics),
-    /// A run failed: exit 1.
-    Run(String),
-}
-
-impl From<Diagnostic> for Failure {
-    fn from(d: Diagnostic) -> Self {
-        Failure::Input(d.into())
-    }
-}
-
-impl From<Diagnostics> for Failure {
-    fn from(d: Diagnostics) -> Self {
-        Failure::Input(d)
-    }
-}
+/// What went wrong, mapped to an exit code: bad input or usage (exit 2) or a failed run
+/// (exit 1); the library's batch studies report the same two.
+pub use circuitc_analysis::batch::Failure;
 
 /// Draw the figures of a results directory; the number of files written.
 pub fn plot(dir: &Path) -> Result<usize, Failure> {

@@ -731,19 +731,14 @@ impl System {
     /// A restart from outside: a branch stays frozen only if y still holds its frozen states
     /// and its pressure drop is not positive (a new run from the initial state thaws all).
     fn on_restart(&mut self, t: f64, y: &[f64]) {
-        if !self.pieces.is_empty() {
-            // Each two-piece branch takes the piece its drop is on, found with the whole laws.
-            self.piece_forward.fill(None);
-            if self.knowns(t, y).is_ok() {
-                for &i in &self.pieces {
-                    self.piece_forward[i] = Some(self.nonlinear_drop(i) > 0.0);
-                }
-            }
-        }
-        if !self.frozen.iter().any(|&f| f) {
+        if self.pieces.is_empty() && !self.frozen.iter().any(|&f| f) {
             return;
         }
-        let known = self.knowns(t, y).is_ok();
+        let known = self.whole_law_knowns(t, y).is_ok();
+        // Each two-piece branch takes the piece its drop is on, found with the whole laws.
+        for &i in &self.pieces {
+            self.piece_forward[i] = if known { Some(self.nonlinear_drop(i) > 0.0) } else { None };
+        }
         for &i in &self.freezing {
             if !self.frozen[i] {
                 continue;
@@ -977,12 +972,18 @@ impl System {
         Ok(())
     }
 
-    /// Pressures of all nodes (in `node_names` order) at (t, y).
-    pub fn node_pressures(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
+    /// `knowns` with every nonlinear branch's whole law, not the piece the integrator is on:
+    /// read-outs may come after it switched (a cycle's samples are read at its end).
+    fn whole_law_knowns(&mut self, t: f64, y: &[f64]) -> Result<(), NonlinearSolveFailed> {
         self.whole_laws = true;
         let known = self.knowns(t, y);
         self.whole_laws = false;
-        known?;
+        known
+    }
+
+    /// Pressures of all nodes (in `node_names` order) at (t, y).
+    pub fn node_pressures(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
+        self.whole_law_knowns(t, y)?;
         let nu = self.nu;
         for (i, o) in out.iter_mut().enumerate() {
             *o = dot(&self.node_p[i * nu..(i + 1) * nu], &self.u);
@@ -992,10 +993,7 @@ impl System {
 
     /// Flows of every flow-carrying primitive (in `flow_labels` order) at (t, y).
     pub fn flows(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
-        self.whole_laws = true;
-        let known = self.knowns(t, y);
-        self.whole_laws = false;
-        known?;
+        self.whole_law_knowns(t, y)?;
         let nu = self.nu;
         for (i, o) in out.iter_mut().enumerate() {
             *o = dot(&self.flow_matrix[i * nu..(i + 1) * nu], &self.u);

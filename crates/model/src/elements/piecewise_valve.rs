@@ -32,8 +32,7 @@ pub struct PiecewiseValve {
 
 impl ResistiveLaw for PiecewiseValve {
     fn flow(&self, dp: f64) -> (f64, f64) {
-        let g = if dp > 0.0 { 1.0 / self.r_min } else { 1.0 / self.r_max };
-        (g * dp, g)
+        self.piece_flow(dp > 0.0, dp)
     }
     fn reference_conductance(&self) -> f64 {
         1.0 / self.r_min

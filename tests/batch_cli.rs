@@ -225,6 +225,8 @@ fn search_and_local_run() {
     let BatchResult::Local(r) = &file.result else { panic!("local.json holds a {:?}", file.result.kind()) };
     assert!(r.sigma.get("PASP").unwrap().get("pulmonary.R").unwrap().is_finite() && !r.top[0].metric.is_empty());
     assert!(out.join("figures/local_sensitivity.svg").exists(), "the local heatmap, for a study not named `local`");
+    // --json prints the summary file's document: the same schema version, name and kind.
+    assert_eq!(l, serde_json::to_value(&file).unwrap());
     // --samples does not apply to a local study.
     let r = circuitc(&["run", s(&study), "--study", "one_at_a_time", "--samples", "4", "--out", s(&out)]);
     assert_eq!(r.code, 2, "{}", r.stderr);

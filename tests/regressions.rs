@@ -228,6 +228,23 @@ fn a_negative_chamber_volume_is_a_warning_naming_the_chamber() {
 }
 
 #[test]
+fn json_on_stdout_is_the_results_schema() {
+    // `circuitc run CIRCUIT --json` prints metrics.json's document, with its version and the
+    // circuit's summary (which columns are which), so scripts read stdout and files alike.
+    let v = json(&circuitc(&["run", &seed(), "--cycles", "2", "--json"]));
+    assert_eq!(v[circuitc_results::VERSION_KEY], circuitc_results::SCHEMA_VERSION);
+    let run: circuitc_results::RunResults = serde_json::from_value(v).unwrap();
+    assert_eq!(run.cycles, 2);
+    assert!(run.model.unwrap().chambers.contains_key("LV"));
+    // A points study prints results.json's document.
+    let study = format!("circuit: {}\nstudies:\n  r: {{sweep: {{systemic.R: {{values: [1.0, 1.2]}}}}}}\n", seed());
+    let v = json(&run_file("json_study.yaml", &study, &["--json", "--cycles", "2"]));
+    assert_eq!(v[circuitc_results::VERSION_KEY], circuitc_results::SCHEMA_VERSION);
+    let doc: circuitc_results::StudyResults = serde_json::from_value(v).unwrap();
+    assert_eq!(doc.studies.get("r").unwrap().points.len(), 2);
+}
+
+#[test]
 fn a_study_point_with_a_negative_volume_has_status_warning() {
     let circuit = seed();
     let study = format!("circuit: {circuit}\nstudies:\n  v0: {{sweep: {{RV.V0: {{values: [10, 1e9]}}}}}}\n");

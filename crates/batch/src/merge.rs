@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use crate::engine::{manifest_diffs, BatchSummary};
 use crate::error::{invalid, BatchError};
-use crate::store::{self, chunk_path, read_manifest, write_manifest, DirLock, Manifest, CHUNK_DIR, LOCK};
+use crate::store::{self, chunk_path, read_manifest, write_manifest, DirLock, Manifest, ManifestExt, CHUNK_DIR, LOCK};
 
 /// Merges shard directories (any order) into `out_dir`.
 ///

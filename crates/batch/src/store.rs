@@ -29,8 +29,7 @@ use sha2::{Digest, Sha256};
 
 use crate::error::BatchError;
 
-/// Format tag in every manifest; bumped if the directory layout changes.
-pub const FORMAT: &str = "circuitc-batch/1";
+pub use circuitc_results::{Manifest, Shard, BATCH_FORMAT as FORMAT};
 pub const MANIFEST: &str = "manifest.json";
 pub const CHUNK_DIR: &str = "chunks";
 /// The file a run locks while it writes the directory (see [`DirLock`]).
@@ -40,63 +39,19 @@ const KV_FINGERPRINT: &str = "circuitc.fingerprint";
 const KV_FIRST_ROW: &str = "circuitc.first_row";
 const KV_FAILED: &str = "circuitc.failed";
 
-/// A shard `k` of `n` (1-based).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    pub k: u64,
-    pub n: u64,
+/// What the batch engine asks of a manifest beyond the schema's fields.
+pub(crate) trait ManifestExt {
+    fn identity(&self) -> Manifest;
+    fn column_kind(&self, name: &str) -> Option<ColumnKind>;
 }
 
-/// `manifest.json`: what the directory holds. Contains nothing that varies between runs
-/// (no times, no host names), so a merged directory's manifest equals a single run's.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Manifest {
-    pub format: String,
-    /// The `circuitc-batch` version that created the directory.
-    pub version: String,
-    pub study: String,
-    pub fingerprint: String,
-    pub input_names: Vec<String>,
-    pub output_names: Vec<String>,
-    /// Rows of the whole plan (all shards).
-    pub rows: u64,
-    pub chunk_rows: u64,
-    /// Chunks of the whole plan: `ceil(rows / chunk_rows)`.
-    pub chunks: u64,
-    /// `None` for a whole batch (or a merged one).
-    pub shard: Option<Shard>,
-    /// This directory's chunks are `first_chunk..end_chunk`.
-    pub first_chunk: u64,
-    pub end_chunk: u64,
-    /// Hex SHA-256 of every chunk file written so far, by chunk index. Chunk files are
-    /// byte-stable, so these are the same for a resumed, a sharded-and-merged and an
-    /// uninterrupted run. Absent in directories written before checksums were recorded.
-    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
-    pub checksums: BTreeMap<u64, String>,
-}
-
-impl Manifest {
-    /// Rows of chunk `c`: `start..end`.
-    pub fn chunk_rows_range(&self, c: u64) -> (u64, u64) {
-        let start = c * self.chunk_rows;
-        (start, (start + self.chunk_rows).min(self.rows))
-    }
-
-    /// Rows held by this directory: `start..end`.
-    pub fn row_range(&self) -> (u64, u64) {
-        if self.first_chunk == self.end_chunk {
-            let r = (self.first_chunk * self.chunk_rows).min(self.rows);
-            return (r, r);
-        }
-        (self.chunk_rows_range(self.first_chunk).0, self.chunk_rows_range(self.end_chunk - 1).1)
-    }
-
+impl ManifestExt for Manifest {
     /// The manifest without its checksums: what identifies the batch and the directory's part.
-    pub(crate) fn identity(&self) -> Manifest {
+    fn identity(&self) -> Manifest {
         Manifest { checksums: BTreeMap::new(), ..self.clone() }
     }
 
-    pub(crate) fn column_kind(&self, name: &str) -> Option<ColumnKind> {
+    fn column_kind(&self, name: &str) -> Option<ColumnKind> {
         if name == "row" {
             return Some(ColumnKind::Row);
         }

@@ -29,6 +29,7 @@ use crate::Failure;
 use circuitc_analysis::batch::{self as study_batch, BatchOutcome, RunArgs};
 use circuitc_analysis::study::{Study, StudyFile, StudyKind};
 use circuitc_batch::{fingerprint, BatchError, BatchSummary, Bounds, Goal, LocalResult, RunConfig, SearchResult, SobolResult, StudyRun};
+use circuitc_results::{BatchResult, BatchResults};
 use circuitc_syntax::{Diagnostic, Tree};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -275,7 +276,13 @@ fn print_incomplete(name: &str, s: &BatchSummary, json: bool) {
     if json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&serde_json::json!({"study": name, "complete": false, "summary": s})).unwrap_or_default()
+            serde_json::to_string_pretty(&serde_json::json!({
+                circuitc_results::VERSION_KEY: circuitc_results::SCHEMA_VERSION,
+                "study": name,
+                "complete": false,
+                "summary": s
+            }))
+            .unwrap_or_default()
         );
     } else if s.shard.is_some() {
         println!("shard done; merge the shard directories with `circuitc merge OUT/{name} SHARD_DIR/{name}...`, then analyse with `circuitc run STUDY.yaml --study {name} --out OUT --resume`");
@@ -286,14 +293,21 @@ fn print_incomplete(name: &str, s: &BatchSummary, json: bool) {
 
 /// Prints a batch study's summary line and, for an incomplete study or with `--json`, all
 /// there is to print; otherwise returns the result for the study kind's own table.
-fn print_head<'r, R: serde::Serialize>(name: &str, run: &'r StudyRun<R>, json: bool, elapsed: std::time::Duration) -> Option<&'r R> {
+/// The JSON is the study's summary file (`sobol.json`, ...): versioned, tagged with its kind.
+fn print_head<'r, R: Clone + Into<BatchResult>>(
+    name: &str,
+    run: &'r StudyRun<R>,
+    json: bool,
+    elapsed: std::time::Duration,
+) -> Option<&'r R> {
     eprintln!("{}", summary_line(name, &run.summary, elapsed));
     let Some(r) = &run.result else {
         print_incomplete(name, &run.summary, json);
         return None;
     };
     if json {
-        println!("{}", serde_json::to_string_pretty(r).unwrap_or_default());
+        let doc = BatchResults { schema_version: circuitc_results::SCHEMA_VERSION, study: name.to_string(), result: r.clone().into() };
+        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
         return None;
     }
     Some(r)

@@ -27,13 +27,15 @@ pub fn run(
     let started = std::time::Instant::now();
     let outcome = sim.run(&opts, None).map_err(|e| Failure::Run(e.to_string()))?;
     let elapsed = started.elapsed();
+    let model = sim.model_info(&netlist.name);
     if let Some(dir) = out {
-        let model = sim.model_info(&netlist.name);
-        write_outputs(dir, path, &outcome, model).map_err(|e| Failure::Run(format!("cannot write results to `{}`: {e}", dir.display())))?;
+        write_outputs(dir, path, &outcome, model.clone())
+            .map_err(|e| Failure::Run(format!("cannot write results to `{}`: {e}", dir.display())))?;
         crate::plot(dir)?;
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&outcome).unwrap_or_default());
+        // The same document as metrics.json, so a script reads stdout and files alike.
+        println!("{}", serde_json::to_string_pretty(&outcome.to_results(Some(model))).unwrap_or_default());
     } else {
         print_metrics(&netlist.name, &outcome, resolved.simulation.duration.unwrap_or(f64::NAN), elapsed);
     }

@@ -124,7 +124,9 @@ fn run_points(sf: &StudyFile, json: bool, out: Option<&Path>, cycles: Option<u32
         crate::plot(dir)?;
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+        // The same document as results.json (schema version, baseline, studies).
+        let model = baseline_model(sf, &report);
+        println!("{}", serde_json::to_string_pretty(&report.to_results(model)).unwrap_or_default());
     } else {
         print_report(sf, &report, elapsed);
     }
@@ -230,15 +232,17 @@ fn print_report(sf: &StudyFile, r: &StudyReport, elapsed: std::time::Duration) {
     let _ = writeln!(o, "\n{n} simulations in {:.2} s", elapsed.as_secs_f64());
 }
 
+/// The circuit's summary for figures, when the baseline ran.
+fn baseline_model(sf: &StudyFile, r: &StudyReport) -> Option<circuitc_results::ModelSummary> {
+    r.baseline_outcome.as_ref()?;
+    circuitc_analysis::Simulator::from_netlist(&sf.netlist).ok().map(|(s, _)| s.model_info(&sf.netlist.name))
+}
+
 /// results.json, one CSV per study (a row per point), final-cycle waveforms of the baseline
 /// and of every 1-D sweep point, and a copy of the study and circuit files.
 fn write_outputs(dir: &Path, sf: &StudyFile, r: &StudyReport) -> std::io::Result<()> {
     std::fs::create_dir_all(dir.join("waveforms"))?;
-    let model = match &r.baseline_outcome {
-        Some(_) => circuitc_analysis::Simulator::from_netlist(&sf.netlist).ok().map(|(s, _)| s.model_info(&sf.netlist.name)),
-        None => None,
-    };
-    let doc = r.to_results(model);
+    let doc = r.to_results(baseline_model(sf, r));
     std::fs::write(dir.join("results.json"), serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n")?;
     if let Some(w) = r.baseline_outcome.as_ref().and_then(|b| b.waveforms.as_ref()) {
         let start = r.baseline_outcome.as_ref().map_or(0.0, |b| b.final_cycle_start);

@@ -43,6 +43,24 @@ impl BatchResult {
     }
 }
 
+impl From<SobolResult> for BatchResult {
+    fn from(r: SobolResult) -> Self {
+        BatchResult::Sobol(r)
+    }
+}
+
+impl From<SearchResult> for BatchResult {
+    fn from(r: SearchResult) -> Self {
+        BatchResult::Search(r)
+    }
+}
+
+impl From<LocalResult> for BatchResult {
+    fn from(r: LocalResult) -> Self {
+        BatchResult::Local(r)
+    }
+}
+
 /// The file names a batch study's summary can have, one per kind.
 pub const BATCH_FILES: [&str; 3] = ["sobol.json", "search.json", "local.json"];
 

@@ -6,6 +6,7 @@
 //! |------|------|------------|
 //! | `metrics.json` | [`RunResults`] | `circuitc run CIRCUIT --out DIR` |
 //! | `results.json` | [`StudyResults`] | `circuitc run STUDY.yaml --out DIR` (sweeps, grids, scenarios, attribution) |
+//! | `<study>/manifest.json` | [`Manifest`] | a batch study: what its `chunks/` hold (its version is `format`) |
 //! | `<study>/sobol.json`, `<study>/local.json`, `<study>/search.json` | [`BatchResults`] | a batch study (`--study NAME`) |
 //!
 //! Every file carries [`SCHEMA_VERSION`] as `schema_version`, and each study its kind
@@ -15,6 +16,7 @@
 //! and says what to do. docs/design.md ("Results directory") describes the fields and units.
 
 mod batch;
+mod manifest;
 mod named;
 pub mod nullable;
 mod read;
@@ -25,6 +27,7 @@ pub use batch::{
     BatchResult, BatchResults, ConvergenceStep, Goal, LocalEntry, LocalResult, ParamIndices, RankedRow, RefinedPoint, SearchResult,
     SobolResult, Target, BATCH_FILES,
 };
+pub use manifest::{Manifest, Shard, BATCH_FORMAT};
 pub use named::Named;
 pub use read::{read, ReadError, Redo};
 pub use run::{ChamberColumns, ModelSummary, RunResults, SolverCounts};

@@ -690,6 +690,13 @@ impl Evaluator for CircuitEvaluator {
     }
 
     fn evaluate(&mut self, x: &[f64]) -> Result<Vec<f64>, String> {
+        self.evaluate_warm(x, None).map(|(out, _)| out)
+    }
+
+    /// From `start`, another sample's periodic orbit (a Saltelli AB_i row starts from its A
+    /// row's, one parameter away), else from the study's usual start; the end state is this
+    /// sample's orbit.
+    fn evaluate_warm(&mut self, x: &[f64], start: Option<&[f64]>) -> Result<(Vec<f64>, Vec<f64>), String> {
         let m = &*self.model;
         let mut netlist = m.base.clone();
         for (p, &v) in m.params.iter().zip(x) {
@@ -719,7 +726,8 @@ impl Evaluator for CircuitEvaluator {
         }
         let sim = self.sim.as_mut().expect("just set");
         let n = sim.system().len();
-        let y0 = m.warm.as_deref().filter(|w| w.len() == n);
+        let fits = |w: &&[f64]| w.len() == n;
+        let y0 = start.filter(fits).or(m.warm.as_deref().filter(fits));
         let out = sim.run(&m.opts, y0).map_err(|e| e.to_string())?;
         if out.unconverged() {
             return Err(format!("no periodic steady state after {} cycles (change {:.1e})", out.cycles, out.residual));
@@ -729,7 +737,12 @@ impl Evaluator for CircuitEvaluator {
         if !out.warnings.is_empty() {
             return Err(format!("unphysical: {}", out.warnings.join("; ")));
         }
-        m.outputs.iter().map(|name| out.metrics.get(name).ok_or_else(|| format!("the run has no metric `{name}`"))).collect()
+        let metrics = m
+            .outputs
+            .iter()
+            .map(|name| out.metrics.get(name).ok_or_else(|| format!("the run has no metric `{name}`")))
+            .collect::<Result<_, _>>()?;
+        Ok((metrics, out.final_state))
     }
 }
 

@@ -34,6 +34,7 @@ fn main() {
         fingerprint: fingerprint(&["bench", &rows.to_string()]),
         input_names: (0..10).map(|k| format!("p{k}")).collect(),
         rows: design.rows(),
+        warm_from: None,
         inputs: Arc::new(move |r, x| design.row_mapped(r, &bounds, x)),
     };
     for threads in [1, 2] {

@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{invalid, BatchError};
-use crate::plan::{check_names, RowInputs};
+use crate::plan::{check_names, RowInputs, WarmFrom};
 
 /// How a search draws its points in the parameter box.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -71,13 +71,14 @@ pub(crate) fn sampler_rows(
     sampler: &Sampler,
     samples: u64,
     params: &[(String, Bounds)],
-) -> Result<(u64, RowInputs, Vec<String>), BatchError> {
+) -> Result<(u64, RowInputs, Option<WarmFrom>, Vec<String>), BatchError> {
     if samples == 0 {
         return Err(invalid("the sample count is zero; give at least one sample"));
     }
     let bounds: Arc<Vec<Bounds>> = Arc::new(params.iter().map(|(_, b)| *b).collect());
     let d = bounds.len();
     let mut warnings = Vec::new();
+    let mut warm_from: Option<WarmFrom> = None;
     let out: (u64, RowInputs) = match *sampler {
         Sampler::Sobol { scramble, skip } => {
             warnings.extend(power_of_two_warning(samples, "the sample count"));
@@ -97,6 +98,9 @@ pub(crate) fn sampler_rows(
             warnings.extend(power_of_two_warning(samples, "the base sample count"));
             let design = SaltelliDesign::try_new(samples, d, second_order, skip, scramble).map_err(invalid)?;
             let rows = design.rows();
+            // AB_i rows start from their A row's orbit, one parameter away (BA_i from B's).
+            let anchors = design.clone();
+            warm_from = Some(Arc::new(move |r| anchors.warm_anchor(r)));
             let f = move |r: u64, x: &mut [f64]| design.row_mapped(r, &bounds, x);
             (rows, Arc::new(f))
         }
@@ -121,7 +125,7 @@ pub(crate) fn sampler_rows(
             (samples, Arc::new(f))
         }
     };
-    Ok((out.0, out.1, warnings))
+    Ok((out.0, out.1, warm_from, warnings))
 }
 
 /// Row `r` of `circuitc_gsa::uniform(n, dims, seed)` without generating rows `0..r`: that

@@ -7,7 +7,7 @@
 //! whatever the row count.
 
 use std::cell::{Cell, RefCell};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::IsTerminal;
 use std::panic::{self, AssertUnwindSafe};
 use std::path::PathBuf;
@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{invalid, BatchError};
-use crate::plan::{check_names, check_shard, BatchPlan, Evaluator, EvaluatorFactory, RunConfig};
+use crate::plan::{check_names, check_shard, BatchPlan, Evaluator, EvaluatorFactory, RunConfig, WarmFrom};
 use crate::store::{self, chunk_path, read_manifest, shard_chunks, ChunkData, DirLock, Manifest, Shard, CHUNK_DIR, FORMAT};
 
 /// What a call to [`run_batch`] (or [`crate::merge`]) did and what the directory now holds.
@@ -400,19 +400,23 @@ fn compute_chunk(
     let (d, k) = (m.input_names.len(), m.output_names.len());
     let mut inputs = vec![0.0; n * d];
     inputs.par_chunks_mut(d).enumerate().for_each(|(i, x)| (plan.inputs)(start + i as u64, x));
-    let results: Vec<Result<Vec<f64>, String>> = inputs
-        .par_chunks(d)
-        .map_init(
-            || Lease { ev: evaluators.lock().unwrap_or_else(|e| e.into_inner()).pop(), pool: evaluators, make },
-            |lease, x| {
-                let r = lease.evaluate(x, k);
-                if let Some(b) = bar {
-                    b.inc(1);
-                }
+    let lease = || Lease { ev: evaluators.lock().unwrap_or_else(|e| e.into_inner()).pop(), pool: evaluators, make };
+    let tick = || {
+        if let Some(b) = bar {
+            b.inc(1);
+        }
+    };
+    let results: Vec<Result<Vec<f64>, String>> = match &plan.warm_from {
+        None => inputs
+            .par_chunks(d)
+            .map_init(lease, |lease, x| {
+                let r = lease.evaluate(x, None, k).map(|(out, _)| out);
+                tick();
                 r
-            },
-        )
-        .collect();
+            })
+            .collect(),
+        Some(warm_from) => warm_chunk(plan, warm_from, start, &inputs, d, k, &lease, &tick),
+    };
     let mut outputs = Vec::with_capacity(n * k);
     let mut errors = Vec::with_capacity(n);
     for r in results {
@@ -430,6 +434,67 @@ fn compute_chunk(
     ChunkData { first_row: start, n, inputs, outputs, errors }
 }
 
+/// A chunk whose plan warm-starts rows: first the rows that start cold (and the anchors
+/// outside the chunk that its rows start from, recomputed and not recorded), then the warm
+/// rows from their anchors' end states. A row whose anchor failed starts cold. Either way a
+/// row's result depends only on the plan, never on how rows fell into chunks or threads.
+#[allow(clippy::too_many_arguments)]
+fn warm_chunk<'a, 'f>(
+    plan: &BatchPlan,
+    warm_from: &WarmFrom,
+    start: u64,
+    inputs: &[f64],
+    d: usize,
+    k: usize,
+    lease: &(dyn Fn() -> Lease<'a, 'f> + Sync),
+    tick: &(dyn Fn() + Sync),
+) -> Vec<Result<Vec<f64>, String>> {
+    let n = (inputs.len() / d) as u64;
+    // Only a row that starts cold can be started from (one level deep).
+    let end = start + n;
+    let anchor = |r: u64| warm_from(r).filter(|&a| a != r && warm_from(a).is_none());
+    let anchors: Vec<Option<u64>> = (start..end).map(anchor).collect();
+    let outside: BTreeSet<u64> = anchors.iter().flatten().copied().filter(|&a| a < start || a >= end).collect();
+    let cold: Vec<u64> = outside.iter().copied().chain((start..end).filter(|&r| anchors[(r - start) as usize].is_none())).collect();
+    let row_inputs = |r: u64| -> Vec<f64> {
+        if (start..end).contains(&r) {
+            let i = (r - start) as usize;
+            inputs[i * d..(i + 1) * d].to_vec()
+        } else {
+            let mut x = vec![0.0; d];
+            (plan.inputs)(r, &mut x);
+            x
+        }
+    };
+    let first: BTreeMap<u64, Result<(Vec<f64>, Vec<f64>), String>> = cold
+        .par_iter()
+        .map_init(lease, |lease, &r| {
+            let res = lease.evaluate(&row_inputs(r), None, k);
+            if (start..end).contains(&r) {
+                tick();
+            }
+            (r, res)
+        })
+        .collect();
+    let warm: BTreeMap<u64, Result<Vec<f64>, String>> = (start..end)
+        .filter_map(|r| anchors[(r - start) as usize].map(|a| (r, a)))
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map_init(lease, |lease, &(r, a)| {
+            let from = first.get(&a).and_then(|res| res.as_ref().ok()).map(|(_, state)| state.as_slice()).filter(|s| !s.is_empty());
+            let res = lease.evaluate(&row_inputs(r), from, k).map(|(out, _)| out);
+            tick();
+            (r, res)
+        })
+        .collect();
+    (start..end)
+        .map(|r| match warm.get(&r) {
+            Some(res) => res.clone(),
+            None => first[&r].clone().map(|(out, _)| out),
+        })
+        .collect()
+}
+
 /// An evaluator borrowed from the pool for one rayon job; returned when the job ends. The
 /// pool therefore never holds more evaluators than there are threads.
 struct Lease<'a, 'f> {
@@ -439,10 +504,11 @@ struct Lease<'a, 'f> {
 }
 
 impl Lease<'_, '_> {
-    fn evaluate(&mut self, x: &[f64], k: usize) -> Result<Vec<f64>, String> {
+    /// One row, from `start` (see [`Evaluator::evaluate_warm`]): outputs and end state.
+    fn evaluate(&mut self, x: &[f64], start: Option<&[f64]>, k: usize) -> Result<(Vec<f64>, Vec<f64>), String> {
         // A panicking factory propagates: without an evaluator nothing can run.
         let ev = self.ev.get_or_insert_with(|| (self.make)());
-        let (r, panicked) = evaluate_guarded(ev.as_mut(), x, k);
+        let (r, panicked) = evaluate_guarded_from(ev.as_mut(), x, start, k);
         if panicked {
             // Its state may be broken mid-update: replace it with a fresh one.
             if let Some(ev) = self.ev.take() {
@@ -456,13 +522,25 @@ impl Lease<'_, '_> {
 /// Calls `evaluate`, turning a panic into an error message (with the panic's location) and
 /// a wrong output count into an error. The flag says whether it panicked.
 pub(crate) fn evaluate_guarded(ev: &mut dyn Evaluator, x: &[f64], k: usize) -> (Result<Vec<f64>, String>, bool) {
+    let (r, panicked) = evaluate_guarded_from(ev, x, None, k);
+    (r.map(|(out, _)| out), panicked)
+}
+
+/// [`evaluate_guarded`] through [`Evaluator::evaluate_warm`] from `start` (whose default is
+/// `evaluate`, so evaluators without a state to share behave as before).
+fn evaluate_guarded_from(
+    ev: &mut dyn Evaluator,
+    x: &[f64],
+    start: Option<&[f64]>,
+    k: usize,
+) -> (Result<(Vec<f64>, Vec<f64>), String>, bool) {
     install_panic_hook();
     IN_EVALUATE.with(|f| f.set(true));
-    let r = panic::catch_unwind(AssertUnwindSafe(|| ev.evaluate(x)));
+    let r = panic::catch_unwind(AssertUnwindSafe(|| ev.evaluate_warm(x, start)));
     IN_EVALUATE.with(|f| f.set(false));
     match r {
-        Ok(Ok(v)) if v.len() == k => (Ok(v), false),
-        Ok(Ok(v)) => (Err(format!("the evaluator returned {} outputs, expected {k}", v.len())), false),
+        Ok(Ok((v, state))) if v.len() == k => (Ok((v, state)), false),
+        Ok(Ok((v, _))) => (Err(format!("the evaluator returned {} outputs, expected {k}", v.len())), false),
         Ok(Err(msg)) if msg.is_empty() => (Err("evaluation failed (no message)".into()), false),
         Ok(Err(msg)) => (Err(msg), false),
         Err(payload) => {

@@ -109,6 +109,7 @@
 //!     fingerprint: circuitc_batch::fingerprint(&["squares v1"]),
 //!     input_names: vec!["x".into()],
 //!     rows: 10,
+//!     warm_from: None,
 //!     inputs: Arc::new(|r, x| x[0] = r as f64),
 //! };
 //! let mut cfg = RunConfig::new(&dir);
@@ -138,7 +139,7 @@ pub use engine::{run_batch, run_batch_with, BatchSummary};
 pub use error::BatchError;
 pub use local::{local_analyze, local_plan, local_study, LocalEntry, LocalOptions, LocalResult, LocalStudy};
 pub use merge::merge;
-pub use plan::{fingerprint, parse_shard, BatchPlan, Evaluator, EvaluatorFactory, RowInputs, RunConfig, DEFAULT_CHUNK_ROWS};
+pub use plan::{fingerprint, parse_shard, BatchPlan, Evaluator, EvaluatorFactory, RowInputs, RunConfig, WarmFrom, DEFAULT_CHUNK_ROWS};
 pub use report::Named;
 pub use search::{
     search_analyze, search_plan, search_study, CustomObjective, Goal, Objective, RankedRow, Refine, RefinedPoint, SearchOptions,

@@ -70,6 +70,7 @@ pub fn local_plan(study: &str, model_fingerprint: &str, params: &[(String, f64)]
         fingerprint: fingerprint(&["circuitc-batch local 1", model_fingerprint, &settings.to_string()]),
         input_names: params.iter().map(|(n, _)| n.clone()).collect(),
         rows: if central { 1 + 2 * d } else { 1 + d },
+        warm_from: None,
         inputs: std::sync::Arc::new(move |r, x| {
             x.copy_from_slice(&base);
             if r == 0 {

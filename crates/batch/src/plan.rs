@@ -21,6 +21,16 @@ pub trait Evaluator: Send {
     /// message saying why this sample failed. A panic is caught and recorded as a failure
     /// too (and the evaluator is then replaced by a fresh one).
     fn evaluate(&mut self, inputs: &[f64]) -> Result<Vec<f64>, String>;
+
+    /// Like `evaluate`, started from `start` (the end state another row's `evaluate_warm`
+    /// returned; `None` starts as `evaluate` does), also returning this row's end state. The
+    /// batch engine uses it for rows the plan warm-starts ([`BatchPlan::warm_from`]); it must
+    /// be a function of `inputs` and `start` alone. The default ignores `start` and returns
+    /// an empty state, so evaluators without a state to share need not implement it.
+    fn evaluate_warm(&mut self, inputs: &[f64], start: Option<&[f64]>) -> Result<(Vec<f64>, Vec<f64>), String> {
+        let _ = start;
+        self.evaluate(inputs).map(|out| (out, Vec::new()))
+    }
 }
 
 /// Makes a worker's evaluator; called once per worker thread (and after a panic).
@@ -28,6 +38,12 @@ pub type EvaluatorFactory<'a> = &'a (dyn Fn() -> Box<dyn Evaluator> + Sync);
 
 /// Row `r`'s inputs, written into the slice (one value per input name).
 pub type RowInputs = Arc<dyn Fn(u64, &mut [f64]) + Send + Sync>;
+
+/// Row `r` -> the row whose end state it starts from (`None`: a cold start). Only rows that
+/// start cold themselves can be started from, so every row's result depends on at most one
+/// other row, which the engine recomputes when it lies in another chunk: a resumed or
+/// sharded batch gives the same bytes as an uninterrupted one.
+pub type WarmFrom = Arc<dyn Fn(u64) -> Option<u64> + Send + Sync>;
 
 /// A batch: `rows` rows whose inputs come from a pure function of the row index, so any
 /// subset of rows can be computed anywhere, in any order, with the same result.
@@ -42,6 +58,9 @@ pub struct BatchPlan {
     pub input_names: Vec<String>,
     pub rows: u64,
     pub inputs: RowInputs,
+    /// Warm starts: which rows start from another row's end state (a Saltelli design's AB_i
+    /// rows from their A row, which differs in one parameter). `None`: every row starts cold.
+    pub warm_from: Option<WarmFrom>,
 }
 
 impl fmt::Debug for BatchPlan {
@@ -51,6 +70,7 @@ impl fmt::Debug for BatchPlan {
             .field("fingerprint", &self.fingerprint)
             .field("input_names", &self.input_names)
             .field("rows", &self.rows)
+            .field("warm_starts", &self.warm_from.is_some())
             .finish_non_exhaustive()
     }
 }

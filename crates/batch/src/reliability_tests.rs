@@ -41,6 +41,7 @@ fn plan(rows: u64) -> BatchPlan {
         fingerprint: fingerprint(&["reliability test", &rows.to_string()]),
         input_names: vec!["x".into(), "y".into()],
         rows,
+        warm_from: None,
         inputs: Arc::new(|r, x| {
             x[0] = (r as f64 * 0.754_877_666_246_692_7).fract();
             x[1] = (r % 11) as f64;

@@ -77,18 +77,23 @@ pub fn search_plan(
     samples: u64,
 ) -> Result<(BatchPlan, Vec<String>), BatchError> {
     check_params(params)?;
-    let (rows, inputs, warnings) = sampler_rows(sampler, samples, params)?;
-    let settings = serde_json::json!({
+    let (rows, inputs, warm_from, warnings) = sampler_rows(sampler, samples, params)?;
+    let mut settings = serde_json::json!({
         "params": params.iter().map(|(n, b)| serde_json::json!({"name": n, "bounds": b})).collect::<Vec<_>>(),
         "sampler": sampler,
         "samples": samples,
     });
+    if warm_from.is_some() {
+        // Warm-started rows move within the solver's tolerance: a cold batch is another one.
+        settings["warm_starts"] = "saltelli-anchor".into();
+    }
     Ok((
         BatchPlan {
             study: study.into(),
             fingerprint: fingerprint(&["circuitc-batch search 1", model_fingerprint, &settings.to_string()]),
             input_names: params.iter().map(|(n, _)| n.clone()).collect(),
             rows,
+            warm_from,
             inputs,
         },
         warnings,

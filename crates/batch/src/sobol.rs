@@ -88,8 +88,12 @@ pub fn sobol_plan(
         "second_order": opts.second_order,
         "scramble": opts.scramble,
         "skip": opts.skip,
+        // AB_i rows start from their A row's orbit (BA_i from B's): results move within the
+        // solver's tolerance, so a batch started cold is a different batch.
+        "warm_starts": "saltelli-anchor",
     });
     let rows = design.rows();
+    let anchors = design.clone();
     Ok((
         BatchPlan {
             study: study.to_string(),
@@ -97,6 +101,7 @@ pub fn sobol_plan(
             input_names: params.iter().map(|(n, _)| n.clone()).collect(),
             rows,
             inputs: std::sync::Arc::new(move |r, x| design.row_mapped(r, &bounds, x)),
+            warm_from: Some(std::sync::Arc::new(move |r| anchors.warm_anchor(r))),
         },
         warnings,
     ))

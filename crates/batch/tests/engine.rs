@@ -19,6 +19,7 @@ fn plan(rows: u64) -> BatchPlan {
         fingerprint: fingerprint(&["engine test", &rows.to_string()]),
         input_names: names(&["x", "y"]),
         rows,
+        warm_from: None,
         inputs: Arc::new(|r, x| {
             x[0] = (r as f64 * 0.618_033_988_749_894_9).fract();
             x[1] = 1.0 + (r % 7) as f64 / 3.0;

@@ -100,6 +100,18 @@ impl SaltelliDesign {
         (i, kind)
     }
 
+    /// The row of the same base sample that row `r` differs from in one parameter, for a
+    /// warm start: AB_i -> its A row, BA_i -> its B row; `None` for the A and B rows.
+    pub fn warm_anchor(&self, r: u64) -> Option<u64> {
+        let per = self.rows_per_base();
+        let first = r - r % per;
+        match self.row_kind(r).1 {
+            RowKind::A | RowKind::B => None,
+            RowKind::AB(_) => Some(first),
+            RowKind::BA(_) => Some(first + per - 1),
+        }
+    }
+
     /// Row `r` in the unit cube `[0, 1)^D`.
     ///
     /// # Panics

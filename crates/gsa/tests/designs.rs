@@ -175,3 +175,30 @@ fn bounds_validate_and_map() {
     let b: Bounds = serde_json::from_str(r#"{"lower": 1, "upper": 10}"#).unwrap();
     assert_eq!(b.scale, Scale::Linear);
 }
+
+#[test]
+fn saltelli_warm_anchor_differs_in_one_column() {
+    // AB_i starts from its A row, BA_i from its B row: each pair differs only in column i.
+    for second_order in [false, true] {
+        let d = SaltelliDesign::new(16, 4, second_order, 0, Some(7));
+        let (mut x, mut a) = (vec![0.0; 4], vec![0.0; 4]);
+        let mut distinct = 0;
+        for r in 0..d.rows() {
+            match (d.row_kind(r).1, d.warm_anchor(r)) {
+                (RowKind::A | RowKind::B, None) => {}
+                (RowKind::AB(i) | RowKind::BA(i), Some(anchor)) => {
+                    assert_eq!(d.warm_anchor(anchor), None, "an anchor starts cold");
+                    d.row_unit(r, &mut x);
+                    d.row_unit(anchor, &mut a);
+                    // Column i may coincide by chance (rarely, once scrambled).
+                    let differ: Vec<usize> = (0..4).filter(|&j| x[j] != a[j]).collect();
+                    assert!(differ.is_empty() || differ == [i], "row {r} against its anchor {anchor}: {differ:?}");
+                    distinct += usize::from(differ == [i]);
+                }
+                (kind, anchor) => panic!("row {r} ({kind:?}) has anchor {anchor:?}"),
+            }
+        }
+        let warm_rows = d.rows() - 2 * d.base_samples;
+        assert!(distinct as u64 * 4 >= warm_rows * 3, "{distinct} of {warm_rows} warm rows differ from their anchor");
+    }
+}

@@ -856,6 +856,8 @@ pub enum BatchOutcome {
 pub struct RunArgs<'a> {
     /// `--cycles N`: a fixed cycle count for every sample and the baseline.
     pub cycles: Option<u32>,
+    /// `--until-ci H`: run a Sobol study adaptively ([`circuitc_batch::sobol_adaptive`]).
+    pub until_ci: Option<f64>,
     pub cfg: RunConfig,
     /// The model's fingerprint, from the resolved simulation settings (text) and whether
     /// samples start from the baseline.
@@ -951,7 +953,11 @@ pub fn run(sf: &StudyFile, study: &Study, batch: &Batch, args: &RunArgs) -> Resu
         Settings::Sobol { params, opts, .. } => {
             let ps = bounds(params);
             (args.on_start)(settings.rows());
-            BatchOutcome::Sobol(run_study(&SobolStudy { params: &ps, opts }, name, &fp, &make, &args.cfg)?, ps)
+            let run = match args.until_ci {
+                Some(target) => circuitc_batch::sobol_adaptive(name, &fp, &ps, opts, target, &make, &args.cfg)?,
+                None => run_study(&SobolStudy { params: &ps, opts }, name, &fp, &make, &args.cfg)?,
+            };
+            BatchOutcome::Sobol(run, ps)
         }
         Settings::Search { params, opts, .. } => {
             let ps = bounds(params);
@@ -1078,7 +1084,7 @@ mod tests {
 
     fn run_args<'a>(dir: &Path, fingerprint: &'a dyn Fn(&str, bool) -> String) -> RunArgs<'a> {
         let _ = std::fs::remove_dir_all(dir);
-        RunArgs { cycles: None, cfg: RunConfig::new(dir), fingerprint, on_start: &|_| {} }
+        RunArgs { cycles: None, until_ci: None, cfg: RunConfig::new(dir), fingerprint, on_start: &|_| {} }
     }
 
     fn scratch(test: &str) -> PathBuf {

@@ -88,6 +88,9 @@ pub fn run_batch_with(
     let Done { mut pending, failed: failed_before } = finished_chunks(dir, &mut manifest, &mut warnings)?;
     let chunks_here = manifest.end_chunk - manifest.first_chunk;
     let chunks_skipped = chunks_here - pending.len() as u64;
+    if let Some(limit) = cfg.row_limit {
+        pending.retain(|&c| manifest.chunk_rows_range(c).0 < limit);
+    }
     if let Some(max) = cfg.max_chunks {
         pending.truncate(max.min(pending.len() as u64) as usize);
     }

@@ -145,7 +145,10 @@ pub use search::{
     search_analyze, search_plan, search_study, CustomObjective, Goal, Objective, RankedRow, Refine, RefinedPoint, SearchOptions,
     SearchResult, SearchStudy, Target,
 };
-pub use sobol::{sobol_analyze, sobol_plan, sobol_study, ConvergenceStep, ParamIndices, SobolOptions, SobolResult, SobolStudy};
+pub use sobol::{
+    sobol_adaptive, sobol_analyze, sobol_plan, sobol_study, Adaptive, AdaptiveStage, ConvergenceStep, ParamIndices, SobolOptions,
+    SobolResult, SobolStudy, ADAPTIVE_START,
+};
 pub use store::{
     chunk_path, export_csv, export_npy, for_each_chunk, read_column, read_manifest, read_status, shard_chunks, ChunkTable, DirLock,
     FailedRow, Manifest, Shard, StatusReport, CHUNK_DIR, FORMAT, LOCK, MANIFEST,

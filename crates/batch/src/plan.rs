@@ -100,6 +100,9 @@ pub struct RunConfig {
     /// Stop after writing this many chunks in this call (the summary then says
     /// `complete: false`); for time-boxed jobs, and how the tests interrupt a batch.
     pub max_chunks: Option<u64>,
+    /// Compute only the chunks holding rows below this; later chunks stay pending (the
+    /// summary says `complete: false`). An adaptive Sobol study grows it stage by stage.
+    pub row_limit: Option<u64>,
 }
 
 impl RunConfig {
@@ -112,6 +115,7 @@ impl RunConfig {
             threads: None,
             progress: true,
             max_chunks: None,
+            row_limit: None,
         }
     }
 }

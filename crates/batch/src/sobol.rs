@@ -18,6 +18,7 @@ use circuitc_gsa::{sobol_indices, Bounds, SaltelliDesign, SobolIndices, CONVERGE
 use serde::{Deserialize, Serialize};
 
 use crate::designs::{check_params, power_of_two_warning};
+use crate::engine::{new_evaluator, run_batch_with};
 use crate::error::{invalid, BatchError};
 use crate::plan::{fingerprint, BatchPlan, EvaluatorFactory, RunConfig};
 use crate::report::{strings, write_csv, write_results, Cell, Named};
@@ -64,7 +65,7 @@ impl Default for SobolOptions {
     }
 }
 
-pub use circuitc_results::{ConvergenceStep, ParamIndices, SobolResult};
+pub use circuitc_results::{Adaptive, AdaptiveStage, ConvergenceStep, ParamIndices, SobolResult};
 
 /// The Saltelli design over `params` as a batch plan, and design warnings (a base count
 /// that is not a power of two, as SALib warns).
@@ -158,19 +159,41 @@ pub fn sobol_analyze(dir: &Path, params: &[(String, Bounds)], opts: &SobolOption
     check_params(params)?;
     check_analysis_opts(opts)?;
     let m = read_manifest(dir)?;
-    let d = params.len();
-    let step = if opts.second_order { 2 * d + 2 } else { d + 2 } as u64;
+    let step = rows_per_base(params.len(), opts);
     let names: Vec<String> = params.iter().map(|(n, _)| n.clone()).collect();
     check_whole(&m, &names, opts.base_samples * step)?;
-    let metrics = select_metrics(opts.metrics.as_deref(), &m.output_names)?;
     let failed = crate::store::failed_count(dir)?;
+    let result = analyze_base(&m.output_names, params, opts, opts.base_samples, failed, |metric| read_column(dir, metric))?;
+    write_sobol_files(dir, &result)?;
+    Ok(result)
+}
 
+fn rows_per_base(d: usize, opts: &SobolOptions) -> u64 {
+    if opts.second_order {
+        2 * d as u64 + 2
+    } else {
+        d as u64 + 2
+    }
+}
+
+/// The indices (and the convergence table) of the first `n` base samples, reading each
+/// metric's column of those rows with `column`.
+fn analyze_base(
+    outputs: &[String],
+    params: &[(String, Bounds)],
+    opts: &SobolOptions,
+    n: u64,
+    failed: u64,
+    column: impl Fn(&str) -> Result<Vec<f64>, BatchError>,
+) -> Result<SobolResult, BatchError> {
+    let step = rows_per_base(params.len(), opts);
+    let names: Vec<String> = params.iter().map(|(n, _)| n.clone()).collect();
+    let metrics = select_metrics(opts.metrics.as_deref(), outputs)?;
     let mut indices = Vec::new();
     let mut convergence = Vec::new();
     let mut excluded = Vec::new();
     for metric in &metrics {
-        let y = read_column(dir, metric)?;
-        let n = opts.base_samples;
+        let y = column(metric)?;
         let (full, used) = indices_from_groups(&y, n, step as usize, &names, opts)?;
         excluded.push((metric.clone(), n - used));
         indices.push((metric.clone(), full));
@@ -188,19 +211,101 @@ pub fn sobol_analyze(dir: &Path, params: &[(String, Bounds)], opts: &SobolOption
             convergence.push((metric.clone(), steps));
         }
     }
-    let result = SobolResult {
+    Ok(SobolResult {
         indices: Named(indices),
         convergence: Named(convergence),
         failed,
         groups_excluded: Named(excluded),
-        base_samples: opts.base_samples,
+        base_samples: n,
         second_order: opts.second_order,
-        rows: m.rows,
+        rows: n * step,
         num_resamples: opts.num_resamples,
         conf_level: opts.conf_level,
-    };
-    write_sobol_files(dir, &result)?;
-    Ok(result)
+        adaptive: None,
+    })
+}
+
+/// Where an adaptive study starts: few enough rows to be quick, enough groups for the
+/// bootstrap to mean something.
+pub const ADAPTIVE_START: u64 = 64;
+
+/// The Sobol study grown until its intervals are narrow: N = 64, 128, ... base samples along
+/// the one design of `opts.base_samples` (each stage's rows are the first rows of the next,
+/// so nothing is recomputed), analysed after each stage, stopping once every S1 and ST
+/// interval half-width of the analysed metrics is at most `target` or N reaches
+/// `opts.base_samples`. The directory is the full study's: a later run without
+/// `--until-ci` continues it to the full N.
+pub fn sobol_adaptive(
+    study: &str,
+    model_fingerprint: &str,
+    params: &[(String, Bounds)],
+    opts: &SobolOptions,
+    target: f64,
+    make_evaluator: EvaluatorFactory<'_>,
+    cfg: &RunConfig,
+) -> Result<StudyRun<SobolResult>, BatchError> {
+    if !(target > 0.0 && target.is_finite()) {
+        return Err(invalid(format!("the interval target must be a positive number (got {target})")));
+    }
+    if cfg.shard.is_some() {
+        return Err(invalid("an adaptive study decides its size as it goes, so it cannot be sharded; run it whole"));
+    }
+    let study_def = SobolStudy { params, opts };
+    let (plan, mut warnings) = study_def.plan(study, model_fingerprint)?;
+    let mut first = Some(new_evaluator(make_evaluator)?);
+    study_def.check(first.as_ref().expect("just made").output_names())?;
+    let step = rows_per_base(params.len(), opts);
+    let mut n = ADAPTIVE_START.min(opts.base_samples);
+    let mut stages = Vec::new();
+    loop {
+        let mut stage_cfg = cfg.clone();
+        stage_cfg.row_limit = Some(n * step);
+        let summary = run_batch_with(&plan, make_evaluator, &stage_cfg, first.take())?;
+        warnings.extend(summary.warnings.iter().cloned());
+        let dir = &cfg.out_dir;
+        let have = crate::store::read_column_prefix(dir, "row", n * step).map(|r| r.len() as u64).unwrap_or(0);
+        if have < n * step {
+            // Stopped early (max_chunks): the rows of this stage are not all there yet.
+            return Ok(StudyRun { summary, result: None, warnings });
+        }
+        let failed = crate::store::failed_in_prefix(dir, n * step)?;
+        let mut result =
+            analyze_base(&summary.output_names, params, opts, n, failed, |metric| crate::store::read_column_prefix(dir, metric, n * step))?;
+        let stage = widest(&result, n, n * step);
+        let reached = stage.max_s1_conf <= target && stage.max_st_conf <= target;
+        let widest_now = stage.max_s1_conf.max(stage.max_st_conf);
+        stages.push(stage);
+        if reached || n >= opts.base_samples {
+            result.adaptive = Some(Adaptive { target, reached, stages });
+            write_sobol_files(dir, &result)?;
+            if !reached {
+                warnings.push(format!(
+                    "the intervals did not narrow to {target} within the study's {} base samples (widest {widest_now:.3}); raise `samples`",
+                    opts.base_samples
+                ));
+            }
+            return Ok(StudyRun { summary, result: Some(result), warnings });
+        }
+        n = (2 * n).min(opts.base_samples);
+    }
+}
+
+/// The widest S1 and ST half-widths of a stage, over every analysed metric and parameter; an
+/// undefined interval (no usable group) counts as infinitely wide.
+fn widest(r: &SobolResult, n: u64, rows: u64) -> AdaptiveStage {
+    let (mut s1, mut st, mut at) = (0.0f64, 0.0f64, String::new());
+    let wide = |v: f64| if v.is_nan() { f64::INFINITY } else { v };
+    for (metric, ix) in r.indices.iter() {
+        for (p, v) in ix.iter() {
+            let (a, b) = (wide(v.s1_conf), wide(v.st_conf));
+            if a.max(b) > s1.max(st) {
+                at = format!("{metric} / {p}");
+            }
+            s1 = s1.max(a);
+            st = st.max(b);
+        }
+    }
+    AdaptiveStage { base_samples: n, rows, max_s1_conf: s1, max_st_conf: st, widest: at }
 }
 
 /// Indices from the groups of `y` (`n` groups of `step` rows) whose values are all finite;

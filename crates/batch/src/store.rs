@@ -603,6 +603,49 @@ pub fn read_column(dir: &Path, name: &str) -> Result<Vec<f64>, BatchError> {
     Ok(out)
 }
 
+/// One column for the first `rows` rows of a whole (unsharded) directory whose chunks holding
+/// them are all there, as an adaptive study reads the part it has run so far.
+pub(crate) fn read_column_prefix(dir: &Path, name: &str, rows: u64) -> Result<Vec<f64>, BatchError> {
+    let m = read_manifest(dir)?;
+    let kind = m.column_kind(name).ok_or_else(|| BatchError::Invalid(format!("no column `{name}` in {}", dir.display())))?;
+    let mut out = Vec::with_capacity(rows as usize);
+    for c in prefix_chunks(dir, &m, rows)? {
+        ChunkFile::open(dir, &m, c)?.read_f64(column_index(&m, kind), &mut out)?;
+    }
+    out.truncate(rows as usize);
+    Ok(out)
+}
+
+/// Failed rows among the first `rows` (whole chunks: a chunk's failures are counted once).
+pub(crate) fn failed_in_prefix(dir: &Path, rows: u64) -> Result<u64, BatchError> {
+    let m = read_manifest(dir)?;
+    let status_col = 1 + m.input_names.len() + m.output_names.len();
+    let mut n = 0;
+    for c in prefix_chunks(dir, &m, rows)? {
+        let f = ChunkFile::open(dir, &m, c)?;
+        let (start, end) = m.chunk_rows_range(c);
+        if end <= rows || f.failed == 0 {
+            n += f.failed;
+        } else {
+            // The chunk straddles the prefix: count its failed rows below `rows` only.
+            n += f.read_text(status_col)?.iter().take((rows - start) as usize).filter(|s| *s != "ok").count() as u64;
+        }
+    }
+    Ok(n)
+}
+
+/// The chunks holding rows `0..rows`, each checked to be there.
+fn prefix_chunks(dir: &Path, m: &Manifest, rows: u64) -> Result<std::ops::Range<u64>, BatchError> {
+    let end = rows.div_ceil(m.chunk_rows).min(m.chunks);
+    if m.first_chunk != 0 || m.end_chunk < end {
+        return Err(BatchError::Invalid(format!("{} does not hold rows 0..{rows} (a shard?)", dir.display())));
+    }
+    if let Some(c) = (0..end).find(|&c| !chunk_path(dir, c).exists()) {
+        return Err(BatchError::Incomplete(format!("{} is missing chunk {c}; continue it with --resume", dir.display())));
+    }
+    Ok(0..end)
+}
+
 /// A failed row as recorded: its index and the evaluator's message.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FailedRow {

@@ -485,3 +485,47 @@ fn local_sensitivity_of_a_power_law() {
     assert!(e.to_string().contains("relative step"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn adaptive_sobol_stops_at_the_first_n_whose_intervals_are_narrow() {
+    let dir = test_dir("adaptive");
+    let target = 0.05;
+    // The study's samples are the cap; the stages double from 64 along the same design.
+    let opts = SobolOptions { base_samples: 1 << 15, convergence: false, ..Default::default() };
+    let run =
+        circuitc_batch::sobol_adaptive("adaptive", "ishigami", &ishigami_params(), &opts, target, &ishigami_make, &cfg(&dir)).unwrap();
+    let r = run.result.unwrap();
+    let a = r.adaptive.clone().unwrap();
+    assert!(a.reached, "{a:?}");
+    let ns: Vec<u64> = a.stages.iter().map(|s| s.base_samples).collect();
+    assert_eq!(ns[0], circuitc_batch::ADAPTIVE_START);
+    assert!(ns.windows(2).all(|w| w[1] == 2 * w[0]), "{ns:?}");
+    let n = *ns.last().unwrap();
+    assert_eq!((r.base_samples, r.rows), (n, n * 5));
+    assert!(n < opts.base_samples, "stopped before the cap");
+    // It stopped at the first stage whose widest half-width is within the target.
+    for (i, s) in a.stages.iter().enumerate() {
+        let w = s.max_s1_conf.max(s.max_st_conf);
+        assert_eq!(w <= target, i + 1 == a.stages.len(), "stage {i}: {s:?}");
+    }
+    // Only the chunks holding the first N (D + 2) rows were computed.
+    let chunks = std::fs::read_dir(dir.join("chunks")).unwrap().count() as u64;
+    assert_eq!(chunks, (n * 5).div_ceil(1000));
+    // The stage's indices are those of a plain study of N base samples: the same rows.
+    let plain_dir = test_dir("adaptive-plain");
+    let plain_opts = SobolOptions { base_samples: n, ..opts.clone() };
+    let plain =
+        sobol_study("plain", "ishigami", &ishigami_params(), &plain_opts, &ishigami_make, &cfg(&plain_dir)).unwrap().result.unwrap();
+    assert_eq!(serde_json::to_string(&r.indices).unwrap(), serde_json::to_string(&plain.indices).unwrap());
+    let (s1, st, _) = ishigami_indices();
+    let y = r.indices.get("y").unwrap();
+    for (j, name) in ["x1", "x2", "x3"].iter().enumerate() {
+        let p = y.get(name).unwrap();
+        assert!((p.s1 - s1[j]).abs() <= p.s1_conf && (p.st - st[j]).abs() <= p.st_conf, "{name}: {p:?}");
+    }
+    reads_back(&dir, "adaptive", BatchResult::Sobol(r));
+    // A full run afterwards continues the same directory, reusing every chunk.
+    let full = sobol_study("adaptive", "ishigami", &ishigami_params(), &opts, &ishigami_make, &cfg(&dir)).unwrap();
+    assert_eq!(full.summary.chunks_skipped, chunks);
+    assert!(full.result.unwrap().adaptive.is_none());
+}

@@ -49,6 +49,8 @@ pub struct BatchArgs {
     pub chunk_rows: Option<u64>,
     pub json: bool,
     pub cycles: Option<u32>,
+    /// `--until-ci H`: an adaptive Sobol study, grown until every half-width is at most H.
+    pub until_ci: Option<f64>,
     /// Everything else on the command line that changes the model (`--set`, `--no-merge`).
     pub model_args: Vec<String>,
 }
@@ -142,16 +144,29 @@ pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failur
     if let Some(n) = args.samples {
         batch.settings.set_samples(n, &study.name)?;
     }
+    if let Some(h) = args.until_ci {
+        if batch.settings.kind() != "sobol" {
+            return Err(Failure::Input(
+                Diagnostic::new(format!("--until-ci applies to Sobol studies; `{name}` is a {} study", batch.settings.kind())).into(),
+            ));
+        }
+        if !(h > 0.0 && h < 1.0) {
+            return Err(Failure::Input(
+                Diagnostic::new(format!("--until-ci expects an interval half-width between 0 and 1 (for example 0.01), got {h}")).into(),
+            ));
+        }
+    }
     let (root, cfg) = output(name, args)?;
     let dir = cfg.out_dir.clone();
     let rows_note = |rows: u64| {
         let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
         let shard = args.shard.map_or(String::new(), |(k, n)| format!(", shard {k}/{n} of them"));
-        eprintln!("{name}: {rows} simulations{shard} on {threads} thread(s) into {}", dir.display());
+        let up_to = if args.until_ci.is_some() { "up to " } else { "" };
+        eprintln!("{name}: {up_to}{rows} simulations{shard} on {threads} thread(s) into {}", dir.display());
     };
     let fingerprint = |sim: &str, warm: bool| model_fingerprint(sf, study, args, sim, warm);
     let started = std::time::Instant::now();
-    let run_args = RunArgs { cycles: args.cycles, cfg, fingerprint: &fingerprint, on_start: &rows_note };
+    let run_args = RunArgs { cycles: args.cycles, until_ci: args.until_ci, cfg, fingerprint: &fingerprint, on_start: &rows_note };
     let outcome = study_batch::run(sf, study, &batch, &run_args)?;
     report(name, &root, &outcome, args, started.elapsed());
     Ok(())
@@ -335,6 +350,14 @@ fn print_sobol(name: &str, run: &StudyRun<SobolResult>, params: &[(String, Bound
             })
             .collect();
         let _ = writeln!(o, "  {metric:<8}{cells}");
+    }
+    if let Some(a) = &r.adaptive {
+        let verdict = if a.reached { "reached" } else { "NOT reached within the study's samples" };
+        let _ = writeln!(o, "\nadaptive: widest interval half-width per stage (target {}, {verdict})", a.target);
+        let _ = writeln!(o, "  {:>12} {:>10} {:>12} {:>12}  widest at", "base samples", "runs", "max S1_conf", "max ST_conf");
+        for s in &a.stages {
+            let _ = writeln!(o, "  {:>12} {:>10} {:>12.4} {:>12.4}  {}", s.base_samples, s.rows, s.max_s1_conf, s.max_st_conf, s.widest);
+        }
     }
 }
 

@@ -119,6 +119,10 @@ struct RunArgs {
     /// Base sample count of the selected batch study (a Sobol study makes N (D + 2) runs)
     #[arg(long, value_name = "N")]
     samples: Option<u64>,
+    /// Grow a Sobol study's base samples (64, 128, ... up to its `samples`) until every S1
+    /// and ST interval half-width is at most this (for example 0.01)
+    #[arg(long, value_name = "HALF_WIDTH")]
+    until_ci: Option<f64>,
     /// Run only shard K of N of the selected batch study (a contiguous slice of its chunks)
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
@@ -281,6 +285,7 @@ fn batch_args(a: &RunArgs) -> Result<batch::BatchArgs, Failure> {
         chunk_rows: a.chunk_rows,
         json: a.json,
         cycles: a.cycles,
+        until_ci: a.until_ci,
         model_args,
     })
 }
@@ -292,13 +297,14 @@ fn run_command(a: RunArgs) -> Result<(), Failure> {
         return svzerod_run(&a);
     }
     let args = batch_args(&a)?;
-    let batch_only = a.samples.is_some() || args.shard.is_some() || a.resume || a.overwrite || a.chunk_rows.is_some();
+    let batch_only =
+        a.samples.is_some() || args.shard.is_some() || a.resume || a.overwrite || a.chunk_rows.is_some() || a.until_ci.is_some();
     match Input::load(&a.file, &a.set, a.no_merge)? {
         Input::Circuit(n) => {
             if a.study.is_some() || batch_only {
                 return Err(Failure::Input(
                     Diagnostic::new(format!(
-                        "`{}` is a circuit file; --study, --samples, --shard, --resume, --overwrite and --chunk-rows apply to study files",
+                        "`{}` is a circuit file; --study, --samples, --shard, --resume, --overwrite, --chunk-rows and --until-ci apply to study files",
                         a.file.display()
                     ))
                     .into(),
@@ -324,7 +330,8 @@ fn svzerod_run(a: &RunArgs) -> Result<(), Failure> {
         || a.resume
         || a.overwrite
         || a.threads.is_some()
-        || a.chunk_rows.is_some();
+        || a.chunk_rows.is_some()
+        || a.until_ci.is_some();
     if circuit_options {
         return Err(Failure::Input(
             Diagnostic::new(format!("`{}` is an svZeroDSolver file: it runs with its own settings", a.file.display()))

@@ -112,6 +112,34 @@ pub struct SobolResult {
     pub rows: u64,
     pub num_resamples: usize,
     pub conf_level: f64,
+    /// Present when the study grew its base sample count until the intervals were narrow
+    /// enough (`--until-ci`): the target and each stage.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptive: Option<Adaptive>,
+}
+
+/// An adaptive Sobol study: N doubled along one Sobol sequence (earlier rows reused) until
+/// every S1 and ST interval half-width of the analysed metrics fell to `target`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Adaptive {
+    /// The half-width asked for (`S1_conf` and `ST_conf`, in index units).
+    pub target: f64,
+    /// Whether the last stage reached it (else N reached the study's `samples`).
+    pub reached: bool,
+    pub stages: Vec<AdaptiveStage>,
+}
+
+/// One stage of an adaptive study: N base samples and the widest intervals they gave.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AdaptiveStage {
+    pub base_samples: u64,
+    pub rows: u64,
+    #[serde(deserialize_with = "nullable::f64")]
+    pub max_s1_conf: f64,
+    #[serde(deserialize_with = "nullable::f64")]
+    pub max_st_conf: f64,
+    /// The metric and parameter of the widest interval.
+    pub widest: String,
 }
 
 /// What a metric should be: a value, or anywhere in a range (inclusive).

@@ -24,8 +24,8 @@ mod run;
 mod study;
 
 pub use batch::{
-    BatchResult, BatchResults, ConvergenceStep, Goal, LocalEntry, LocalResult, ParamIndices, RankedRow, RefinedPoint, SearchResult,
-    SobolResult, Target, BATCH_FILES,
+    Adaptive, AdaptiveStage, BatchResult, BatchResults, ConvergenceStep, Goal, LocalEntry, LocalResult, ParamIndices, RankedRow,
+    RefinedPoint, SearchResult, SobolResult, Target, BATCH_FILES,
 };
 pub use manifest::{Manifest, Shard, BATCH_FORMAT};
 pub use named::Named;

@@ -8,9 +8,11 @@ use serde::{Deserialize, Serialize};
 /// "search" | "local", ...the kind's fields}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BatchResults {
+    /// The schema version the file was written with ([`crate::SCHEMA_VERSION`]).
     pub schema_version: u32,
     /// The study's name in its study file (the directory's name, unless it was moved).
     pub study: String,
+    /// The kind's analysis; its fields sit at the top level of the document beside `kind`.
     #[serde(flatten)]
     pub result: BatchResult,
 }
@@ -19,8 +21,11 @@ pub struct BatchResults {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum BatchResult {
+    /// A Sobol study's indices (`sobol.json`).
     Sobol(SobolResult),
+    /// A search study's best rows (`search.json`).
     Search(SearchResult),
+    /// A local study's sensitivities (`local.json`).
     Local(LocalResult),
 }
 
@@ -34,6 +39,7 @@ impl BatchResult {
         }
     }
 
+    /// The study kind this summary belongs to, as the points studies name theirs.
     pub fn kind(&self) -> crate::StudyKind {
         match self {
             BatchResult::Sobol(_) => crate::StudyKind::Sobol,
@@ -69,16 +75,24 @@ pub const BATCH_FILES: [&str; 3] = ["sobol.json", "search.json", "local.json"];
 /// Undefined values (no usable group) are `null` in JSON, NaN here.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ParamIndices {
+    /// First-order index S1 (Saltelli 2010): the share of the metric's variance this parameter
+    /// explains alone; dimensionless.
     #[serde(rename = "S1", deserialize_with = "nullable::f64")]
     pub s1: f64,
+    /// Confidence half-width of `s1` (bootstrap, at the study's `conf_level`).
     #[serde(rename = "S1_conf", deserialize_with = "nullable::f64")]
     pub s1_conf: f64,
+    /// Total index ST (Jansen): the share of variance this parameter takes part in, interactions
+    /// included; dimensionless.
     #[serde(rename = "ST", deserialize_with = "nullable::f64")]
     pub st: f64,
+    /// Confidence half-width of `st`.
     #[serde(rename = "ST_conf", deserialize_with = "nullable::f64")]
     pub st_conf: f64,
+    /// Second-order indices with each later parameter (the upper triangle; see the type's doc).
     #[serde(rename = "S2", default, skip_serializing_if = "Option::is_none", deserialize_with = "some_named")]
     pub s2: Option<Named<f64>>,
+    /// Confidence half-widths of `s2`.
     #[serde(rename = "S2_conf", default, skip_serializing_if = "Option::is_none", deserialize_with = "some_named")]
     pub s2_conf: Option<Named<f64>>,
 }
@@ -90,9 +104,11 @@ fn some_named<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Named<f64
 /// The indices from the first `base_samples` base samples.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ConvergenceStep {
+    /// How many base samples these indices use (N/8, N/4, N/2, N of the study's N).
     pub base_samples: u64,
     /// Groups left after excluding failed ones (equal to `base_samples` without failures).
     pub groups_used: u64,
+    /// Parameter -> its indices from those groups.
     pub indices: Named<ParamIndices>,
 }
 
@@ -101,16 +117,23 @@ pub struct ConvergenceStep {
 /// "groups_used": .., "indices": {..}}]}, "failed": n, ...}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SobolResult {
+    /// Metric -> parameter -> indices, from all base samples left after exclusions.
     pub indices: Named<Named<ParamIndices>>,
+    /// Metric -> the indices from growing prefixes of the base samples, to judge convergence.
     pub convergence: Named<Vec<ConvergenceStep>>,
     /// Failed rows of the batch.
     pub failed: u64,
     /// Base-sample groups excluded per metric (a group with a failed row).
     pub groups_excluded: Named<u64>,
+    /// N, the base sample count of the Saltelli design.
     pub base_samples: u64,
+    /// Whether the design has the `BA` rows and `S2` was computed.
     pub second_order: bool,
+    /// Rows of the batch: `N (D + 2)`, or `N (2D + 2)` with second order, for D parameters.
     pub rows: u64,
+    /// Bootstrap resamples behind each confidence half-width.
     pub num_resamples: usize,
+    /// Confidence level of the half-widths (0.95 by default).
     pub conf_level: f64,
 }
 
@@ -119,15 +142,20 @@ pub struct SobolResult {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum Goal {
+    /// The metric must equal this value.
     Value(f64),
+    /// The metric must lie in `[lower, upper]`; inside it contributes nothing to the objective.
     Range(f64, f64),
 }
 
 /// A search target: a metric, its goal and its weight in the objective.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Target {
+    /// The metric's name, one of the evaluator's outputs (`LVEF`, `mPAP`).
     pub metric: String,
+    /// What the metric should be.
     pub goal: Goal,
+    /// Its weight w in the objective's sum (1 when absent).
     #[serde(default = "one")]
     pub weight: f64,
 }
@@ -137,12 +165,15 @@ fn one() -> f64 {
 }
 
 impl Target {
+    /// A target of exactly `v` with weight 1.
     pub fn value(metric: &str, v: f64) -> Self {
         Target { metric: metric.into(), goal: Goal::Value(v), weight: 1.0 }
     }
+    /// A target range `[lower, upper]` with weight 1.
     pub fn range(metric: &str, lower: f64, upper: f64) -> Self {
         Target { metric: metric.into(), goal: Goal::Range(lower, upper), weight: 1.0 }
     }
+    /// The same target with weight `w`.
     pub fn weighted(mut self, w: f64) -> Self {
         self.weight = w;
         self
@@ -171,11 +202,15 @@ impl Target {
 pub struct RankedRow {
     /// 1 is the best.
     pub rank: usize,
+    /// The row's index in the batch plan.
     pub row: u64,
+    /// Its objective; lower is better.
     #[serde(deserialize_with = "nullable::f64")]
     pub objective: f64,
+    /// Parameter -> its value in this row (the parameters' internal units).
     #[serde(deserialize_with = "nullable::named")]
     pub inputs: Named<f64>,
+    /// Metric -> its value in this row.
     #[serde(deserialize_with = "nullable::named")]
     pub outputs: Named<f64>,
 }
@@ -183,29 +218,41 @@ pub struct RankedRow {
 /// A Nelder-Mead polish of one of the best rows.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RefinedPoint {
+    /// Rank of the row the polish started from.
     pub start_rank: usize,
+    /// That row's index in the batch plan.
     pub start_row: u64,
+    /// The starting row's objective.
     #[serde(deserialize_with = "nullable::f64")]
     pub start_objective: f64,
+    /// The objective at the polished point (`inf` if every evaluation failed).
     #[serde(deserialize_with = "nullable::f64")]
     pub objective: f64,
+    /// Parameter -> its value at the polished point, inside the search bounds.
     #[serde(deserialize_with = "nullable::named")]
     pub inputs: Named<f64>,
     /// Outputs at `inputs` (NaN if that evaluation failed).
     #[serde(deserialize_with = "nullable::named")]
     pub outputs: Named<f64>,
+    /// Objective evaluations (model runs) the polish made.
     pub evals: usize,
+    /// Whether Nelder-Mead met its tolerances rather than stopping at an evaluation or
+    /// iteration limit.
     pub converged: bool,
 }
 
 /// A search's best rows against its targets.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SearchResult {
+    /// Rows of the batch.
     pub rows: u64,
+    /// Rows whose model run failed (no outputs).
     pub failed: u64,
     /// Rows with a finite objective (the rest failed or gave a non-finite target metric).
     pub scored: u64,
+    /// The targets the rows were scored against.
     pub targets: Vec<Target>,
+    /// The best rows, best first (at most the study's `top_k`).
     pub top: Vec<RankedRow>,
     /// In the order of their starting rows' ranks.
     pub refined: Vec<RefinedPoint>,
@@ -214,7 +261,9 @@ pub struct SearchResult {
 /// One entry of a local study's full table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LocalEntry {
+    /// The metric.
     pub metric: String,
+    /// The perturbed parameter.
     pub parameter: String,
     /// `(dy/y) / (dx/x)`, dimensionless; NaN (`null`) where undefined.
     #[serde(deserialize_with = "nullable::f64")]
@@ -222,8 +271,10 @@ pub struct LocalEntry {
     /// The metric at the baseline, and with the parameter stepped up (and down).
     #[serde(deserialize_with = "nullable::f64")]
     pub y0: f64,
+    /// Metric at the baseline.
     #[serde(deserialize_with = "nullable::f64")]
     pub y_plus: f64,
+    /// Metric with the parameter at `x (1 + h)`.
     #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "nullable::some_f64")]
     pub y_minus: Option<f64>,
 }
@@ -231,7 +282,9 @@ pub struct LocalEntry {
 /// A local study's sensitivities.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LocalResult {
+    /// Metric with the parameter at `x (1 - h)`; central differences only.
     pub rel_step: f64,
+    /// Relative step h of the perturbation (0.01 is +1 %).
     pub central: bool,
     /// Parameter -> its baseline value (internal units).
     pub baseline: Named<f64>,
@@ -242,5 +295,6 @@ pub struct LocalResult {
     pub table: Vec<LocalEntry>,
     /// The `top_k` pairs by |sigma| (undefined ones excluded), largest first.
     pub top: Vec<LocalEntry>,
+    /// Rows whose model run failed; their sigmas are `null`.
     pub failed: u64,
 }

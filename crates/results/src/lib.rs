@@ -15,6 +15,8 @@
 //! schema), with a newer version, or of another layout, with a message that names the file
 //! and says what to do. docs/design.md ("Results directory") describes the fields and units.
 
+#![warn(missing_docs)]
+
 mod batch;
 mod manifest;
 mod named;

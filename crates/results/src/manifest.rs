@@ -11,7 +11,9 @@ pub const BATCH_FORMAT: &str = "circuitc-batch/1";
 /// A shard `k` of `n` (1-based).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shard {
+    /// This shard's number, from 1 to `n`.
     pub k: u64,
+    /// How many shards the plan was split into.
     pub n: u64,
 }
 
@@ -19,15 +21,22 @@ pub struct Shard {
 /// (no times, no host names), so a merged directory's manifest equals a single run's.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Manifest {
+    /// Layout tag, [`BATCH_FORMAT`]; a reader refuses another.
     pub format: String,
     /// The `circuitc-batch` version that created the directory.
     pub version: String,
+    /// The study's name (the directory's name, unless it was moved).
     pub study: String,
+    /// Hash of the model and the design settings; a resume or merge with a different one is
+    /// refused.
     pub fingerprint: String,
+    /// Parameter names, in the order of the chunks' input columns.
     pub input_names: Vec<String>,
+    /// Metric names, in the order of the chunks' output columns.
     pub output_names: Vec<String>,
     /// Rows of the whole plan (all shards).
     pub rows: u64,
+    /// Rows per chunk file (the last chunk may hold fewer).
     pub chunk_rows: u64,
     /// Chunks of the whole plan: `ceil(rows / chunk_rows)`.
     pub chunks: u64,
@@ -35,6 +44,7 @@ pub struct Manifest {
     pub shard: Option<Shard>,
     /// This directory's chunks are `first_chunk..end_chunk`.
     pub first_chunk: u64,
+    /// End of this directory's chunk range (exclusive).
     pub end_chunk: u64,
     /// Hex SHA-256 of every chunk file written so far, by chunk index. Chunk files are
     /// byte-stable, so these are the same for a resumed, a sharded-and-merged and an

@@ -13,18 +13,23 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 pub struct Named<V>(pub Vec<(String, V)>);
 
 impl<V> Named<V> {
+    /// The value under `name` (the first, if a name repeats).
     pub fn get(&self, name: &str) -> Option<&V> {
         self.0.iter().find(|(n, _)| n == name).map(|(_, v)| v)
     }
+    /// The pairs in their order, names borrowed.
     pub fn iter(&self) -> impl Iterator<Item = (&str, &V)> {
         self.0.iter().map(|(n, v)| (n.as_str(), v))
     }
+    /// The names in their order.
     pub fn names(&self) -> impl Iterator<Item = &str> {
         self.0.iter().map(|(n, _)| n.as_str())
     }
+    /// Number of pairs.
     pub fn len(&self) -> usize {
         self.0.len()
     }
+    /// Whether there are no pairs.
     pub fn is_empty(&self) -> bool {
         self.0.is_empty()
     }

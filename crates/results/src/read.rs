@@ -33,8 +33,11 @@ impl Redo {
 /// to do.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReadError {
+    /// The file that was refused.
     pub path: PathBuf,
+    /// What is wrong with it (no version, a newer version, another layout).
     pub problem: String,
+    /// What rewrites it in the current schema.
     pub advice: String,
 }
 

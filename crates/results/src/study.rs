@@ -7,10 +7,13 @@ use serde::{Deserialize, Serialize};
 /// `results.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StudyResults {
+    /// The schema version the file was written with ([`crate::SCHEMA_VERSION`]).
     pub schema_version: u32,
+    /// The circuit without any study's changes, which every `change_pct` is against.
     pub baseline: Baseline,
     /// Study name -> its results, in the study file's order.
     pub studies: Named<StudyEntry>,
+    /// The circuit's name, period, waveform columns and roles, for figures and the report.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<ModelSummary>,
 }
@@ -18,12 +21,15 @@ pub struct StudyResults {
 /// The study file's circuit without any study's changes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Baseline {
+    /// Metric name -> value at the baseline (units as in [`crate::RunResults::metrics`]).
     #[serde(deserialize_with = "nullable::named")]
     pub metrics: Named<f64>,
+    /// Cycles integrated for the baseline.
     pub cycles: u32,
     /// `None` for a transient (`simulation: duration`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub converged: Option<bool>,
+    /// What makes the baseline suspect though it ran (a negative chamber volume).
     #[serde(default)]
     pub warnings: Vec<String>,
 }
@@ -40,9 +46,12 @@ pub enum StudyKind {
     Scenarios,
     /// Observed changes attributed to mechanisms on a grid study (`attribution:`).
     Attribution,
-    /// Batch studies (their results are [`crate::BatchResults`], in their own directory).
+    /// A Sobol study (`sobol.json`). The batch kinds' results are [`crate::BatchResults`], in
+    /// the study's own directory.
     Sobol,
+    /// A search study (`search.json`).
     Search,
+    /// A local sensitivity study (`local.json`).
     Local,
 }
 
@@ -64,15 +73,21 @@ impl StudyKind {
 /// One study of `results.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StudyEntry {
+    /// What the study is: sweep, grid, scenarios or attribution.
     pub kind: StudyKind,
     /// The varied parameter paths (for an attribution, its grid's).
     pub parameters: Vec<String>,
+    /// The study's `description:` in the study file.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub description: Option<String>,
+    /// The simulated points, in the study's order (for a grid, the first parameter varies
+    /// slowest).
     #[serde(default)]
     pub points: Vec<PointResult>,
+    /// Points whose run failed.
     #[serde(default)]
     pub failed: usize,
+    /// The fit, for an attribution study (its `points` are empty; they are the grid's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub attribution: Option<Attribution>,
 }
@@ -81,11 +96,14 @@ pub struct StudyEntry {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum PointValue {
+    /// A number, in the parameter's internal unit (mmHg, ml, s and their combinations).
     Number(f64),
+    /// A name, for a parameter whose values are names (a resection's lobe).
     Name(String),
 }
 
 impl PointValue {
+    /// The number, or `None` for a name.
     pub fn as_f64(&self) -> Option<f64> {
         match self {
             PointValue::Number(x) => Some(*x),
@@ -102,6 +120,7 @@ pub struct PointResult {
     /// The scenario's name (scenarios only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub label: Option<String>,
+    /// Metric name -> its value at this point.
     #[serde(deserialize_with = "nullable::named")]
     pub metrics: Named<f64>,
     /// 100 (metric - baseline) / baseline, per metric.
@@ -109,6 +128,7 @@ pub struct PointResult {
     pub change_pct: Named<f64>,
     /// `ok`, `warning` (an unphysical orbit; the reason is in `message`) or `failed`.
     pub status: String,
+    /// Why the point failed or is suspect.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub message: Option<String>,
 }
@@ -128,6 +148,7 @@ pub struct Attribution {
     pub grid: String,
     /// The objective's rise above its minimum that bounds the 95 % region (two parameters).
     pub delta_chi2: f64,
+    /// Cohort name -> its fit, sorted by name.
     pub cohorts: Named<Cohort>,
 }
 
@@ -135,45 +156,66 @@ pub struct Attribution {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum Cohort {
+    /// The cohort was fitted.
     Fit(Box<CohortFit>),
-    Error { error: String },
+    /// No grid point has all the cohort's metrics.
+    Error {
+        /// Why there is no fit, in words.
+        error: String,
+    },
 }
 
 /// A grid axis: a parameter path and its sorted distinct values.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Axis {
+    /// The parameter path.
     pub name: String,
+    /// Its values on the grid, ascending.
     pub values: Vec<f64>,
 }
 
+/// The grid point with the smallest objective.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BestFit {
+    /// Its value of the x-axis parameter.
     pub x: f64,
+    /// Its value of the y-axis parameter.
     pub y: f64,
+    /// The objective there: `sum ((model - observed) / sd)^2` over the cohort's metrics.
     pub objective: f64,
 }
 
 /// A metric's observed change, its SD and the model's change at the best fit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitEntry {
+    /// The observed change, % against baseline.
     pub observed: f64,
+    /// The observed change's standard deviation, %.
     pub sd: f64,
+    /// The model's change at the best fit, %; `None` when the best point lacks the metric.
     pub model: Option<f64>,
 }
 
+/// One cohort's fit over the grid: the objective at every point, its minimum, the 95 %
+/// region and the model's changes there.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CohortFit {
+    /// The cohort's `description:` in the study file.
     #[serde(default)]
     pub description: Option<String>,
+    /// The grid's first parameter (the objective's columns).
     pub x: Axis,
+    /// The grid's second parameter (the objective's rows).
     pub y: Axis,
     /// `objective[row of y][column of x]`; `null` where the point failed.
     pub objective: Vec<Vec<Option<f64>>>,
+    /// The grid point with the smallest objective.
     pub best: BestFit,
     /// The grid points `(x, y)` inside the 95 % region.
     pub region: Vec<[f64; 2]>,
     /// Parameter -> `[lowest, highest]` value inside the region.
     pub region_range: Named<[f64; 2]>,
+    /// Metric -> observed and fitted change at the best point.
     pub fit: Named<FitEntry>,
     /// The region touches the grid's edge: the grid may cut it short.
     pub on_edge: bool,

@@ -7,6 +7,8 @@
 use crate::netlist::Netlist;
 use circuitc_syntax::Diagnostics;
 
+/// A circuit under construction: parameters, nodes, elements and simulation settings as
+/// the YAML file would hold them, checked by [`CircuitBuilder::build`].
 #[derive(Clone, Debug, Default)]
 pub struct CircuitBuilder {
     name: String,
@@ -16,6 +18,8 @@ pub struct CircuitBuilder {
     simulation: Vec<(String, String)>,
 }
 
+/// One element under construction, made by [`element`] and added by
+/// [`CircuitBuilder::element`].
 #[derive(Clone, Debug)]
 pub struct ElementBuilder {
     name: String,
@@ -30,6 +34,7 @@ impl ElementBuilder {
         self.fields.push((key.to_string(), value.to_string()));
         self
     }
+    /// Set a state's initial value (`init: {V: 135 ml}`), with units.
     pub fn init(mut self, state: &str, value: impl ToString) -> Self {
         self.init.push((state.to_string(), value.to_string()));
         self
@@ -46,21 +51,26 @@ fn quote(v: &str) -> String {
 }
 
 impl CircuitBuilder {
+    /// An empty circuit called `name`.
     pub fn new(name: &str) -> Self {
         CircuitBuilder { name: name.to_string(), ..Default::default() }
     }
+    /// Add a global parameter, an expression with units (`"0.8 s"`).
     pub fn parameter(mut self, name: &str, value: impl ToString) -> Self {
         self.parameters.push((name.to_string(), value.to_string()));
         self
     }
+    /// Declare nodes (`ground` is built in).
     pub fn nodes(mut self, names: &[&str]) -> Self {
         self.nodes.extend(names.iter().map(|n| n.to_string()));
         self
     }
+    /// Add an element.
     pub fn element(mut self, e: ElementBuilder) -> Self {
         self.elements.push(e);
         self
     }
+    /// Add a `simulation:` setting (`"rtol"`, `1e-8`).
     pub fn simulation(mut self, key: &str, value: impl ToString) -> Self {
         self.simulation.push((key.to_string(), value.to_string()));
         self
@@ -98,6 +108,7 @@ impl CircuitBuilder {
         y
     }
 
+    /// Check the circuit as the file front end checks a file: the netlist, or every error found.
     pub fn build(&self) -> Result<Netlist, Diagnostics> {
         Netlist::from_yaml_str(&format!("<builder:{}>", self.name), &self.to_yaml())
     }

@@ -2,6 +2,8 @@
 //! netlist, with values as expressions with units), and transforms of netlists. Besides the
 //! built-in kinds of the registry, a circuit file may define its own ([`user`]: `kinds:`).
 
+#![warn(missing_docs)]
+
 pub mod builder;
 pub mod elements;
 pub mod netlist;

@@ -19,12 +19,16 @@ pub const MAX_ELEMENTS: usize = 100_000;
 /// number set by a study (already in internal units).
 #[derive(Clone, Debug)]
 pub enum Value {
+    /// An expression as written, evaluated against the global parameters on resolution.
     Expr(Expr),
+    /// A number in the parameter's internal unit.
     Number(f64),
 }
 
+/// A value and where it was written.
 #[derive(Clone, Debug)]
 pub struct Setting {
+    /// The value.
     pub value: Value,
     /// Where the value was written (an expression's first byte is at `span.start`).
     pub span: Span,
@@ -37,16 +41,23 @@ impl Setting {
     }
 }
 
+/// A global parameter (`parameters:`).
 #[derive(Clone, Debug)]
 pub struct Global {
+    /// Its name, where it was declared.
     pub name: Spanned<String>,
+    /// Its value.
     pub setting: Setting,
 }
 
+/// An element as the circuit file declares it, its values still expressions.
 #[derive(Clone, Debug)]
 pub struct Element {
+    /// Its name, where it was declared.
     pub name: Spanned<String>,
+    /// Its kind (built in or from `kinds:`).
     pub kind: &'static ElementKind,
+    /// Where the kind was written, for errors about it.
     pub kind_span: Span,
     /// Node names by the kind's port order.
     pub ports: Vec<Spanned<String>>,
@@ -54,23 +65,33 @@ pub struct Element {
     pub params: Vec<Setting>,
     /// Initial values, one per state of the kind.
     pub init: Vec<Setting>,
+    /// Names of the elements its kind's `references` name, in that order.
     pub refs: Vec<Spanned<String>>,
+    /// The whole element entry, for errors.
     pub span: Span,
 }
 
 impl Element {
+    /// The setting of a parameter of its kind, if the kind has one of that name.
     pub fn param(&self, name: &str) -> Option<&Setting> {
         self.kind.param_index(name).map(|i| &self.params[i])
     }
 }
 
+/// A checked circuit: nodes, elements and settings with their values still expressions.
 #[derive(Clone, Debug)]
 pub struct Netlist {
+    /// The source it was read from, for located errors.
     pub file: Arc<SourceFile>,
+    /// The circuit's `name:` (`circuit` when absent).
     pub name: String,
+    /// Global parameters in the file's order.
     pub globals: Vec<Global>,
+    /// Declared nodes (`ground` is not among them).
     pub nodes: Vec<Spanned<String>>,
+    /// Elements in the file's order.
     pub elements: Vec<Element>,
+    /// `simulation:` settings as written (or set by `--set simulation.KEY`).
     pub simulation: Vec<(Spanned<String>, Setting)>,
     /// Node names whose pressures are reported as metrics (`PASP`, `PADP`, `mPAP` for `pa`).
     pub pressure_metrics: Vec<Spanned<String>>,
@@ -90,12 +111,19 @@ pub struct Netlist {
 /// An element with its values computed: what transforms work on.
 #[derive(Clone, Debug)]
 pub struct ResolvedElement {
+    /// The element's name.
     pub name: String,
+    /// Its kind.
     pub kind: &'static ElementKind,
+    /// Node names by the kind's port order.
     pub ports: Vec<String>,
+    /// Parameter values in internal units, by the kind's `params` order.
     pub values: Vec<f64>,
+    /// For each parameter, its waveform of time when it depends on `t`.
     pub waveforms: Vec<Option<TimeFn>>,
+    /// Initial state values in internal units, by the kind's `states` order.
     pub init: Vec<f64>,
+    /// Referenced element names, by the kind's `references` order.
     pub refs: Vec<String>,
     /// The element a transform made this one from (a lung segment's Windkessel).
     pub origin: Option<String>,
@@ -157,19 +185,27 @@ pub const DEFAULT_ANDERSON: u32 = 5;
 /// Numbers of the `simulation:` section after resolution.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimulationSettings {
+    /// Cycle length T, s: steady state is checked and metrics are read over one.
     pub period: f64,
+    /// Run exactly this many cycles and read the last (`None`: to periodic steady state).
     pub cycles: Option<u32>,
+    /// Cycles after which the steady-state search gives up (a run failure).
     pub max_cycles: u32,
+    /// Relative change of every volume and compliance pressure between cycle boundaries below
+    /// which the run is at steady state.
     pub steady_tol: f64,
     /// Past cycles Anderson acceleration combines on the way to steady state (0: none).
     pub anderson: u32,
+    /// CVODE's relative tolerance.
     pub rtol: f64,
     /// One absolute tolerance for every state, if the file gives one; otherwise each state
     /// gets rtol times a scale its element chooses (`System::state_tolerances`).
     pub atol: Option<f64>,
     /// Hold closed Mynard valves still (root finding) instead of integrating their leak.
     pub freeze_valves: bool,
+    /// Time step of the grid metrics and waveforms are read on, s.
     pub output_step: f64,
+    /// For a circuit without a heartbeat: one integration to this time, s, instead of cycles.
     pub duration: Option<f64>,
 }
 
@@ -178,17 +214,26 @@ pub struct SimulationSettings {
 pub struct Resolved {
     /// Elements after transforms and merging, with their values.
     pub elements: Vec<ResolvedElement>,
+    /// Every element's primitives, in element order.
     pub primitives: Vec<Primitive>,
+    /// Global parameter values in internal units, in the file's order.
     pub globals: Vec<(String, f64)>,
+    /// The `simulation:` settings as numbers.
     pub simulation: SimulationSettings,
+    /// Nodes whose pressures are reported as metrics.
     pub pressure_metrics: Vec<String>,
+    /// Names of the chamber elements, in the file's order.
     pub chambers: Vec<String>,
+    /// The chamber whose stroke volume gives the cardiac output, if any.
     pub cardiac_output: Option<String>,
     /// (metric suffix: the name as written, label of the primitive whose flow it is).
     pub flow_metrics: Vec<(String, String)>,
+    /// The circuit's roles, which name the metrics.
     pub roles: Roles,
 }
 
+/// A located error for an expression error inside `span` (its span is relative to the
+/// expression's first byte).
 pub fn expr_diagnostic(span: &Span, e: &ExprError) -> Diagnostic {
     let sub = span.sub(e.span.start, e.span.end.max(e.span.start + 1));
     let mut d = Diagnostic::at(&sub, e.message.clone());
@@ -397,6 +442,7 @@ impl Netlist {
         Ok(())
     }
 
+    /// The element of this name, if any.
     pub fn element(&self, name: &str) -> Option<&Element> {
         self.elements.iter().find(|e| e.name.value == name)
     }
@@ -423,6 +469,7 @@ impl Netlist {
         Some(&mut el.params[i])
     }
 
+    /// The setting a path names (`T`, `RV.Emax`), for reading.
     pub fn setting(&self, path: &str) -> Option<&Setting> {
         if let Some(g) = self.globals.iter().find(|g| g.name.value == path) {
             return Some(&g.setting);

@@ -8,42 +8,134 @@ use circuitc_expr::TimeFn;
 use std::fmt;
 use std::sync::Arc;
 
+/// The name of the reference node at pressure 0; every circuit has it without declaring it.
 pub const GROUND: &str = "ground";
 
+/// One building block of an expanded element, as the compiler takes it.
 #[derive(Clone, Debug)]
 pub struct Primitive {
     /// Name shown in the compiled system (`systemic.Za`, `MV`).
     pub label: String,
     /// The element (by name) that made it: errors and `--set` paths refer to that element.
     pub element: String,
+    /// What it is, its nodes and its values.
     pub kind: PrimitiveKind,
 }
 
+/// The primitives the compiler knows. Node fields are node names (`ground` included); values
+/// are in internal units (mmHg, ml, s); `state` fields name the state in the compiled system.
 #[derive(Clone, Debug)]
 pub enum PrimitiveKind {
     /// q = (P_from - P_to) / r.
-    Resistor { from: String, to: String, r: f64 },
+    Resistor {
+        /// Node the positive flow leaves.
+        from: String,
+        /// Node the positive flow enters.
+        to: String,
+        /// Resistance r, mmHg s/ml.
+        r: f64,
+    },
     /// Storage to ground with pressure as state: C dP/dt = sum of inflows.
-    Compliance { node: String, c: f64, state: String, p0: f64 },
+    Compliance {
+        /// The node whose pressure is the state.
+        node: String,
+        /// Compliance C, ml/mmHg.
+        c: f64,
+        /// Name of the pressure state.
+        state: String,
+        /// Initial pressure, mmHg.
+        p0: f64,
+    },
     /// Storage to ground with volume as state: P = law(t, V), dV/dt = sum of inflows.
-    /// `v0` is the unstressed volume (for checks and reports; the law holds its own).
-    Chamber { node: String, law: Arc<dyn ChamberLaw>, v0: f64, state: String, volume0: f64 },
+    Chamber {
+        /// The node whose pressure the law gives.
+        node: String,
+        /// The pressure-volume law.
+        law: Arc<dyn ChamberLaw>,
+        /// The unstressed volume, ml (for checks and reports; the law holds its own).
+        v0: f64,
+        /// Name of the volume state.
+        state: String,
+        /// Initial volume, ml.
+        volume0: f64,
+    },
     /// Storage between two nodes with the pressure difference as state (a compliance whose
     /// reference is not ground): C d(P_from - P_to)/dt = flow into `from` through it.
-    Capacitor { from: String, to: String, c: f64, state: String, p0: f64 },
+    Capacitor {
+        /// Node the stored flow enters.
+        from: String,
+        /// Node it leaves at, the outside of the wall.
+        to: String,
+        /// Compliance C, ml/mmHg.
+        c: f64,
+        /// Name of the state P_from - P_to.
+        state: String,
+        /// Initial P_from - P_to, mmHg.
+        p0: f64,
+    },
     /// A branch without state whose flow is a nonlinear function of its pressure drop:
     /// q = law.flow(P_from - P_to) (piecewise and tanh valves, stenoses).
-    NonlinearResistor { from: String, to: String, law: Arc<dyn ResistiveLaw> },
+    NonlinearResistor {
+        /// Node the positive flow leaves.
+        from: String,
+        /// Node the positive flow enters.
+        to: String,
+        /// The flow as a function of the pressure drop.
+        law: Arc<dyn ResistiveLaw>,
+    },
     /// A branch whose flow is a state with its own dynamics (inertance, valve).
-    Flow { from: String, to: String, law: Arc<dyn FlowLaw>, states: Vec<String>, init: Vec<f64> },
+    Flow {
+        /// Node the positive flow leaves.
+        from: String,
+        /// Node the positive flow enters.
+        to: String,
+        /// The states' dynamics.
+        law: Arc<dyn FlowLaw>,
+        /// Names of the law's states, the flow first.
+        states: Vec<String>,
+        /// Their initial values (ml/s for the flow).
+        init: Vec<f64>,
+    },
     /// q = f(t), whatever the pressures.
-    FlowSource { from: String, to: String, q: TimeFn },
+    FlowSource {
+        /// Node the prescribed flow leaves.
+        from: String,
+        /// Node it enters.
+        to: String,
+        /// The flow q(t), ml/s.
+        q: TimeFn,
+    },
     /// P_node = p(t).
-    PressureSource { node: String, p: TimeFn },
+    PressureSource {
+        /// The node held at the pressure.
+        node: String,
+        /// The pressure p(t), mmHg.
+        p: TimeFn,
+    },
     /// P_from - P_to = gain * (flow of the primitive labelled `control`).
-    FlowControlledPressure { from: String, to: String, gain: f64, control: String },
+    FlowControlledPressure {
+        /// Node of P_from.
+        from: String,
+        /// Node of P_to.
+        to: String,
+        /// Gain, mmHg s/ml.
+        gain: f64,
+        /// Label of the primitive whose flow controls the difference.
+        control: String,
+    },
     /// P_from - P_to = gain * (P_ctrl_from - P_ctrl_to) (SPICE's E source).
-    PressureControlledPressure { from: String, to: String, gain: f64, ctrl_from: String, ctrl_to: String },
+    PressureControlledPressure {
+        /// Node of P_from.
+        from: String,
+        /// Node of P_to.
+        to: String,
+        /// Gain, dimensionless.
+        gain: f64,
+        /// Node of P_ctrl_from, the sensed difference's first node.
+        ctrl_from: String,
+        /// Node of P_ctrl_to.
+        ctrl_to: String,
+    },
 }
 
 impl PrimitiveKind {
@@ -99,6 +191,7 @@ pub trait ResistiveLaw: Send + Sync + fmt::Debug {
 pub trait FlowLaw: Send + Sync + fmt::Debug {
     /// Number of states (q first).
     fn len(&self) -> usize;
+    /// The states' derivatives `dy` at pressure drop `dp` (mmHg) and states `y`.
     fn rhs(&self, dp: f64, y: &[f64], dy: &mut [f64]);
     /// `d_dy[i * len + j]` = d dy_i / d y_j (row-major) and `d_ddp[i]` = d dy_i / d dp.
     /// Both arrays are zeroed by the caller.

@@ -9,15 +9,21 @@ use crate::elements;
 use crate::primitive::{Primitive, PrimitiveKind};
 use circuitc_expr::Dim;
 
+/// An element kind: how a circuit file writes it (ports, parameters, states) and what it
+/// expands into. One static per kind, listed in [`KINDS`].
 #[derive(Debug)]
 pub struct ElementKind {
+    /// The kind's name in circuit files (`kind: valve`).
     pub name: &'static str,
+    /// One line for the catalog: what the element is and where it connects.
     pub summary: &'static str,
     /// The element's equations in plain text (units: mmHg, ml, s).
     pub equations: &'static str,
     /// Port names in order: `["node"]` for an element to ground, `["from", "to"]` for a branch.
     pub ports: &'static [&'static str],
+    /// Parameters in order; `Expansion::values` follows this order.
     pub params: &'static [ParamSpec],
+    /// States in order, with their initial values' defaults.
     pub states: &'static [StateSpec],
     /// Fields naming another element (the controlling flow of a controlled source).
     pub references: &'static [RefSpec],
@@ -25,6 +31,7 @@ pub struct ElementKind {
     /// outlet behind its outflow inertance). They come last in `ports`; an element without one
     /// has fewer nodes (see [`Expansion::has_port`]).
     pub optional_ports: &'static [OptionalPort],
+    /// Builds the element's primitives from its resolved values.
     pub expand: fn(&Expansion) -> Vec<Primitive>,
     /// How k identical copies in parallel combine into one (values and initial states in
     /// place); `None` for kinds that are never merged.
@@ -33,15 +40,21 @@ pub struct ElementKind {
     pub user: Option<&'static crate::user::UserKind>,
 }
 
+/// A parameter of an element kind, as the catalog lists it and the netlist checks it.
 #[derive(Debug)]
 pub struct ParamSpec {
+    /// Its name in circuit files and `--set` paths (`Emax` in `LV.Emax`).
     pub name: &'static str,
+    /// Its dimension; a value with other units is an error, a plain number is taken in the
+    /// internal unit (mmHg, ml, s, cm).
     pub dim: Dim,
     /// Default as an expression over global parameters (`"T"`, `"1.06 g/cm^3"`); `None` = required.
     pub default: Option<&'static str>,
+    /// The range the value must lie in, checked after resolution.
     pub constraint: Constraint,
     /// Whether the value may depend on time `t` (source waveforms).
     pub time_varying: bool,
+    /// One line for the catalog: what the parameter means.
     pub doc: &'static str,
 }
 
@@ -56,17 +69,26 @@ impl ParamSpec {
     }
 }
 
+/// A state an element kind adds to the ODE system.
 #[derive(Debug)]
 pub struct StateSpec {
+    /// Its name: the compiled state is `ELEMENT.NAME` (`MV.q`) and a circuit file sets its
+    /// initial value under `init:`.
     pub name: &'static str,
+    /// Its dimension, for the units of its initial value.
     pub dim: Dim,
+    /// Initial value in internal units when the circuit gives none.
     pub default_init: f64,
+    /// One line for the catalog: what the state is.
     pub doc: &'static str,
 }
 
+/// A field of an element that names another element (not a node).
 #[derive(Debug)]
 pub struct RefSpec {
+    /// The field's name in the circuit file (`control`).
     pub name: &'static str,
+    /// One line for the catalog: what the named element is for.
     pub doc: &'static str,
 }
 
@@ -75,15 +97,20 @@ pub struct RefSpec {
 /// without the other.
 #[derive(Debug)]
 pub struct OptionalPort {
+    /// The port that may be left out.
     pub port: &'static str,
+    /// The parameter that comes with it.
     pub param: &'static str,
 }
 
 /// What the physics allows a parameter to be.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Constraint {
+    /// Any finite value.
     Any,
+    /// Greater than zero.
     Positive,
+    /// Zero or more.
     NonNegative,
     /// In [0, 1].
     Fraction,
@@ -92,6 +119,8 @@ pub enum Constraint {
 }
 
 impl Constraint {
+    /// `Ok` when `v` is finite and meets the constraint, else what was expected, in words
+    /// (`"a value greater than zero"`), for the error message.
     pub fn check(self, v: f64) -> Result<(), &'static str> {
         if !v.is_finite() {
             return Err("a finite number");
@@ -148,6 +177,8 @@ pub fn when_zero(kind: &str, param: &str) -> Option<&'static str> {
 static CHAMBERS: &[&ElementKind] =
     &[&elements::chamber::KIND, &elements::chamber_cosine::KIND, &elements::chamber_two_hill::KIND, &elements::chamber_waveform::KIND];
 
+/// The built-in kind of this name, if any (kinds defined in a circuit file are looked up by
+/// the netlist).
 pub fn lookup(name: &str) -> Option<&'static ElementKind> {
     KINDS.iter().copied().find(|k| k.name == name)
 }
@@ -165,13 +196,16 @@ impl ElementKind {
         }
     }
 
+    /// Whether the kind is a heart chamber: its volume and pressure make chamber metrics.
     pub fn is_chamber(&self) -> bool {
         CHAMBERS.iter().any(|k| std::ptr::eq(*k, self))
     }
 
+    /// Position of a parameter in `params`.
     pub fn param_index(&self, name: &str) -> Option<usize> {
         self.params.iter().position(|p| p.name == name)
     }
+    /// Position of a state in `states`.
     pub fn state_index(&self, name: &str) -> Option<usize> {
         self.states.iter().position(|s| s.name == name)
     }
@@ -179,7 +213,9 @@ impl ElementKind {
 
 /// What an element's expansion sees: its resolved values, in the order its kind declares them.
 pub struct Expansion<'a> {
+    /// The element's name in the circuit file.
     pub name: &'a str,
+    /// Its kind.
     pub kind: &'static ElementKind,
     /// Node names, by port order.
     pub nodes: &'a [String],
@@ -200,14 +236,18 @@ impl Expansion<'_> {
         let i = self.kind.param_index(name).unwrap_or_else(|| panic!("element kind `{}` has no parameter `{name}`", self.kind.name));
         self.values[i]
     }
+    /// A declared parameter's waveform of time (a constant one when the value does not depend
+    /// on `t`).
     pub fn waveform(&self, name: &str) -> circuitc_expr::TimeFn {
         let i = self.kind.param_index(name).unwrap_or_else(|| panic!("element kind `{}` has no parameter `{name}`", self.kind.name));
         self.waveforms[i].clone().unwrap_or_else(|| circuitc_expr::TimeFn::constant(self.values[i]))
     }
+    /// A declared state's initial value in internal units.
     pub fn init(&self, name: &str) -> f64 {
         let i = self.kind.state_index(name).unwrap_or_else(|| panic!("element kind `{}` has no state `{name}`", self.kind.name));
         self.init[i]
     }
+    /// The node name at port `i` (in the kind's `ports` order).
     pub fn port(&self, i: usize) -> String {
         self.nodes[i].clone()
     }
@@ -219,6 +259,8 @@ impl Expansion<'_> {
     pub fn internal_node(&self, suffix: &str) -> String {
         format!("{}.{}", self.name, suffix)
     }
+    /// The label `ELEMENT.SUFFIX` of a part of this element (`systemic.Za`) or of one of its
+    /// states (`MV.q`).
     pub fn label(&self, suffix: &str) -> String {
         format!("{}.{}", self.name, suffix)
     }

@@ -6,17 +6,26 @@
 
 use circuitc_syntax::{Diagnostic, Spanned};
 
+/// What a chamber or node is in the circulation; chamber roles name chambers, artery roles
+/// name nodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Role {
+    /// The systemic ventricle: its stroke volume gives the cardiac output by default.
     LeftVentricle,
+    /// The pulmonary ventricle.
     RightVentricle,
+    /// The chamber that fills the left ventricle.
     LeftAtrium,
+    /// The chamber that fills the right ventricle.
     RightAtrium,
+    /// The node the left ventricle ejects into (the aorta).
     SystemicArtery,
+    /// The node the right ventricle ejects into.
     PulmonaryArtery,
 }
 
 impl Role {
+    /// Every role, the four chamber roles first.
     pub const ALL: [Role; 6] =
         [Role::LeftVentricle, Role::RightVentricle, Role::LeftAtrium, Role::RightAtrium, Role::SystemicArtery, Role::PulmonaryArtery];
 
@@ -49,6 +58,7 @@ impl Role {
         !matches!(self, Role::SystemicArtery | Role::PulmonaryArtery)
     }
 
+    /// The role written as `name` in a circuit file (`left_ventricle`), if any.
     pub fn from_name(name: &str) -> Option<Role> {
         Role::ALL.into_iter().find(|r| r.name() == name)
     }
@@ -57,12 +67,14 @@ impl Role {
 /// The roles of a circuit: each role held by at most one chamber (by element name) or node.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Roles {
+    /// Each role held, with its holder: a chamber's element name or a node's name.
     pub assigned: Vec<(Role, String)>,
     /// Declared in the file (`roles:`) rather than inferred.
     pub declared: bool,
 }
 
 impl Roles {
+    /// The chamber or node that holds `role`, if any.
     pub fn holder(&self, role: Role) -> Option<&str> {
         self.assigned.iter().find(|(r, _)| *r == role).map(|(_, n)| n.as_str())
     }
@@ -85,10 +97,13 @@ impl Roles {
 
 /// What inference needs to know of one element.
 pub struct ElementShape<'a> {
+    /// The element's name.
     pub name: &'a str,
+    /// Whether its kind is a heart chamber.
     pub chamber: bool,
     /// The chamber's node, or a branch's (from, to).
     pub node: Option<&'a str>,
+    /// A branch's (from, to) nodes.
     pub branch: Option<(&'a str, &'a str)>,
     /// The chamber's end-systolic elastance, if it could be evaluated.
     pub emax: Option<f64>,

@@ -38,27 +38,36 @@ pub const ANATOMICAL_RESECTIONS: &[(&str, &[&str])] = &[
 /// What a resection removes.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Removal {
+    /// Remove this many segments, the first in table order; must be whole.
     Count(f64),
+    /// Remove this fraction alpha of the segments, in [0, 1); alpha times the segment count
+    /// must be whole.
     Fraction(f64),
     /// Segment, lobe or resection names.
     Names(Vec<String>),
 }
 
+/// The `resect` transform: an RCR split into equal parallel segments, some removed.
 #[derive(Clone, Debug)]
 pub struct Resect {
+    /// The RCR element to split, where the file names it.
     pub element: Spanned<String>,
     /// Segment names in table order.
     pub segments: Vec<String>,
     /// Named groups of segments (lobes, resections).
     pub groups: Vec<(String, Vec<String>)>,
+    /// What to remove and where that was written; `None` removes nothing.
     pub removal: Option<(Removal, Span)>,
     /// Per-segment factors on (Za, R, C) of that segment (a diseased segment).
     pub scale: Vec<(String, [f64; 3])>,
+    /// The whole transform entry, for errors.
     pub span: Span,
 }
 
+/// A netlist transform, applied in the file's order to the resolved elements.
 #[derive(Clone, Debug)]
 pub enum Transform {
+    /// Lung resection (`resect:`).
     Resect(Resect),
 }
 
@@ -66,6 +75,7 @@ pub enum Transform {
 pub const RESECT_ARGS: &[&str] = &["alpha", "remove", "resection"];
 
 impl Transform {
+    /// The name of the element the transform works on.
     pub fn element(&self) -> &str {
         match self {
             Transform::Resect(r) => &r.element.value,
@@ -79,6 +89,8 @@ impl Transform {
         Ok(())
     }
 
+    /// Read a `transforms:` entry (`{resect: pulmonary, segments: 20, alpha: 0.25}`), with
+    /// located errors for unknown keys and bad values.
     pub fn from_tree(tree: &Spanned<Tree>) -> Result<Transform, Diagnostic> {
         let entries = expect_map(tree, "a transform", "`resect: ELEMENT` with its settings")?;
         check_unique_keys(entries, "transform setting")?;

@@ -5,6 +5,7 @@ use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec, StateSpec};
 use circuitc_expr::Dim;
 use std::sync::Arc;
 
+/// The `chamber` kind: a double-Hill time-varying elastance to ground (the paper's chambers).
 pub static KIND: ElementKind = ElementKind {
     name: "chamber",
     summary: "heart chamber from a node to ground: time-varying elastance, double-Hill activation",
@@ -106,14 +107,23 @@ pub static KIND: ElementKind = ElementKind {
 /// The double-Hill elastance curve, normalised once per parameter set.
 #[derive(Debug, Clone)]
 pub struct DoubleHill {
+    /// End-systolic elastance Emax, mmHg/ml.
     pub emax: f64,
+    /// Diastolic elastance Emin, mmHg/ml.
     pub emin: f64,
+    /// Contraction time constant tau1, s.
     pub tau1: f64,
+    /// Relaxation time constant tau2, s.
     pub tau2: f64,
+    /// Contraction steepness m1, dimensionless.
     pub m1: f64,
+    /// Relaxation steepness m2, dimensionless.
     pub m2: f64,
+    /// Activation delay Td, s: E stays at Emin before it.
     pub td: f64,
+    /// Cardiac period T, s; the curve repeats with it.
     pub period: f64,
+    /// Step of the published code's elastance table, s (nearest point); 0 evaluates E exactly.
     pub table_step: f64,
     /// (Emax - Emin) / max_s[H1(s) H2(s)], precomputed.
     scale: f64,
@@ -122,6 +132,7 @@ pub struct DoubleHill {
 }
 
 impl DoubleHill {
+    /// The curve for these parameters (units as the fields), with its peak found once.
     #[allow(clippy::too_many_arguments)]
     pub fn new(emax: f64, emin: f64, tau1: f64, tau2: f64, m1: f64, m2: f64, td: f64, period: f64, table_step: f64) -> Self {
         let mut d =
@@ -182,7 +193,9 @@ impl DoubleHill {
 /// P = E(t) (V - V0) with a double-Hill E(t).
 #[derive(Debug, Clone)]
 pub struct LinearDoubleHill {
+    /// The elastance curve E(t).
     pub curve: DoubleHill,
+    /// Unstressed volume V0, ml.
     pub v0: f64,
 }
 

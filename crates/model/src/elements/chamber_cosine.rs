@@ -8,6 +8,7 @@ use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::Dim;
 use std::f64::consts::PI;
 
+/// The `chamber_cosine` kind: the shared activated chamber with a piecewise-cosine activation.
 pub static KIND: ElementKind = crate::activated_chamber_kind! {
     name: "chamber_cosine",
     summary: "heart chamber from a node to ground: activated elastance, piecewise-cosine activation (Regazzoni 2022)",
@@ -32,10 +33,15 @@ pub static KIND: ElementKind = crate::activated_chamber_kind! {
 /// only before `contract_start` (`relax_start`) in the first beat, never in a periodic state.
 #[derive(Debug, Clone)]
 pub struct PiecewiseCosine {
+    /// Onset of contraction tc within the beat, s.
     pub contract_start: f64,
+    /// Duration of contraction Tc, s (a rises from 0 to 1).
     pub contract_duration: f64,
+    /// Onset of relaxation tr within the beat, s.
     pub relax_start: f64,
+    /// Duration of relaxation Tr, s (a falls from 1 to 0).
     pub relax_duration: f64,
+    /// Cardiac period T, s; both phases repeat with it.
     pub period: f64,
 }
 

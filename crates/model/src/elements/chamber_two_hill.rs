@@ -9,6 +9,8 @@ use crate::primitive::Primitive;
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::Dim;
 
+/// The `chamber_two_hill` kind: the shared activated chamber with svZeroDSolver's two-Hill
+/// activation.
 pub static KIND: ElementKind = crate::activated_chamber_kind! {
     name: "chamber_two_hill",
     summary: "heart chamber from a node to ground: activated elastance, two-Hill activation (svZeroDSolver's two_hill)",
@@ -37,6 +39,8 @@ pub struct TwoHill {
 }
 
 impl TwoHill {
+    /// The activation for onset `t_shift`, time constants `tau1`, `tau2` (s), steepnesses `m1`,
+    /// `m2` and period `period` (s).
     pub fn new(t_shift: f64, tau1: f64, tau2: f64, m1: f64, m2: f64, period: f64) -> TwoHill {
         TwoHill { curve: DoubleHill::new(1.0, 0.0, tau1, tau2, m1, m2, 0.0, period, 0.0), shift: t_shift }
     }

@@ -7,6 +7,8 @@ use crate::primitive::Primitive;
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::{Dim, TimeFn};
 
+/// The `chamber_waveform` kind: the shared activated chamber with the activation a(t) given as
+/// an expression of t.
 pub static KIND: ElementKind = crate::activated_chamber_kind! {
     name: "chamber_waveform",
     summary: "heart chamber from a node to ground: activated elastance, activation a(t) given as an expression (Fourier series, table)",
@@ -27,6 +29,7 @@ pub static KIND: ElementKind = crate::activated_chamber_kind! {
     expand: expand,
 };
 
+/// An activation a(t) given as a compiled expression of time.
 #[derive(Debug, Clone)]
 pub struct Waveform(pub TimeFn);
 

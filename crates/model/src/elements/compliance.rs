@@ -4,6 +4,7 @@ use crate::primitive::{Primitive, PrimitiveKind};
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec, StateSpec};
 use circuitc_expr::Dim;
 
+/// The `compliance` kind: C to ground, with the node's pressure as the state.
 pub static KIND: ElementKind = ElementKind {
     name: "compliance",
     summary: "compliance from a node to ground; its pressure is a state",

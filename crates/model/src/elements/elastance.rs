@@ -34,19 +34,27 @@ use std::sync::Arc;
 /// 1 / volume: the stiffness of the exponential passive law.
 const PER_VOLUME: Dim = Dim::new(0, -3, 0);
 
+/// Parameter `Emax`: elastance at full activation, mmHg/ml.
 pub const EMAX: ParamSpec = ParamSpec::new("Emax", Dim::ELASTANCE, Constraint::Positive, "elastance at full activation (a = 1)");
+/// Parameter `Emin`: linear passive elastance, mmHg/ml (the elastance at rest with A = 0).
 pub const EMIN: ParamSpec = ParamSpec::new(
     "Emin",
     Dim::ELASTANCE,
     Constraint::NonNegative,
     "linear passive elastance (a = 0); 0 for a purely exponential passive law",
 );
+/// Parameter `V0`: unstressed volume at rest, ml.
 pub const V0: ParamSpec = ParamSpec::new("V0", Dim::VOLUME, Constraint::NonNegative, "unstressed volume").or("0");
+/// Parameter `dV0`: change of the unstressed volume at full activation, ml.
 pub const DV0: ParamSpec =
     ParamSpec::new("dV0", Dim::VOLUME, Constraint::Any, "change of the unstressed volume at full activation (svZeroDSolver's Vrs - Vrd)")
         .or("0");
+/// Parameter `A`: pressure scale of the exponential passive law, mmHg.
 pub const A: ParamSpec = ParamSpec::new("A", Dim::PRESSURE, Constraint::NonNegative, "exponential passive law: pressure scale").or("0");
+/// Parameter `B`: stiffness of the exponential passive law, 1/ml.
 pub const B: ParamSpec = ParamSpec::new("B", PER_VOLUME, Constraint::NonNegative, "exponential passive law: stiffness").or("0");
+/// Parameter `L`: outflow inertance from the chamber's node to `out`, mmHg s^2/ml; > 0
+/// exactly when `out` is connected.
 pub const L: ParamSpec = ParamSpec::new(
     "L",
     Dim::INERTANCE,
@@ -54,11 +62,15 @@ pub const L: ParamSpec = ParamSpec::new(
     "outflow inertance from node to out (> 0 exactly when `out` is connected)",
 )
 .or("0");
+/// Parameter `T`: cardiac period, s (default: the global parameter T).
 pub const PERIOD: ParamSpec =
     ParamSpec::new("T", Dim::TIME, Constraint::Positive, "cardiac period (default: the global parameter T)").or("T");
 
+/// Ports of every activated chamber: its node and the optional outflow node `out`.
 pub const PORTS: &[&str] = &["node", "out"];
+/// `out` comes with the outflow inertance `L`.
 pub const OPTIONAL_PORTS: &[OptionalPort] = &[OptionalPort { port: "out", param: "L" }];
+/// States of every activated chamber: its volume V (ml) and, with `out`, the outflow q (ml/s).
 pub const STATES: &[StateSpec] = &[
     StateSpec { name: "V", dim: Dim::VOLUME, default_init: 0.0, doc: "chamber volume" },
     StateSpec { name: "q", dim: Dim::FLOW, default_init: 0.0, doc: "outflow through L, node -> out (with `out` only)" },
@@ -101,21 +113,29 @@ macro_rules! activated_chamber_kind {
 
 /// The time-only part of an activated chamber: a(t), 0 at rest and 1 at full activation.
 pub trait Activation: Send + Sync + fmt::Debug {
+    /// a(t) at time `t` (s), 0 at rest and 1 at full activation.
     fn at(&self, t: f64) -> f64;
 }
 
 /// The pressure-volume law at a given activation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ElastanceLaw {
+    /// Elastance Emax at full activation, mmHg/ml.
     pub emax: f64,
+    /// Linear passive elastance Emin, mmHg/ml.
     pub emin: f64,
+    /// Unstressed volume V0 at rest, ml.
     pub v0: f64,
+    /// Change dV0 of the unstressed volume at full activation, ml.
     pub dv0: f64,
+    /// Pressure scale A of the exponential passive law, mmHg.
     pub a: f64,
+    /// Stiffness B of the exponential passive law, 1/ml.
     pub b: f64,
 }
 
 impl ElastanceLaw {
+    /// The law from a chamber's resolved parameters (`Emax`, `Emin`, `V0`, `dV0`, `A`, `B`).
     pub fn from_expansion(e: &Expansion) -> ElastanceLaw {
         ElastanceLaw {
             emax: e.value("Emax"),
@@ -143,7 +163,9 @@ impl ElastanceLaw {
 /// An activation driving the shared law: what the compiler sees as the chamber's law.
 #[derive(Debug)]
 pub struct ActivatedChamber<F> {
+    /// The time-only part a(t).
     pub activation: F,
+    /// The pressure-volume law it drives.
     pub law: ElastanceLaw,
 }
 

@@ -6,6 +6,7 @@ use crate::primitive::{Primitive, PrimitiveKind};
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec, RefSpec};
 use circuitc_expr::Dim;
 
+/// The `flow_controlled_pressure` kind: P_from - P_to = gain x another element's flow.
 pub static KIND: ElementKind = ElementKind {
     name: "flow_controlled_pressure",
     summary: "pressure drop from -> to equal to gain x the flow of another element",

@@ -4,6 +4,7 @@ use crate::primitive::{Primitive, PrimitiveKind};
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::Dim;
 
+/// The `flow_source` kind: a prescribed flow Q(t) from one node to another.
 pub static KIND: ElementKind = ElementKind {
     name: "flow_source",
     summary: "drives a prescribed flow Q(t) from one node to another (either may be `ground`)",

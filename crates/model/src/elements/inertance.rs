@@ -5,6 +5,7 @@ use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec, StateSpec};
 use circuitc_expr::Dim;
 use std::sync::Arc;
 
+/// The `inertance` kind: L dq/dt = P_from - P_to, with the flow as the state.
 pub static KIND: ElementKind = ElementKind {
     name: "inertance",
     summary: "blood inertia between two nodes; its flow is a state",
@@ -36,6 +37,7 @@ pub struct Inertance {
 }
 
 impl Inertance {
+    /// The law for inertance `l` (mmHg s^2/ml, > 0).
     pub fn new(l: f64) -> Inertance {
         Inertance { inv_l: 1.0 / l }
     }

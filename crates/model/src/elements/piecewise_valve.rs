@@ -6,6 +6,7 @@ use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::Dim;
 use std::sync::Arc;
 
+/// The `piecewise_valve` kind: an ideal-diode valve with open and closed resistances.
 pub static KIND: ElementKind = ElementKind {
     name: "piecewise_valve",
     summary: "diode-like valve without state: resistance Rmin when open (P_from > P_to), Rmax when closed",
@@ -26,7 +27,9 @@ pub static KIND: ElementKind = ElementKind {
 /// q = dP / Rmin forward, dP / Rmax backward: continuous, with a kink at dP = 0.
 #[derive(Debug, Clone)]
 pub struct PiecewiseValve {
+    /// Open (forward) resistance Rmin, mmHg s/ml.
     pub r_min: f64,
+    /// Closed (backward) resistance Rmax, mmHg s/ml.
     pub r_max: f64,
 }
 

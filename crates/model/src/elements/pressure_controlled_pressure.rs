@@ -5,6 +5,8 @@ use crate::primitive::{Primitive, PrimitiveKind};
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::Dim;
 
+/// The `pressure_controlled_pressure` kind: P_from - P_to = gain x another node pair's
+/// pressure difference.
 pub static KIND: ElementKind = ElementKind {
     name: "pressure_controlled_pressure",
     summary: "pressure difference from -> to equal to gain x the pressure difference sense_from -> sense_to",

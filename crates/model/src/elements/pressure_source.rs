@@ -4,6 +4,7 @@ use crate::primitive::{Primitive, PrimitiveKind};
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::Dim;
 
+/// The `pressure_source` kind: a node held at a prescribed pressure P(t).
 pub static KIND: ElementKind = ElementKind {
     name: "pressure_source",
     summary: "holds a node at a prescribed pressure P(t), relative to ground",

@@ -5,6 +5,7 @@ use crate::primitive::{Primitive, PrimitiveKind};
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec, StateSpec};
 use circuitc_expr::Dim;
 
+/// The `rcr` kind: a three-element Windkessel (Za, then C to ground, then R).
 pub static KIND: ElementKind = ElementKind {
     name: "rcr",
     summary: "three-element Windkessel: Za, then C to ground, then R",

@@ -4,6 +4,7 @@ use crate::primitive::{Primitive, PrimitiveKind};
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec};
 use circuitc_expr::Dim;
 
+/// The `resistor` kind: q = (P_from - P_to) / R.
 pub static KIND: ElementKind = ElementKind {
     name: "resistor",
     summary: "linear resistance between two nodes",

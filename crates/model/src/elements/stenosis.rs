@@ -9,6 +9,7 @@ use std::sync::Arc;
 /// Pressure / flow^2 (mmHg s^2/ml^2).
 const QUADRATIC_LOSS: Dim = Dim::new(1, -7, 0);
 
+/// The `stenosis` kind: a pressure drop R q + K |q| q without state.
 pub static KIND: ElementKind = ElementKind {
     name: "stenosis",
     summary: "nonlinear resistance without state: pressure drop R q + K |q| q",
@@ -26,9 +27,12 @@ pub static KIND: ElementKind = ElementKind {
     user: None,
 };
 
+/// The stenosis law: dP = R q + K |q| q, inverted for q.
 #[derive(Debug, Clone)]
 pub struct Stenosis {
+    /// Viscous resistance R, mmHg s/ml.
     pub r: f64,
+    /// Quadratic loss coefficient K, mmHg s^2/ml^2.
     pub k: f64,
 }
 

@@ -9,6 +9,8 @@ use std::sync::Arc;
 /// 1 / pressure: the steepness of the switch.
 const PER_PRESSURE: Dim = Dim::new(-1, 1, 2);
 
+/// The `tanh_valve` kind: a valve without state whose resistance follows a tanh of the
+/// pressure drop.
 pub static KIND: ElementKind = ElementKind {
     name: "tanh_valve",
     summary: "valve without state whose resistance switches smoothly between Rmax and Rmin with the pressure drop",
@@ -27,10 +29,14 @@ pub static KIND: ElementKind = ElementKind {
     user: None,
 };
 
+/// The tanh valve law: q = dP / R(dP), R moving from Rmax to Rmin as dP rises.
 #[derive(Debug, Clone)]
 pub struct TanhValve {
+    /// Open resistance Rmin, mmHg s/ml (dP >> 1/k).
     pub r_min: f64,
+    /// Closed resistance Rmax, mmHg s/ml (dP << -1/k).
     pub r_max: f64,
+    /// Steepness k of the switch, 1/mmHg.
     pub k: f64,
 }
 

@@ -5,6 +5,7 @@ use crate::primitive::{Primitive, PrimitiveKind};
 use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec, StateSpec};
 use circuitc_expr::Dim;
 
+/// The `two_terminal_compliance` kind: C between two nodes, with P_from - P_to as the state.
 pub static KIND: ElementKind = ElementKind {
     name: "two_terminal_compliance",
     summary: "compliance between two nodes; the transmural pressure P_from - P_to is a state",

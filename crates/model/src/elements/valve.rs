@@ -6,6 +6,7 @@ use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec, StateSpec};
 use circuitc_expr::Dim;
 use std::sync::Arc;
 
+/// The `valve` kind: the Mynard valve, with its flow q and opening xi as states.
 pub static KIND: ElementKind = ElementKind {
     name: "valve",
     summary: "Mynard heart valve: inertial Bernoulli flow through an area that opens and closes with the pressure drop",
@@ -85,11 +86,17 @@ pub static KIND: ElementKind = ElementKind {
 /// The valve law with its constants folded: dq/dt = A dP / (rho leff) - q|q| / (2 leff A).
 #[derive(Debug, Clone)]
 pub struct MynardValve {
+    /// Open area Amax = Mst Aann, cm^2.
     pub a_max: f64,
+    /// Closed (leak) area Amin = Mrg Aann, cm^2.
     pub a_min: f64,
+    /// Blood density rho, mmHg s^2/cm^2 (the internal unit of g/cm^3 values).
     pub rho: f64,
+    /// Effective length leff, cm.
     pub leff: f64,
+    /// Opening rate coefficient Kvo, 1/(mmHg s).
     pub kvo: f64,
+    /// Closing rate coefficient Kvc, 1/(mmHg s).
     pub kvc: f64,
 }
 

@@ -10,6 +10,7 @@ use std::collections::HashMap;
 /// How a node's pressure is known.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NodeRole {
+    /// The reference node, at pressure 0.
     Ground,
     /// Pressure follows from the state of the storage primitive with this index.
     Storage(usize),
@@ -17,14 +18,20 @@ pub enum NodeRole {
     Algebraic,
 }
 
+/// The checked structure of a circuit: its nodes, how each node's pressure is known, and
+/// which primitives join which nodes.
 pub struct CircuitGraph {
     /// Node names; index 0 is `ground`.
     pub names: Vec<String>,
+    /// How each node's pressure is known, by node index.
     pub roles: Vec<NodeRole>,
+    /// Node name -> its index in `names`.
     pub index: HashMap<String, usize>,
+    /// Nodes weighted by their index, edges by the index of the primitive they stand for.
     pub graph: UnGraph<usize, usize>,
 }
 
+/// The index of `ground` in every [`CircuitGraph`].
 pub const GROUND_INDEX: usize = 0;
 
 fn element_span(netlist: &Netlist, element: &str) -> Span {

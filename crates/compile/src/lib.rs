@@ -1,6 +1,8 @@
 //! The circuit compiler: netlist primitives -> graph -> checked structure -> an ODE system
 //! with its state vector, right-hand side and exact Jacobian.
 
+#![warn(missing_docs)]
+
 pub mod graph;
 pub mod system;
 

@@ -89,11 +89,13 @@ impl Layout {
 /// A compiled circuit, ready for CVODE.
 #[derive(Clone, Debug)]
 pub struct System {
+    /// The state vector's names (`LV.V`, `MV.q`, `systemic.Pc`), in state order.
     pub state_names: Vec<String>,
     /// Every node except ground, declared and internal, in graph order.
     pub node_names: Vec<String>,
     /// Labels of the primitives that carry a flow, with `flow_matrix` rows in this order.
     pub flow_labels: Vec<String>,
+    /// Initial state from the circuit's `init:` values (and the kinds' defaults), internal units.
     pub y0: Vec<f64>,
     /// No branch or source reaches ground: the blood volume in storage is conserved, so it
     /// (set by the initial state) selects which periodic orbit the circuit settles on.
@@ -751,10 +753,12 @@ impl System {
         }
     }
 
+    /// Number of states.
     pub fn len(&self) -> usize {
         self.state_names.len()
     }
 
+    /// Whether the circuit has no states.
     pub fn is_empty(&self) -> bool {
         self.state_names.is_empty()
     }
@@ -1034,10 +1038,12 @@ impl System {
         self.storages.iter().map(|s| s.state).chain(self.capacitors.iter().map(|c| c.state)).collect()
     }
 
+    /// Position of a state by its name.
     pub fn state_index(&self, name: &str) -> Option<usize> {
         self.state_names.iter().position(|s| s == name)
     }
 
+    /// Position of a node in `node_names` (`None` for ground and unknown names).
     pub fn node_index(&self, name: &str) -> Option<usize> {
         self.node_names.iter().position(|s| s == name)
     }

@@ -50,6 +50,8 @@
 //! # Ok::<(), circuitc_solve::SolveError>(())
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod periodic;
 pub use periodic::{run_periodic, sample_range, PeriodicError, PeriodicOptions, PeriodicRun};
 

@@ -14,12 +14,16 @@
 use crate::{Cvode, OdeSystem, SolveError};
 use nalgebra::{DMatrix, DVector};
 
+/// How to run a system to periodic steady state (or for a fixed number of cycles).
 #[derive(Clone, Debug)]
 pub struct PeriodicOptions {
+    /// Start time of the first cycle, s.
     pub t0: f64,
+    /// Cycle length T, s.
     pub period: f64,
     /// Run exactly this many cycles and read the last one (the paper's protocol).
     pub fixed_cycles: Option<u32>,
+    /// Most cycles to integrate before giving up; the run then ends unconverged.
     pub max_cycles: u32,
     /// Converged when max_i |y_i(kT) - y_i((k-1)T)| / (|y_i(kT)| + 1) < tol.
     pub tol: f64,
@@ -36,10 +40,13 @@ pub struct PeriodicOptions {
     pub anderson: usize,
 }
 
+/// How a periodic run ended.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PeriodicRun {
     /// Cycles integrated, the sampled final one included.
     pub cycles: u32,
+    /// Whether the last boundary-to-boundary change fell below `tol` (for a fixed cycle count,
+    /// whether the count happened to reach steady state).
     pub converged: bool,
     /// Start time of the final (sampled) cycle.
     pub final_cycle_start: f64,
@@ -47,10 +54,12 @@ pub struct PeriodicRun {
     pub residual: f64,
 }
 
+/// A CVODE failure during a periodic run, with the cycle it happened in.
 #[derive(Clone, Debug)]
 pub struct PeriodicError {
     /// 1-based cycle during which CVODE failed.
     pub cycle: u32,
+    /// CVODE's error.
     pub error: SolveError,
 }
 

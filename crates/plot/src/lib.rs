@@ -26,6 +26,8 @@
 //! | `sobol_convergence` | `sobol.json` with two or more convergence steps |
 //! | `attribution` | attribution studies in `results.json` |
 
+#![warn(missing_docs)]
+
 mod bitmap;
 mod data;
 mod figures;
@@ -48,6 +50,7 @@ pub use report::write_report;
 /// The files one [`plot_dir`] call wrote, in drawing order (each figure's PNG, then its SVG).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct FigureSet {
+    /// Paths of the written files, under `DIR/figures/`.
     pub files: Vec<PathBuf>,
 }
 
@@ -58,16 +61,35 @@ impl FigureSet {
     }
 }
 
+/// Why figures or the report could not be made; each names the file, figure or directory.
 #[derive(Debug)]
 pub enum PlotError {
     /// A file or directory could not be read or written.
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
     /// A results file exists but is not what it should be.
-    Parse { path: PathBuf, message: String },
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// Drawing a figure failed.
-    Draw { figure: String, message: String },
+    Draw {
+        /// The figure's name (`pv_loops`).
+        figure: String,
+        /// What went wrong.
+        message: String,
+    },
     /// The directory holds no results this crate knows how to draw.
-    NoResults { dir: PathBuf },
+    NoResults {
+        /// The directory.
+        dir: PathBuf,
+    },
 }
 
 impl fmt::Display for PlotError {

@@ -17,28 +17,39 @@ pub enum Sampler {
     /// `samples` consecutive points of the Sobol sequence (from index `skip`), optionally
     /// scrambled with the seed.
     Sobol {
+        /// Scramble the sequence with this seed (`None`: the plain sequence).
         #[serde(default)]
         scramble: Option<u64>,
+        /// Sequence points skipped first.
         #[serde(default)]
         skip: u64,
     },
     /// Every row of a Saltelli design with `samples` base samples (`N (D + 2)` rows, or
     /// `N (2D + 2)` with second order): the paper's search evaluated the Sobol study's rows.
     Saltelli {
+        /// Include the `BA` rows of a second-order design.
         #[serde(default)]
         second_order: bool,
+        /// Scramble the base sequence with this seed (`None`: the plain sequence).
         #[serde(default)]
         scramble: Option<u64>,
+        /// Base-sequence points skipped first.
         #[serde(default)]
         skip: u64,
     },
     /// Latin hypercube of `samples` points. The one design that is held in memory
     /// (`samples x D` doubles: 40 MB for half a million points of 10 parameters), because
     /// its strata permutations are global.
-    Lhs { seed: u64 },
+    Lhs {
+        /// Seed of the strata permutations and the points within them.
+        seed: u64,
+    },
     /// Independent uniform points, identical to `circuitc_gsa::uniform(samples, D, seed)`,
     /// computed row by row.
-    Uniform { seed: u64 },
+    Uniform {
+        /// Seed of the random stream.
+        seed: u64,
+    },
 }
 
 /// Checks parameter names and bounds; the messages name the parameter.

@@ -26,13 +26,19 @@ use crate::store::{self, chunk_path, read_manifest, shard_chunks, ChunkData, Dir
 /// What a call to [`run_batch`] (or [`crate::merge`]) did and what the directory now holds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BatchSummary {
+    /// The plan's study name.
     pub study: String,
+    /// The plan's fingerprint, as the manifest records it.
     pub fingerprint: String,
+    /// The batch directory.
     pub out_dir: PathBuf,
+    /// Input column names, in order.
     pub input_names: Vec<String>,
+    /// Output column names, in order.
     pub output_names: Vec<String>,
     /// Rows of the whole plan.
     pub rows: u64,
+    /// The shard this directory holds; `None` for a whole batch.
     pub shard: Option<Shard>,
     /// Chunks this directory is responsible for.
     pub chunks: u64,
@@ -40,11 +46,13 @@ pub struct BatchSummary {
     pub chunks_skipped: u64,
     /// Chunks computed and written by this call.
     pub chunks_run: u64,
+    /// Rows computed by this call.
     pub rows_run: u64,
     /// Failed rows among all finished chunks of the directory.
     pub failed: u64,
     /// Every chunk of the directory is finished.
     pub complete: bool,
+    /// Wall-clock time of this call, s.
     pub elapsed_s: f64,
     /// Things worth telling the user (a damaged chunk that was redone, ...).
     pub warnings: Vec<String>,

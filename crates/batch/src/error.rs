@@ -17,9 +17,19 @@ pub enum BatchError {
     /// A directory does not hold every chunk the operation needs.
     Incomplete(String),
     /// A file could not be read or written.
-    Io { path: PathBuf, message: String },
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The operating system's error, in words.
+        message: String,
+    },
     /// A chunk file is not valid Parquet or not the layout this crate writes.
-    Format { path: PathBuf, message: String },
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// The evaluator could not be created (its factory panicked), or the study's analysis
     /// could not be computed from the outputs.
     Run(String),

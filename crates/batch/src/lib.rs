@@ -119,6 +119,8 @@
 //! std::fs::remove_dir_all(&dir).unwrap();
 //! ```
 
+#![warn(missing_docs)]
+
 mod designs;
 mod engine;
 mod error;

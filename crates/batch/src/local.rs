@@ -17,6 +17,8 @@ use crate::store::{failed_count, for_each_chunk, read_manifest};
 use crate::study::{check_whole, run_study, select_metrics, BatchStudy, StudyRun};
 use circuitc_results::BatchResult;
 
+/// Settings of a local study. `rel_step` and `central` make the design and enter the batch
+/// fingerprint; `metrics` and `top_k` only shape the analysis.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct LocalOptions {
@@ -55,6 +57,8 @@ fn check_local(params: &[(String, f64)], opts: &LocalOptions) -> Result<(), Batc
     Ok(())
 }
 
+/// The local design over `params` (name, baseline value) as a batch plan: the baseline row,
+/// then each parameter stepped up (and, with central differences, down) by `rel_step`.
 pub fn local_plan(study: &str, model_fingerprint: &str, params: &[(String, f64)], opts: &LocalOptions) -> Result<BatchPlan, BatchError> {
     check_local(params, opts)?;
     let base: Vec<f64> = params.iter().map(|(_, x)| *x).collect();
@@ -84,7 +88,9 @@ pub fn local_plan(study: &str, model_fingerprint: &str, params: &[(String, f64)]
 /// The local study over `params` (name, baseline value), as a [`BatchStudy`].
 #[derive(Clone, Copy, Debug)]
 pub struct LocalStudy<'a> {
+    /// Parameter names and baseline values, internal units.
     pub params: &'a [(String, f64)],
+    /// The study's settings.
     pub opts: &'a LocalOptions,
 }
 
@@ -114,6 +120,8 @@ pub fn local_study(
     run_study(&LocalStudy { params, opts }, study, model_fingerprint, make_evaluator, cfg)
 }
 
+/// Analyses a complete local batch directory: writes `local.json`, `local_sensitivity.csv`
+/// and `local_top.csv` into `dir` and returns the result.
 pub fn local_analyze(dir: &Path, params: &[(String, f64)], opts: &LocalOptions) -> Result<LocalResult, BatchError> {
     check_local(params, opts)?;
     let m = read_manifest(dir)?;

@@ -40,7 +40,9 @@ pub struct BatchPlan {
     pub fingerprint: String,
     /// Names of the inputs, in the order `inputs` writes them (the Parquet column names).
     pub input_names: Vec<String>,
+    /// Rows of the batch; row indices run from 0 to `rows - 1`.
     pub rows: u64,
+    /// Row index -> that row's inputs.
     pub inputs: RowInputs,
 }
 
@@ -83,6 +85,8 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
+    /// The defaults into `out_dir`: a whole batch, [`DEFAULT_CHUNK_ROWS`]-row chunks, every core,
+    /// a progress bar.
     pub fn new(out_dir: impl Into<PathBuf>) -> Self {
         RunConfig {
             out_dir: out_dir.into(),

@@ -52,6 +52,7 @@ impl fmt::Debug for Objective {
 pub struct Refine {
     /// Refine from the best `starts` rows.
     pub starts: usize,
+    /// Nelder-Mead's tolerances and evaluation limits.
     pub options: NelderMeadOptions,
 }
 
@@ -59,12 +60,17 @@ pub struct Refine {
 /// objective, `top_k` and refinement can change and a `--resume` re-ranks without rerunning.
 #[derive(Clone, Debug)]
 pub struct SearchOptions {
+    /// How the points are drawn in the parameter box.
     pub sampler: Sampler,
     /// Points to evaluate (for `Sampler::Saltelli`, the base count N).
     pub samples: u64,
+    /// What the metrics should be; each row is scored against these.
     pub targets: Vec<Target>,
+    /// How a row's errors against the targets combine into its objective.
     pub objective: Objective,
+    /// How many of the best rows the result lists.
     pub top_k: usize,
+    /// Polish the best rows with Nelder-Mead (`None`: no polish).
     pub refine: Option<Refine>,
 }
 
@@ -154,7 +160,9 @@ impl Scorer {
 /// The search over `params`, as a [`BatchStudy`].
 #[derive(Clone, Copy, Debug)]
 pub struct SearchStudy<'a> {
+    /// Parameter names and their search bounds.
     pub params: &'a [(String, Bounds)],
+    /// The study's settings.
     pub opts: &'a SearchOptions,
 }
 

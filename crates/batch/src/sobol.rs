@@ -33,6 +33,8 @@ use circuitc_results::BatchResult;
 pub struct SobolOptions {
     /// N: the design has `N (D + 2)` rows, or `N (2D + 2)` with second order. A power of two.
     pub base_samples: u64,
+    /// Include the `BA` rows for second-order indices S2 (`N (2D + 2)` rows instead of
+    /// `N (D + 2)`).
     pub second_order: bool,
     /// Scramble the Sobol base sequence with this seed (`None`: the plain sequence, as
     /// SALib's `scramble=False`).
@@ -41,8 +43,11 @@ pub struct SobolOptions {
     pub skip: u64,
     /// Metrics to analyse; `None` analyses every output.
     pub metrics: Option<Vec<String>>,
+    /// Bootstrap resamples behind each confidence half-width.
     pub num_resamples: usize,
+    /// Confidence level of the half-widths, in (0, 1).
     pub conf_level: f64,
+    /// Seed of the bootstrap resampling.
     pub bootstrap_seed: u64,
     /// Also compute the convergence table (indices at N/8, N/4, N/2, N).
     pub convergence: bool,
@@ -115,7 +120,9 @@ fn check_analysis_opts(opts: &SobolOptions) -> Result<(), BatchError> {
 /// The Sobol study over `params`, as a [`BatchStudy`].
 #[derive(Clone, Copy, Debug)]
 pub struct SobolStudy<'a> {
+    /// Parameter names and their sampling bounds.
     pub params: &'a [(String, Bounds)],
+    /// The study's settings.
     pub opts: &'a SobolOptions,
 }
 

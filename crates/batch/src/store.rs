@@ -30,7 +30,9 @@ use sha2::{Digest, Sha256};
 use crate::error::BatchError;
 
 pub use circuitc_results::{Manifest, Shard, BATCH_FORMAT as FORMAT};
+/// The manifest's file name in a batch directory.
 pub const MANIFEST: &str = "manifest.json";
+/// The directory of the chunk files in a batch directory.
 pub const CHUNK_DIR: &str = "chunks";
 /// The file a run locks while it writes the directory (see [`DirLock`]).
 pub const LOCK: &str = "batch.lock";
@@ -81,6 +83,7 @@ pub fn shard_chunks(chunks: u64, shard: Option<(u64, u64)>) -> (u64, u64) {
     }
 }
 
+/// The path of chunk `c`'s Parquet file in batch directory `dir`.
 pub fn chunk_path(dir: &Path, c: u64) -> PathBuf {
     dir.join(CHUNK_DIR).join(format!("chunk-{c:010}.parquet"))
 }
@@ -112,6 +115,8 @@ fn rename_synced(tmp: &Path, path: &Path) -> Result<(), BatchError> {
     Ok(())
 }
 
+/// Reads and checks `dir/manifest.json` (its format tag); a directory without one holds no
+/// batch.
 pub fn read_manifest(dir: &Path) -> Result<Manifest, BatchError> {
     let path = dir.join(MANIFEST);
     let text = fs::read_to_string(&path).map_err(|e| {
@@ -606,7 +611,9 @@ pub fn read_column(dir: &Path, name: &str) -> Result<Vec<f64>, BatchError> {
 /// A failed row as recorded: its index and the evaluator's message.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FailedRow {
+    /// The row's index in the plan.
     pub row: u64,
+    /// Why it failed.
     pub message: String,
 }
 
@@ -615,6 +622,7 @@ pub struct FailedRow {
 pub struct StatusReport {
     /// Rows this directory holds.
     pub rows: u64,
+    /// Rows that ran and gave their outputs.
     pub ok: u64,
     /// Every failed row, in row order (memory grows with failures, not with rows).
     pub failed: Vec<FailedRow>,
@@ -648,12 +656,15 @@ pub fn read_status(dir: &Path) -> Result<StatusReport, BatchError> {
 /// One chunk decoded: columns of its inputs and outputs, and each row's status.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ChunkTable {
+    /// Plan index of the chunk's first row.
     pub first_row: u64,
+    /// Rows in the chunk.
     pub rows: usize,
     /// One vector per input, in manifest order.
     pub inputs: Vec<Vec<f64>>,
     /// One vector per output, in manifest order (NaN for failed rows).
     pub outputs: Vec<Vec<f64>>,
+    /// Whether each row ran and gave its outputs.
     pub ok: Vec<bool>,
     /// Empty for ok rows.
     pub messages: Vec<String>,

@@ -13,6 +13,7 @@ use crate::store::Manifest;
 /// make before the first row, and the analysis of the finished directory. [`run_study`] is
 /// the one skeleton they share.
 pub trait BatchStudy {
+    /// What the study's analysis returns (its summary file's contents).
     type Result;
     /// The design as a batch plan, and warnings about it.
     fn plan(&self, study: &str, model_fingerprint: &str) -> Result<(BatchPlan, Vec<String>), BatchError>;
@@ -49,7 +50,9 @@ pub fn run_study<S: BatchStudy>(
 /// `max_chunks`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StudyRun<R> {
+    /// What the batch did.
     pub summary: BatchSummary,
+    /// The analysis; `None` until the batch is complete in this directory.
     pub result: Option<R>,
     /// Warnings about the design (a base count that is not a power of two, ...) and the run.
     pub warnings: Vec<String>,

@@ -56,7 +56,9 @@ pub struct BatchPlan {
     pub fingerprint: String,
     /// Names of the inputs, in the order `inputs` writes them (the Parquet column names).
     pub input_names: Vec<String>,
+    /// Rows of the batch; row indices run from 0 to `rows - 1`.
     pub rows: u64,
+    /// Row index -> that row's inputs.
     pub inputs: RowInputs,
     /// Warm starts: which rows start from another row's end state (a Saltelli design's AB_i
     /// rows from their A row, which differs in one parameter). `None`: every row starts cold.
@@ -106,6 +108,8 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
+    /// The defaults into `out_dir`: a whole batch, [`DEFAULT_CHUNK_ROWS`]-row chunks, every core,
+    /// a progress bar.
     pub fn new(out_dir: impl Into<PathBuf>) -> Self {
         RunConfig {
             out_dir: out_dir.into(),

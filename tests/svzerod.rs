@@ -309,3 +309,42 @@ fn export_round_trips_the_mappable_subset() {
     }
     assert!(round_trips >= 15, "only {round_trips} cases round-trip");
 }
+
+/// piecewise_Chamber_and_Valve (LinearElastanceChamber, PiecewiseValve, `initial_condition`)
+/// against the exact solution of svZeroDSolver's own block equations for that file
+/// (tests/reference/svzerod_piecewise.py: scipy DOP853 at 1e-11 with every valve switch located,
+/// sharing no code with circuitc): every variable svZeroDSolver writes, at every output time of
+/// the 30th cycle, within 1e-5 of its peak (measured 1.5e-7). The stored result is 2.1e-2 off that
+/// solution (its first-order switching error, known.txt), so it cannot be the check here.
+#[test]
+fn piecewise_chamber_and_valve_matches_its_independent_reference() {
+    let path = common::repo_path("tests/svzerod/cases/piecewise_Chamber_and_Valve.json");
+    let file = circuitc_syntax::read_source(&path).unwrap();
+    let mut case = circuitc_svzerod::import(&file, Units::Cgs).unwrap();
+    let out = circuitc_svzerod::run(&mut case).unwrap();
+    let text = std::fs::read_to_string(common::repo_path("tests/reference/svzerod_piecewise_reference.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), out.table.times.len(), "the reference's grid is the file's 689 output times");
+    let mut names: Vec<&str> = out.table.names.iter().map(|s| s.as_str()).collect();
+    let mut theirs: Vec<&str> = header[1..].to_vec();
+    names.sort_unstable();
+    theirs.sort_unstable();
+    assert_eq!(names, theirs, "circuitc writes exactly svZeroDSolver's variables");
+    for (k, t) in out.table.times.iter().enumerate() {
+        assert!((t - rows[k][0]).abs() < 1e-9, "time {k}: {t} vs {}", rows[k][0]);
+    }
+    let mut worst = (0.0, "");
+    for (c, name) in header.iter().enumerate().skip(1) {
+        let reference: Vec<f64> = rows.iter().map(|r| r[c]).collect();
+        let ours = &out.table.values[out.table.names.iter().position(|n| n == name).unwrap()];
+        let peak = reference.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let e = ours.iter().zip(&reference).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / peak;
+        if e > worst.0 {
+            worst = (e, name);
+        }
+    }
+    eprintln!("piecewise_Chamber_and_Valve against its reference: worst {:.2e} in {}", worst.0, worst.1);
+    assert!(worst.0 < 1e-5, "worst {:.3e} of peak in {}", worst.0, worst.1);
+}

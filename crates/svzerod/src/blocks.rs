@@ -16,6 +16,21 @@ pub enum Probe {
     Flow { label: String, minus_c: Option<(String, f64)> },
     /// A state; `relative` subtracts its initial value (svZeroDSolver's volume_im).
     State { name: String, factor: f64, relative: bool },
+    /// `factor` times the time derivative of a state (a chamber's dV/dt).
+    Rate { state: String, factor: f64 },
+    /// A weighted sum: the flow of a connection that no block owns, from the flow balance of
+    /// the junction or chamber at one of its ends.
+    Sum(Vec<(f64, Probe)>),
+}
+
+/// How an svZeroDSolver `initial_condition` sets one circuit state (values in the file's units).
+#[derive(Clone, Debug)]
+pub enum InitRule {
+    /// The state is the variable `name` (a chamber's `Vc:X`, an inductor's outflow).
+    Var { name: String, dim: Dim },
+    /// A vessel's capacitor: P_in - (R + S |Q_in|) Q_in of its inlet connection (BloodVessel.h
+    /// puts its capacitor behind R and the stenosis).
+    Capacitor { p_in: String, q_in: String, r: f64, s: f64 },
 }
 
 /// One output variable of svZeroDSolver (`pressure:A:B`, `flow:A:B`, `pressure_c:OUT`).
@@ -42,11 +57,25 @@ pub struct Builder<'a> {
     pub circuit: Circuit,
     pub conns: Vec<Conn>,
     pub internal: Vec<Variable>,
+    /// The cardiac period (s), for chamber activations.
+    pub period: f64,
+    /// NORMAL_JUNCTION names: their flows balance.
+    pub junctions: Vec<String>,
+    /// Blocks whose inlet and outlet are one node, with the state whose rate is inflow minus
+    /// outflow (a chamber's volume, a capacitor without resistance), if any: (block, state, factor).
+    pub through: Vec<(String, Option<(String, f64)>)>,
+    /// Each state an `initial_condition` can set, and how.
+    pub inits: Vec<(String, InitRule)>,
 }
 
 impl<'a> Builder<'a> {
     pub fn conn(&self, up: &str, down: &str) -> Option<usize> {
         self.conns.iter().position(|c| c.up == up && c.down == down)
+    }
+
+    /// svZeroDSolver's name of a connection, `A:B`.
+    pub fn conn_name(&self, c: usize) -> String {
+        format!("{}:{}", self.conns[c].up, self.conns[c].down)
     }
 
     fn node_of(&self, c: usize) -> String {
@@ -102,41 +131,62 @@ fn value(o: &Obj, key: &str, dim: Dim, t: Option<&[f64]>) -> Result<Val, Diagnos
 }
 
 /// The R (or R + stenosis), C, L chain of a blood vessel between two connections, with the
-/// capacitor between the resistance and the inductance (BloodVessel.h).
+/// capacitor between the resistance and the inductance (BloodVessel.h). Without resistance the
+/// capacitor sits on the inlet node; without resistance and inductance the inlet and outlet are
+/// one node (merged by the importer's `connect`).
 #[allow(clippy::too_many_arguments)]
 fn rcl_chain(b: &mut Builder, name: &str, o: &Obj, a: usize, z: usize, r: f64, c: f64, l: f64, s: f64) -> Result<(), Diagnostic> {
-    if r <= 0.0 {
+    let (n_in, n_out) = (b.node_of(a), b.node_of(z));
+    if r < 0.0 || (r == 0.0 && (s > 0.0 || (l == 0.0 && n_in != n_out))) {
         return Err(o
             .err(
                 "R_poiseuille",
                 format!("`{name}` has no resistance: circuitc maps a vessel's R_poiseuille to a resistor, which needs R > 0"),
             )
-            .label("expected R_poiseuille > 0"));
+            .label("expected R_poiseuille > 0 (or 0 with no stenosis, in a vessel between two connections)"));
     }
-    let (n_in, n_out) = (b.node_of(a), b.node_of(z));
-    let mid = if l > 0.0 { b.circuit.node(&format!("{name}_c")) } else { n_out.clone() };
+    let mid = if r == 0.0 {
+        n_in.clone()
+    } else if l > 0.0 {
+        b.circuit.node(&format!("{name}_c"))
+    } else {
+        n_out.clone()
+    };
     let rv = Val::Num(r, Dim::Resistance);
     if s > 0.0 {
         b.circuit.add(name, "stenosis", &[("from", &n_in), ("to", &mid)], vec![("R", rv), ("K", Val::Num(s, Dim::Quadratic))]);
-    } else {
+    } else if r > 0.0 {
         b.circuit.add(name, "resistor", &[("from", &n_in), ("to", &mid)], vec![("R", rv)]);
     }
     let cap = format!("{name}_C");
+    let c_internal = b.units.to_internal(Dim::Compliance, c);
     if c > 0.0 {
         b.circuit.add(&cap, "compliance", &[("node", &mid)], vec![("C", Val::Num(c, Dim::Compliance))]);
+        let rule = InitRule::Capacitor { p_in: format!("pressure:{}", b.conn_name(a)), q_in: format!("flow:{}", b.conn_name(a)), r, s };
+        b.inits.push((format!("{cap}.P"), rule));
     }
+    let ind = format!("{name}_L");
     if l > 0.0 {
-        b.circuit.add(&format!("{name}_L"), "inertance", &[("from", &mid), ("to", &n_out)], vec![("L", Val::Num(l, Dim::Inertance))]);
+        b.circuit.add(&ind, "inertance", &[("from", &mid), ("to", &n_out)], vec![("L", Val::Num(l, Dim::Inertance))]);
+        b.inits.push((format!("{ind}.q"), InitRule::Var { name: format!("flow:{}", b.conn_name(z)), dim: Dim::Flow }));
     }
-    b.set_flow(a, Probe::Flow { label: name.to_string(), minus_c: None });
-    let out = match (l > 0.0, c > 0.0) {
-        (true, _) => Probe::Flow { label: format!("{name}_L"), minus_c: None },
-        (false, true) => {
-            Probe::Flow { label: name.to_string(), minus_c: Some((format!("{cap}.P"), b.units.to_internal(Dim::Compliance, c))) }
-        }
-        (false, false) => Probe::Flow { label: name.to_string(), minus_c: None },
-    };
-    b.set_flow(z, out);
+    if r > 0.0 {
+        b.set_flow(a, Probe::Flow { label: name.to_string(), minus_c: None });
+        let out = match (l > 0.0, c > 0.0) {
+            (true, _) => Probe::Flow { label: ind, minus_c: None },
+            (false, true) => Probe::Flow { label: name.to_string(), minus_c: Some((format!("{cap}.P"), c_internal)) },
+            (false, false) => Probe::Flow { label: name.to_string(), minus_c: None },
+        };
+        b.set_flow(z, out);
+    } else if l > 0.0 {
+        // The inflow feeds the capacitor on the inlet node and the inductor.
+        let minus_c = (c > 0.0).then(|| (format!("{cap}.P"), -c_internal));
+        b.set_flow(a, Probe::Flow { label: ind.clone(), minus_c });
+        b.set_flow(z, Probe::Flow { label: ind, minus_c: None });
+    } else {
+        // No branch of its own: its flows follow from its neighbours (inflow - outflow = C dP/dt).
+        b.through.push((name.to_string(), (c > 0.0).then(|| (format!("{cap}.P"), c_internal))));
+    }
     Ok(())
 }
 
@@ -296,6 +346,7 @@ pub fn rcr_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -> Result<(), Diagn
     let (n, d) = (b.node_of(c), distal(b, name, pd));
     let params = vec![("Za", Val::Num(rp, Dim::Resistance)), ("R", Val::Num(rd, Dim::Resistance)), ("C", Val::Num(cc, Dim::Compliance))];
     b.circuit.add(name, "rcr", &[("from", &n), ("to", &d)], params);
+    b.inits.push((format!("{name}.Pc"), InitRule::Var { name: format!("pressure_c:{name}"), dim: Dim::Pressure }));
     b.internal.push(Variable {
         name: format!("pressure_c:{name}"),
         probe: Probe::State { name: format!("{name}.Pc"), factor: 1.0, relative: false },
@@ -349,5 +400,82 @@ pub fn valve_tanh(b: &mut Builder, o: &Obj, p: &Obj, name: &str) -> Result<(), D
     b.circuit.add(name, "tanh_valve", &[("from", &n_in), ("to", &n_out)], params);
     b.set_flow(a, Probe::Flow { label: name.to_string(), minus_c: None });
     b.set_flow(z, Probe::Flow { label: name.to_string(), minus_c: None });
+    Ok(())
+}
+
+/// `PiecewiseValve` (PiecewiseValve.h): R = Rmin when P_in > P_out, else Rmax; circuitc's
+/// `piecewise_valve` is that law (integrated one piece at a time, switching at the root).
+pub fn piecewise_valve(b: &mut Builder, o: &Obj, p: &Obj, name: &str) -> Result<(), Diagnostic> {
+    p.allow(&["Rmax", "Rmin", "upstream_block", "downstream_block"])?;
+    let (a, z) = one_each(b, o, name)?;
+    let (rmax, rmin) = (positive(p, "Rmax", name)?, positive(p, "Rmin", name)?);
+    let (n_in, n_out) = (b.node_of(a), b.node_of(z));
+    let params = vec![("Rmin", Val::Num(rmin, Dim::Resistance)), ("Rmax", Val::Num(rmax, Dim::Resistance))];
+    b.circuit.add(name, "piecewise_valve", &[("from", &n_in), ("to", &n_out)], params);
+    b.set_flow(a, Probe::Flow { label: name.to_string(), minus_c: None });
+    b.set_flow(z, Probe::Flow { label: name.to_string(), minus_c: None });
+    Ok(())
+}
+
+/// `LinearElastanceChamber` (LinearElastanceChamber.h, Regazzoni et al. 2022): P = E(t) (Vc -
+/// Vrest), E(t) = Epass + Emax phi(t), at one node (P_in = P_out). circuitc's `chamber_cosine`
+/// writes E(t) = Emin + (Emax - Emin) a(t): Emin = Epass, its Emax = Epass + Emax, V0 = Vrest.
+pub fn linear_elastance_chamber(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -> Result<(), Diagnostic> {
+    v.allow(&["Emax", "Epass", "Vrest"])?;
+    let (emax, epass) = (positive(v, "Emax", name)?, positive(v, "Epass", name)?);
+    let vrest = v.num("Vrest")?.ok_or_else(|| v.err("", format!("`{name}` has no `Vrest`")).label("expected a `\"Vrest\"` value"))?;
+    let act = o.obj("activation_function", &format!("`activation_function` of `{name}`"))?.ok_or_else(|| {
+        o.err("", format!("chamber `{name}` has no `activation_function`")).label("expected a piecewise_cosine or half_cosine activation")
+    })?;
+    let (tc, dc, tr, dr) = match act.str("type")? {
+        "piecewise_cosine" => {
+            act.allow(&["type", "contract_start", "relax_start", "contract_duration", "relax_duration"])?;
+            let num = |k: &str| act.num(k)?.ok_or_else(|| act.err("", format!("the activation of `{name}` has no `{k}`")));
+            (
+                num("contract_start")?,
+                positive(&act, "contract_duration", name)?,
+                num("relax_start")?,
+                positive(&act, "relax_duration", name)?,
+            )
+        }
+        "half_cosine" => {
+            // A(t) = (1 - cos(2 pi (t - t_active) / t_twitch)) / 2 for t - t_active in [0, t_twitch]:
+            // a contraction and a relaxation of t_twitch / 2 each.
+            act.allow(&["type", "t_active", "t_twitch"])?;
+            let start = act.num("t_active")?.ok_or_else(|| act.err("", format!("the activation of `{name}` has no `t_active`")))?;
+            let twitch = positive(&act, "t_twitch", name)?;
+            (start, twitch / 2.0, start + twitch / 2.0, twitch / 2.0)
+        }
+        other => {
+            let known = ["piecewise_cosine", "half_cosine"];
+            return Err(act
+                .err("type", format!("unknown or unmapped activation `{other}` of `{name}`"))
+                .label(format!("expected one of: {}", known.join(", ")))
+                .suggest(other, known.iter().copied()));
+        }
+    };
+    let (ins, outs) = b.ends(name);
+    if ins.len() != 1 || outs.len() != 1 {
+        return Err(o
+            .err("name", format!("chamber `{name}` has {} inlet and {} outlet connections", ins.len(), outs.len()))
+            .label("expected exactly one of each (a valve or a junction at each end)"));
+    }
+    let node = b.node_of(ins[0]);
+    let time = |x: f64| Val::Num(x, Dim::Time);
+    let params = vec![
+        ("Emax", Val::Num(epass + emax, Dim::Elastance)),
+        ("Emin", Val::Num(epass, Dim::Elastance)),
+        ("V0", Val::Num(vrest, Dim::Volume)),
+        ("contract_start", time(tc)),
+        ("contract_duration", time(dc)),
+        ("relax_start", time(tr)),
+        ("relax_duration", time(dr)),
+        ("T", time(b.period)),
+    ];
+    b.circuit.add(name, "chamber_cosine", &[("node", &node)], params);
+    b.through.push((name.to_string(), Some((format!("{name}.V"), 1.0))));
+    b.inits.push((format!("{name}.V"), InitRule::Var { name: format!("Vc:{name}"), dim: Dim::Volume }));
+    let probe = Probe::State { name: format!("{name}.V"), factor: 1.0, relative: false };
+    b.internal.push(Variable { name: format!("Vc:{name}"), probe, dim: Dim::Volume });
     Ok(())
 }

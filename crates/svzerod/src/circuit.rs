@@ -24,6 +24,8 @@ pub enum Dim {
     Resistance,
     Compliance,
     Inertance,
+    /// Pressure per volume (a chamber's elastance).
+    Elastance,
     /// The stenosis coefficient: pressure per flow squared.
     Quadratic,
     /// Per pressure (a tanh valve's steepness).
@@ -44,10 +46,10 @@ impl Units {
 
     pub fn unit(self, dim: Dim) -> &'static str {
         use Dim::*;
-        let [p, q, v, r, c, l, k, pp] = match self {
-            Units::Cgs => ["dyn/cm^2", "ml/s", "ml", "dyn*s/cm^5", "cm^5/dyn", "dyn*s^2/cm^5", "dyn*s^2/cm^8", "cm^2/dyn"],
-            Units::Si => ["Pa", "m^3/s", "m^3", "Pa*s/m^3", "m^3/Pa", "Pa*s^2/m^3", "Pa*s^2/m^6", "1/Pa"],
-            Units::Mmhg => ["mmHg", "ml/s", "ml", "mmHg*s/ml", "ml/mmHg", "mmHg*s^2/ml", "mmHg*s^2/ml^2", "1/mmHg"],
+        let [p, q, v, r, c, l, k, pp, e] = match self {
+            Units::Cgs => ["dyn/cm^2", "ml/s", "ml", "dyn*s/cm^5", "cm^5/dyn", "dyn*s^2/cm^5", "dyn*s^2/cm^8", "cm^2/dyn", "dyn/cm^5"],
+            Units::Si => ["Pa", "m^3/s", "m^3", "Pa*s/m^3", "m^3/Pa", "Pa*s^2/m^3", "Pa*s^2/m^6", "1/Pa", "Pa/m^3"],
+            Units::Mmhg => ["mmHg", "ml/s", "ml", "mmHg*s/ml", "ml/mmHg", "mmHg*s^2/ml", "mmHg*s^2/ml^2", "1/mmHg", "mmHg/ml"],
         };
         match dim {
             Pressure => p,
@@ -56,6 +58,7 @@ impl Units {
             Resistance => r,
             Compliance => c,
             Inertance => l,
+            Elastance => e,
             Quadratic => k,
             PerPressure => pp,
             Time => "s",
@@ -87,6 +90,7 @@ impl Units {
             Dim::Pressure => x / p,
             Dim::Flow | Dim::Volume => x / v,
             Dim::Compliance => x * p / v,
+            Dim::Elastance => x * v / p,
             _ => x,
         }
     }
@@ -170,6 +174,7 @@ impl Circuit {
             "inertance" => &[("q", "ml/s")],
             "rcr" => &[("Pc", "mmHg")],
             "two_terminal_compliance" => &[("dP", "mmHg")],
+            "chamber_cosine" => &[("V", "ml")],
             _ => &[],
         };
         self.elements.push(Elem {

@@ -20,7 +20,7 @@ pub use circuit::{Dim, Units};
 pub use export::export;
 pub use output::{run, steady_state, Output, RunError, Table};
 
-use blocks::{Builder, Conn};
+use blocks::{Builder, Conn, InitRule};
 use circuit::{Circuit, Render};
 use circuitc_syntax::{Diagnostic, SourceFile};
 use json::{Doc, Obj};
@@ -83,13 +83,11 @@ pub fn import(file: &Arc<SourceFile>, units: Units) -> Result<Case, Diagnostic> 
     let doc = Doc::parse(file)?;
     let top = Obj::new(&doc, &doc.root, "", "the file")?;
     top.allow(TOP_KEYS)?;
-    for key in ["chambers", "closed_loop_blocks"] {
-        if let Some(first) = top.list(key)?.first() {
-            let name = ["name", "closed_loop_type", "type"].iter().find_map(|k| first.get(*k).and_then(|v| v.as_str())).unwrap_or(key);
-            return Err(doc.error(name, "", format!("`{key}` (here `{name}`) are not mapped yet")).label(
-                "circuitc's chamber kinds mirror these blocks (see `circuitc elements`), but this importer does not translate them yet",
-            ));
-        }
+    if let Some(first) = top.list("closed_loop_blocks")?.first() {
+        let name = first.get("closed_loop_type").and_then(|v| v.as_str()).unwrap_or("closed_loop_blocks");
+        return Err(doc.error(name, "", format!("`closed_loop_blocks` (here `{name}`) are not mapped yet")).label(
+            "svZeroDSolver's ClosedLoopHeartAndPulmonary fills the left atrium with the right ventricle's outflow; no circuitc element mirrors it yet",
+        ));
     }
     let stem = std::path::Path::new(&file.name).file_stem().and_then(|s| s.to_str()).unwrap_or("case");
     let name: String = stem.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
@@ -99,13 +97,29 @@ pub fn import(file: &Arc<SourceFile>, units: Units) -> Result<Case, Diagnostic> 
         circuit: Circuit { name: name.clone(), ..Circuit::default() },
         conns: Vec::new(),
         internal: Vec::new(),
+        period: 1.0,
+        junctions: Vec::new(),
+        through: Vec::new(),
+        inits: Vec::new(),
     };
     b.circuit.notes.push(format!("Imported from the svZeroDSolver file `{}` (units: {units:?}).", file.name));
     b.circuit.notes.push("Node `A__B` is svZeroDSolver's connection `A:B`; a NORMAL_JUNCTION's connections are its node.".into());
+    let sim = top.obj("simulation_parameters", "`simulation_parameters`")?;
+    b.period = period(&b, &top, sim.as_ref())?;
     let vessels = connect(&mut b, &top)?;
     map_blocks(&mut b, &top, &vessels)?;
-    let sim = top.obj("simulation_parameters", "`simulation_parameters`")?;
+    resolve_flows(&mut b);
     let mut case = settings(&b, &top, sim.as_ref(), name)?;
+    case.init = initial_condition(&mut b, &top)?;
+    if !top.list("chambers")?.is_empty() && case.steady_initial {
+        // svZeroDSolver's steady start (31 steps of T/10 with tables at their means) still beats
+        // the chambers, whose activation is no table; in a closed loop it only moves blood around
+        // and keeps its volume, which is all the periodic state depends on.
+        case.steady_initial = false;
+        b.circuit.notes.push(
+            "steady_initial: the chambers keep beating in svZeroDSolver's steady start; this circuit starts from the initial condition (same blood volume) instead.".into(),
+        );
+    }
     case.variables = variables(&b)?;
     case.vessels = vessel_outputs(&b, &case.variables, &vessels);
     case.circuit = b.circuit;
@@ -189,10 +203,103 @@ fn connect(b: &mut Builder, top: &Obj) -> Result<Vec<(i64, String)>, Diagnostic>
         add(b, p.str("upstream_block")?, &name);
         add(b, &name, p.str("downstream_block")?);
     }
+    // A chamber, or a vessel with neither resistance nor inductance, holds one pressure at its
+    // inlet and outlet: both connections are one node (the chamber's name, else the junction's).
+    for ch in top.list("chambers")? {
+        if let Some(name) = ch.get("name").and_then(|x| x.as_str()) {
+            merge_ends(b, name, Some(name));
+        }
+    }
+    for (v, (_, name)) in top.list("vessels")?.iter().zip(&vessels) {
+        let values = v.get("zero_d_element_values");
+        let zero = |k: &str| values.and_then(|x| x.get(k)).and_then(|x| x.as_f64()).unwrap_or(0.0) == 0.0;
+        let plain = v.get("zero_d_element_type").and_then(|x| x.as_str()) == Some("BloodVessel");
+        if plain && zero("R_poiseuille") && zero("L") && zero("stenosis_coefficient") {
+            merge_ends(b, name, None);
+        }
+    }
     for c in b.conns.clone() {
         b.circuit.node(&c.node);
     }
     Ok(vessels)
+}
+
+/// Make a block's inlet and outlet connections one node, named `name` or (without one) the
+/// outlet's node unless only the inlet's is a junction. A block without exactly one of each
+/// is left alone: its mapping reports it.
+fn merge_ends(b: &mut Builder, block: &str, name: Option<&str>) {
+    let (ins, outs) = b.ends(block);
+    if ins.len() != 1 || outs.len() != 1 {
+        return;
+    }
+    let (a, z) = (b.conns[ins[0]].node.clone(), b.conns[outs[0]].node.clone());
+    let keep = match name {
+        Some(n) => n.to_string(),
+        None if a.contains("__") || z.contains("__") => {
+            if z.contains("__") {
+                a.clone()
+            } else {
+                z.clone()
+            }
+        }
+        None => z.clone(),
+    };
+    for c in b.conns.iter_mut().filter(|c| c.node == a || c.node == z) {
+        c.node = keep.clone();
+    }
+}
+
+/// The flows of connections no block owns (a chamber's, a junction's towards one), from the
+/// balance at a NORMAL_JUNCTION or a one-node block at one end, until nothing changes.
+fn resolve_flows(b: &mut Builder) {
+    loop {
+        let mut changed = false;
+        for k in 0..b.conns.len() {
+            if b.conns[k].flow.is_some() {
+                continue;
+            }
+            let probe = junction_balance(b, k, &b.conns[k].up, true)
+                .or_else(|| junction_balance(b, k, &b.conns[k].down, false))
+                .or_else(|| through_balance(b, &b.conns[k].up, true))
+                .or_else(|| through_balance(b, &b.conns[k].down, false));
+            if let Some(p) = probe {
+                b.conns[k].flow = Some(p);
+                changed = true;
+            }
+        }
+        if !changed {
+            return;
+        }
+    }
+}
+
+/// Connection `k` leaves (`outlet`) or enters junction `j`: its flow is what the others bring
+/// in less what they take out, once all of those are known.
+fn junction_balance(b: &Builder, k: usize, j: &str, outlet: bool) -> Option<Probe> {
+    if !b.junctions.iter().any(|n| n == j) {
+        return None;
+    }
+    let (ins, outs) = b.ends(j);
+    let mut terms = Vec::new();
+    for (list, sign) in [(&ins, 1.0), (&outs, -1.0)] {
+        for &c in list.iter().filter(|&&c| c != k) {
+            terms.push((if outlet { sign } else { -sign }, b.conns[c].flow.clone()?));
+        }
+    }
+    Some(Probe::Sum(terms))
+}
+
+/// Connection `k` is the outlet (`outlet`) or inlet of a one-node block: inflow - outflow is
+/// the rate of the block's state.
+fn through_balance(b: &Builder, block: &str, outlet: bool) -> Option<Probe> {
+    let (_, rate) = b.through.iter().find(|(n, _)| n == block)?;
+    let (ins, outs) = b.ends(block);
+    let other = if outlet { *ins.first()? } else { *outs.first()? };
+    let mut terms = vec![(1.0, b.conns[other].flow.clone()?)];
+    if let Some((state, factor)) = rate {
+        terms.push((if outlet { -1.0 } else { 1.0 }, Probe::Rate { state: state.clone(), factor: *factor }));
+    }
+    Some(Probe::Sum(terms))
 }
 
 /// A junction's inlet or outlet block names, from `inlet_vessels` (ids) or `inlet_blocks`.
@@ -229,7 +336,10 @@ fn map_blocks(b: &mut Builder, top: &Obj, vessels: &[(i64, String)]) -> Result<(
         let name = j.get("junction_name").and_then(|x| x.as_str()).unwrap_or_default().to_string();
         let o = Obj::new(b.doc, j, &name, &format!("junction `{name}`"))?;
         match o.str("junction_type")? {
-            "NORMAL_JUNCTION" => blocks::normal_junction(&o)?,
+            "NORMAL_JUNCTION" => {
+                blocks::normal_junction(&o)?;
+                b.junctions.push(name.clone());
+            }
             "BloodVesselJunction" => blocks::blood_vessel_junction(b, &o, &name)?,
             other => return Err(unknown(&o, "junction_type", other, &["NORMAL_JUNCTION", "BloodVesselJunction"])),
         }
@@ -241,7 +351,20 @@ fn map_blocks(b: &mut Builder, top: &Obj, vessels: &[(i64, String)]) -> Result<(
         let p = o.obj("params", &format!("`params` of `{name}`"))?.ok_or_else(|| o.err("", "no params"))?;
         match o.str("type")? {
             "ValveTanh" => blocks::valve_tanh(b, &o, &p, &name)?,
-            other => return Err(unknown(&o, "type", other, &["ValveTanh"])),
+            "PiecewiseValve" => blocks::piecewise_valve(b, &o, &p, &name)?,
+            other => return Err(unknown(&o, "type", other, &["ValveTanh", "PiecewiseValve"])),
+        }
+    }
+    for ch in top.list("chambers")? {
+        let o = Obj::new(b.doc, ch, "", "a chamber")?;
+        let name = o.str("name")?.to_string();
+        let o = Obj::new(b.doc, ch, &name, &format!("chamber `{name}`"))?;
+        o.allow(&["name", "type", "values", "activation_function"])?;
+        identifier(&o, &name, "name")?;
+        let v = o.obj("values", &format!("`values` of `{name}`"))?.ok_or_else(|| o.err("", format!("chamber `{name}` has no `values`")))?;
+        match o.str("type")? {
+            "LinearElastanceChamber" => blocks::linear_elastance_chamber(b, &o, &v, &name)?,
+            other => return Err(unknown(&o, "type", other, &["LinearElastanceChamber"])),
         }
     }
     for bc in top.list("boundary_conditions")? {
@@ -323,9 +446,6 @@ fn settings(b: &Builder, top: &Obj, sim: Option<&Obj>, name: String) -> Result<C
             cycles = (-tau / period * tol.ln()).ceil();
         }
     }
-    if top.get("initial_condition").is_some() {
-        return Err(top.err("initial_condition", "`initial_condition` is not mapped yet").label("expected a file without one"));
-    }
     Ok(Case {
         circuit_name: name,
         units: b.units,
@@ -342,6 +462,60 @@ fn settings(b: &Builder, top: &Obj, sim: Option<&Obj>, name: String) -> Result<C
         init: HashMap::new(),
         file: b.doc.file.clone(),
     })
+}
+
+/// The initial state `initial_condition` gives, in internal units: each state an svZeroDSolver
+/// variable sets, the unnamed ones at `pressure_all` / `flow_all` or 0 (Solver's
+/// load_initial_condition). svZeroDSolver ignores names that are no variable of the model, and
+/// so does this (listed in the circuit's notes); algebraic variables (a node's pressure without
+/// a capacitor) are not states here and enter only through the capacitors they set.
+fn initial_condition(b: &mut Builder, top: &Obj) -> Result<HashMap<String, f64>, Diagnostic> {
+    let Some(ic) = top.obj("initial_condition", "`initial_condition`")? else { return Ok(HashMap::new()) };
+    let mut known: Vec<String> =
+        b.conns.iter().flat_map(|c| [format!("flow:{}:{}", c.up, c.down), format!("pressure:{}:{}", c.up, c.down)]).collect();
+    known.extend(b.internal.iter().map(|v| v.name.clone()));
+    let (p_all, q_all) = (ic.num("pressure_all")?, ic.num("flow_all")?);
+    let mut ignored = Vec::new();
+    for k in ic.map.keys() {
+        if k == "pressure_all" || k == "flow_all" || k.starts_with('_') {
+            continue;
+        }
+        ic.num(k)?;
+        if !known.iter().any(|n| n == k) {
+            ignored.push(k.clone());
+        }
+    }
+    let value = |name: &str| -> Result<f64, Diagnostic> {
+        if let Some(x) = ic.num(name)? {
+            return Ok(x);
+        }
+        Ok(if name.starts_with("pressure:") {
+            p_all
+        } else if name.starts_with("flow:") {
+            q_all
+        } else {
+            None
+        }
+        .unwrap_or(0.0))
+    };
+    let mut init = HashMap::new();
+    for (state, rule) in &b.inits {
+        let x = match rule {
+            InitRule::Var { name, dim } => b.units.to_internal(*dim, value(name)?),
+            InitRule::Capacitor { p_in, q_in, r, s } => {
+                let q = value(q_in)?;
+                b.units.to_internal(Dim::Pressure, value(p_in)? - (r + s * q.abs()) * q)
+            }
+        };
+        init.insert(state.clone(), x);
+    }
+    if !ignored.is_empty() {
+        b.circuit.notes.push(format!(
+            "initial_condition names {}, which are no variables of this model: svZeroDSolver ignores them, and so does this import.",
+            ignored.join(", ")
+        ));
+    }
+    Ok(init)
 }
 
 /// The largest Rd C of the file's RCR boundary conditions.

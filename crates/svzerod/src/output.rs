@@ -149,6 +149,8 @@ fn probe(p: &Probe, row: &[f64], y: &[f64], y0: &[f64], ydot: &[f64], col: &Hash
             let i = sys.state_index(name)?;
             Some(factor * (y[i] - if *relative { y0[i] } else { 0.0 }))
         }
+        Probe::Rate { state, factor } => Some(factor * ydot[sys.state_index(state)?]),
+        Probe::Sum(terms) => terms.iter().map(|(w, p)| Some(w * probe(p, row, y, y0, ydot, col, sys)?)).sum(),
     }
 }
 

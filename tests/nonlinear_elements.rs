@@ -181,7 +181,8 @@ fn pressure_controlled_source_follows_its_sense_nodes() {
 fn a_tiny_resistor_beside_a_pressure_source_is_not_singular() {
     // Regression: the singularity test compared pivots with the largest entry, so a valid
     // 1e-7 mmHg*s/ml resistor next to a pressure source was refused.
-    let yaml = "nodes: [a, b, c]\nelements:\n  P: {kind: pressure_source, node: a, P: 10}\n  R1: {kind: resistor, from: a, to: b, R: 1e-7}\n\
+    let yaml =
+        "nodes: [a, b, c]\nelements:\n  P: {kind: pressure_source, node: a, P: 10}\n  R1: {kind: resistor, from: a, to: b, R: 1e-7}\n\
                 \x20 R2: {kind: resistor, from: b, to: c, R: 1}\n  C1: {kind: compliance, node: c, C: 1}\nsimulation: {duration: 1 s}\n";
     let (_, mut system) = compile_netlist(&netlist(yaml)).unwrap_or_else(|d| panic!("{d}"));
     let mut p = vec![0.0; system.node_names.len()];
@@ -198,4 +199,37 @@ fn two_pressure_sources_on_one_node_name_both() {
     let err = compile_netlist(&netlist(yaml)).err().expect("refused").to_string();
     assert!(err.contains("no unique solution") && err.contains("`P1`") && err.contains("`P2`"), "{err}");
     assert!(!err.contains("1:1"), "located at the elements, not the file start: {err}");
+}
+
+/// An inertial valve from a constant pressure P0 into a compliance C starting at 0: while open
+/// it is the series RLC step response, q = P0 / (L w) exp(-a t) sin(w t) (a = R / 2L,
+/// w = sqrt(1/LC - a^2)); q returns to 0 at t1 = pi / w with the compliance above P0,
+/// P(t1) = P0 (1 + exp(-a pi / w)), so the valve closes and holds that pressure (without the
+/// closing the flow would reverse and P ring down to P0). Its flow (Q[V]) is 0 from then on.
+#[test]
+fn inertial_valve_rings_once_then_closes_and_holds() {
+    let (p0, l, r, c): (f64, f64, f64, f64) = (10.0, 0.05, 0.2, 0.1);
+    let a = r / (2.0 * l);
+    let w = (1.0 / (l * c) - a * a).sqrt();
+    let t1 = std::f64::consts::PI / w;
+    let yaml = format!(
+        "nodes: [src, b]\nelements:\n  P: {{kind: pressure_source, node: src, P: {p0}}}\n  V: {{kind: inertial_valve, from: src, to: b, L: {l}, R: {r}}}\n\
+         \x20 C1: {{kind: compliance, node: b, C: {c}, init: {{P: 0}}}}\nsimulation: {{duration: {} s, output_step: 0.001 s, {TIGHT}}}\n",
+        3.0 * t1
+    );
+    let (cols, rows) = simulate(&yaml);
+    let (p, q) = (column(&cols, "P[b]"), column(&cols, "Q[V]"));
+    let held = p0 * (1.0 + (-a * t1).exp());
+    for row in &rows {
+        let t = row[0];
+        let (exact_p, exact_q) = if t < t1 {
+            let e = (-a * t).exp();
+            (p0 * (1.0 - e * ((w * t).cos() + a / w * (w * t).sin())), p0 / (l * w) * e * (w * t).sin())
+        } else {
+            (held, 0.0)
+        };
+        assert!((row[p] - exact_p).abs() < 1e-6 * p0, "t = {t}: P {} vs {exact_p}", row[p]);
+        assert!((row[q] - exact_q).abs() < 1e-5 * p0 / (l * w), "t = {t}: q {} vs {exact_q}", row[q]);
+    }
+    assert!(rows.last().unwrap()[0] > 2.9 * t1);
 }

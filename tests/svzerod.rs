@@ -348,3 +348,85 @@ fn piecewise_chamber_and_valve_matches_its_independent_reference() {
     eprintln!("piecewise_Chamber_and_Valve against its reference: worst {:.2e} in {}", worst.0, worst.1);
     assert!(worst.0 < 1e-5, "worst {:.3e} of peak in {}", worst.0, worst.1);
 }
+
+/// The reference CSV's columns by name and its rows.
+fn reference_table(rel: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(common::repo_path(rel)).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    (header, lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect())
+}
+
+/// closedLoopHeart_singleVessel (ClosedLoopHeartAndPulmonary, ClosedLoopRCR, an R+L vessel),
+/// mapped as svZeroDSolver's equations read, against their exact solution
+/// (tests/reference/svzerod_closed_loop_heart.py: scipy DOP853 at 1e-11, every valve opening and
+/// closing located, sharing no code with circuitc): the vessel's four columns and the heart's
+/// twelve variables over the 10th cycle, within 1e-5 of peak (measured 2e-7). The stored result
+/// is 23 % of peak off that solution (known.txt: svZeroDSolver's step is T/99 = 10 ms).
+#[test]
+fn closed_loop_heart_matches_its_independent_reference() {
+    let path = common::repo_path("tests/svzerod/cases/closedLoopHeart_singleVessel.json");
+    let file = circuitc_syntax::read_source(&path).unwrap();
+    // The file's numbers are mmHg, ml, s (its comments divide by pConv = 1333.34).
+    let mut case = circuitc_svzerod::import(&file, Units::Mmhg).unwrap();
+    let out = circuitc_svzerod::run(&mut case).unwrap();
+    let (header, rows) = reference_table("tests/reference/svzerod_closed_loop_heart_reference.csv");
+    assert_eq!(rows.len(), out.table.times.len());
+    let mut worst = (0.0, String::new());
+    for (c, name) in header.iter().enumerate().skip(1) {
+        let ours = ours(&case, &out.table, &format!("branch0_seg0|{name}")).or_else(|| ours(&case, &out.table, name)).unwrap();
+        let reference: Vec<f64> = rows.iter().map(|r| r[c]).collect();
+        let peak = reference.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let e = ours.iter().zip(&reference).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / peak;
+        if e > worst.0 {
+            worst = (e, name.clone());
+        }
+    }
+    eprintln!("closedLoopHeart_singleVessel against its reference: worst {:.2e} in {}", worst.0, worst.1);
+    assert!(worst.0 < 1e-5, "worst {:.3e} of peak in {}", worst.0, worst.1);
+}
+
+/// The blood volume of closedLoopHeart_singleVessel: four chambers, Cp P_pul, Cpa P_aorta and the
+/// RCR's C Pc, from the run's own variables.
+fn closed_loop_volume(table: &Table, k: usize) -> f64 {
+    let v = |n: &str| table.values[table.names.iter().position(|x| x == n).unwrap_or_else(|| panic!("no {n}"))][k];
+    let (cp, cpa, c) = (1.090989, 0.556854, 0.238401833);
+    v("V_RA:CLH")
+        + v("V_RV:CLH")
+        + v("V_LA:CLH")
+        + v("V_LV:CLH")
+        + cp * v("P_pul:CLH")
+        + cpa * v("pressure:CLH:J_heart_outlet")
+        + c * v("pressure_c:RCR_aorta")
+}
+
+/// ClosedLoopHeartAndPulmonary does not conserve volume (it fills the left atrium with the
+/// right ventricle's outflow): as svZeroDSolver writes it, the volume goes from the initial
+/// condition's 277.728 ml to the reference's 280.579 ml at the start of the 10th cycle; in the
+/// volume-conserving form (`--conserve-volume`) it stays at 277.728 ml at every output time.
+#[test]
+fn closed_loop_heart_volume_faithful_and_conserving() {
+    let path = common::repo_path("tests/svzerod/cases/closedLoopHeart_singleVessel.json");
+    let file = circuitc_syntax::read_source(&path).unwrap();
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let ic = &v["initial_condition"];
+    let initial: f64 = ["V_RA:CLH", "V_RV:CLH", "V_LA:CLH", "V_LV:CLH"].iter().map(|n| ic[*n].as_f64().unwrap()).sum::<f64>()
+        + 1.090989 * ic["P_pul:CLH"].as_f64().unwrap();
+    let facts: Value = serde_json::from_str(
+        &std::fs::read_to_string(common::repo_path("tests/reference/svzerod_closed_loop_heart_reference.json")).unwrap(),
+    )
+    .unwrap();
+    let drifted = facts["volume_at_cycle_starts_ml"][9].as_f64().unwrap();
+    let mut faithful = circuitc_svzerod::import(&file, Units::Mmhg).unwrap();
+    let out = circuitc_svzerod::run(&mut faithful).unwrap();
+    let first = closed_loop_volume(&out.table, 0);
+    assert!((first - drifted).abs() < 1e-6 * drifted, "faithful: {first} ml at the 10th cycle's start, reference {drifted}");
+    assert!((first - initial).abs() > 1.0, "the faithful block should not conserve {initial} ml");
+    let options = circuitc_svzerod::Options { conserve_volume: true };
+    let mut conserving = circuitc_svzerod::import_with(&file, Units::Mmhg, options).unwrap();
+    let out = circuitc_svzerod::run(&mut conserving).unwrap();
+    for k in 0..out.table.times.len() {
+        let v = closed_loop_volume(&out.table, k);
+        assert!((v - initial).abs() < 1e-7 * initial, "conserving: {v} ml at t = {}, initially {initial}", out.table.times[k]);
+    }
+}

@@ -46,6 +46,11 @@ enum Command {
         /// Unit system of the file's bare numbers: cgs (dyn/cm^2, ml/s), si (Pa, m^3/s), mmhg (mmHg, ml/s)
         #[arg(long, value_name = "SYSTEM", default_value = "cgs", value_parser = svzerod::units)]
         units: circuitc_svzerod::Units,
+        /// Write ClosedLoopHeartAndPulmonary's pulmonary compartment in the volume-conserving form
+        /// (the left atrium fills with the pulmonary venous flow) instead of as svZeroDSolver's
+        /// equations have it (filled with the right ventricle's outflow)
+        #[arg(long)]
+        conserve_volume: bool,
     },
     /// Join the shard directories of a batch study: `merge OUT SHARD...` into the batch
     /// directory OUT, or `merge --out ROOT SHARD...` into ROOT/<study>; then
@@ -249,7 +254,9 @@ fn dispatch(command: Command) -> Result<(), Failure> {
         Command::Convert { input, output } => convert::convert(&input, &output).map_err(Failure::from),
         Command::Fmt { file, check } => fmt_command(&file, check),
         Command::Export { circuit, format, output, units } => svzerod::export(&circuit, &format, output.as_deref(), units),
-        Command::Import { input, output, units } => svzerod::import(&input, output.as_deref(), units),
+        Command::Import { input, output, units, conserve_volume } => {
+            svzerod::import(&input, output.as_deref(), units, circuitc_svzerod::Options { conserve_volume })
+        }
         Command::Elements => {
             print!("{}", catalog::render());
             Ok(())

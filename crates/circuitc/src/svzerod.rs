@@ -25,8 +25,12 @@ fn failure(e: circuitc_svzerod::RunError) -> Failure {
 }
 
 fn load(path: &Path, units: Units) -> Result<Case, Failure> {
+    load_with(path, units, circuitc_svzerod::Options::default())
+}
+
+fn load_with(path: &Path, units: Units, options: circuitc_svzerod::Options) -> Result<Case, Failure> {
     let file = circuitc_syntax::read_source(path)?;
-    Ok(circuitc_svzerod::import(&file, units)?)
+    Ok(circuitc_svzerod::import_with(&file, units, options)?)
 }
 
 /// The circuit with the case's initial state (svZeroDSolver's steady one when it asks for it).
@@ -44,9 +48,9 @@ pub fn netlist(path: &Path, units: Units) -> Result<circuitc_model::Netlist, Fai
     Ok(case.netlist(&yaml)?)
 }
 
-/// `circuitc import CASE.json [-o OUT.yaml|OUT.cir]`: the circuit on stdout or in OUT.
-pub fn import(input: &Path, output: Option<&Path>, units: Units) -> Result<(), Failure> {
-    let mut case = load(input, units)?;
+/// `circuitc import CASE.json [-o OUT.yaml|OUT.cir] [--conserve-volume]`: the circuit on stdout or in OUT.
+pub fn import(input: &Path, output: Option<&Path>, units: Units, options: circuitc_svzerod::Options) -> Result<(), Failure> {
+    let mut case = load_with(input, units, options)?;
     let yaml = with_initial_state(&mut case)?;
     let Some(out) = output else {
         print!("{yaml}");

@@ -129,6 +129,7 @@ pub static KINDS: &[&ElementKind] = &[
     &elements::chamber_cosine::KIND,
     &elements::chamber_two_hill::KIND,
     &elements::chamber_waveform::KIND,
+    &elements::inertial_valve::KIND,
 ];
 
 /// What to write instead when a parameter that must be positive is zero: the element then

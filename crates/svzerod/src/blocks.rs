@@ -479,3 +479,203 @@ pub fn linear_elastance_chamber(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -
     b.internal.push(Variable { name: format!("Vc:{name}"), probe, dim: Dim::Volume });
     Ok(())
 }
+
+/// `ClosedLoopRCR` (ClosedLoopRCRBC.h): Rp, then C to ground, then Rd, between the block's
+/// inlet and outlet connections (circuitc's `rcr`).
+pub fn closed_loop_rcr_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -> Result<(), Diagnostic> {
+    v.allow(&["Rp", "C", "Rd", "closed_loop_outlet"])?;
+    let (a, z) = match b.ends(name) {
+        (i, z) if i.len() == 1 && z.len() == 1 => (i[0], z[0]),
+        (i, z) => {
+            return Err(o
+                .err("bc_name", format!("ClosedLoopRCR `{name}` has {} inlet and {} outlet connections", i.len(), z.len()))
+                .label("expected one of each: a vessel outlet, and a junction or the closed-loop heart"))
+        }
+    };
+    let (rp, cc, rd) = (positive(v, "Rp", name)?, positive(v, "C", name)?, positive(v, "Rd", name)?);
+    let (n_in, n_out) = (b.node_of(a), b.node_of(z));
+    let params = vec![("Za", Val::Num(rp, Dim::Resistance)), ("R", Val::Num(rd, Dim::Resistance)), ("C", Val::Num(cc, Dim::Compliance))];
+    b.circuit.add(name, "rcr", &[("from", &n_in), ("to", &n_out)], params);
+    b.set_flow(a, Probe::Flow { label: format!("{name}.Za"), minus_c: None });
+    b.set_flow(z, Probe::Flow { label: format!("{name}.R"), minus_c: None });
+    b.inits.push((format!("{name}.Pc"), InitRule::Var { name: format!("pressure_c:{name}"), dim: Dim::Pressure }));
+    let probe = Probe::State { name: format!("{name}.Pc"), factor: 1.0, relative: false };
+    b.internal.push(Variable { name: format!("pressure_c:{name}"), probe, dim: Dim::Pressure });
+    Ok(())
+}
+
+/// ClosedLoopHeartPulmonary.cpp's elastance modes (J. Tran's tuning framework): E(t) = E_s
+/// sum_i (a_i cos(2 pi i t / T) - b_i sin(2 pi i t / T)), t within the cycle.
+const CLH_ELASTANCE_MODES: [(f64, f64); 25] = [
+    (0.283748803, 0.000000000),
+    (0.031830626, -0.374299825),
+    (-0.209472400, -0.018127770),
+    (0.020520047, 0.073971113),
+    (0.008316883, -0.047249597),
+    (-0.041677660, 0.003212163),
+    (0.000867323, 0.019441411),
+    (-0.001675379, -0.005565534),
+    (-0.011252277, 0.003401432),
+    (-0.000414677, 0.008376795),
+    (0.000253749, -0.000071880),
+    (-0.002584966, 0.001566861),
+    (0.000584752, 0.003143555),
+    (0.000028502, -0.000024787),
+    (0.000022961, -0.000007476),
+    (0.000018735, -0.000001281),
+    (0.000015573, 0.000001781),
+    (0.000013133, 0.000003494),
+    (0.000011199, 0.000004507),
+    (0.000009634, 0.000005117),
+    (0.000008343, 0.000005481),
+    (0.000007265, 0.000005687),
+    (0.000006354, 0.000005789),
+    (0.000005575, 0.000005821),
+    (0.000004903, 0.000005805),
+];
+
+const CLH_PARAMS: &[&str] = &[
+    "Tsa", "tpwave", "Erv_s", "Elv_s", "iml", "imr", "Lra_v", "Rra_v", "Lrv_a", "Rrv_a", "Lla_v", "Rla_v", "Llv_a", "Rlv_ao", "Vrv_u",
+    "Vlv_u", "Rpd", "Cp", "Cpa", "Kxp_ra", "Kxv_ra", "Kxp_la", "Kxv_la", "Emax_ra", "Emax_la", "Vaso_ra", "Vaso_la",
+];
+
+/// `ClosedLoopHeartAndPulmonary` (ClosedLoopHeartPulmonary.cpp; Sankaran et al. 2012), block
+/// `CLH` between its inlet (the right atrium's pressure) and outlet (the aortic capacitance
+/// Cpa) connections. Atria: P = AA Emax (V - Vaso) + (1 - AA) Kxp (exp(Kxv (V - Vaso)) - 1)
+/// with the wrapping cosine AA(t) (`chamber_cosine`, A = Kxp, B = Kxv, Emin = 0); ventricles:
+/// P = E_s F(t) (V - V_u) with the 25-mode Fourier series F (`chamber_waveform`); each chamber's
+/// outflow an `inertial_valve` (L dQ/dt = dP - R Q, held at 0 while closed); the pulmonary
+/// compartment Cp dP_pul/dt = Q_RV - (P_pul - P_LA)/Rpd.
+///
+/// The block fills the left atrium with the right ventricle's outflow (its equation 9: dV_LA/dt
+/// = Q_RV - Q_LA), not with the pulmonary venous flow (P_pul - P_LA)/Rpd: its pulmonary
+/// compartment gains Q_RV - (P_pul - P_LA)/Rpd and the left atrium gains it too, so the volume
+/// changes at that rate. `faithful` maps it as written: Q_RV reaches the left atrium through a
+/// pressure-controlled pressure source holding P_pul - P_LA across it (so the right ventricle
+/// sees P_pul), a second inertial valve of the same law from a copy of P_RV fills Cp with the
+/// same flow, and Rpd drains Cp into a copy of P_LA. Otherwise the volume-conserving form: the
+/// pulmonary valve into Cp, Rpd from Cp to the left atrium.
+pub fn closed_loop_heart(b: &mut Builder, o: &Obj, p: &Obj, faithful: bool) -> Result<(), Diagnostic> {
+    let name = "CLH";
+    p.allow(CLH_PARAMS)?;
+    let num = |k: &str| -> Result<f64, Diagnostic> {
+        p.num(k)?
+            .ok_or_else(|| p.err("", format!("`ClosedLoopHeartAndPulmonary` has no `{k}`")).label(format!("expected a `\"{k}\"` value")))
+    };
+    let pos = |k: &str| positive(p, k, "ClosedLoopHeartAndPulmonary");
+    let (ins, outs) = b.ends(name);
+    if ins.len() != 1 || outs.len() != 1 {
+        return Err(o
+            .err("closed_loop_type", "the closed-loop heart needs one inlet and one outlet connection")
+            .label("expected `outlet_blocks`"));
+    }
+    let (inlet, outlet) = (b.node_of(ins[0]), b.node_of(outs[0]));
+    let t = b.period;
+    let node = |b: &mut Builder, n: &str| b.circuit.node(&format!("{name}_{n}"));
+    let (rv, la, lv, pul) = (node(b, "RV"), node(b, "LA"), node(b, "LV"), node(b, "pul"));
+    let num_v = |x: f64, d: Dim| Val::Num(x, d);
+    // The wrapping cosine: one bump of Tsa T ending at T / tpwave.
+    let (tsa, tpw) = (t * num("Tsa")?, t / pos("tpwave")?);
+    let atrium = |b: &mut Builder, el: &str, at: &str, emax: f64, kxp: f64, kxv: f64, vaso: f64| {
+        let params = vec![
+            ("Emax", num_v(emax, Dim::Elastance)),
+            ("Emin", num_v(0.0, Dim::Elastance)),
+            ("V0", num_v(vaso, Dim::Volume)),
+            ("A", num_v(kxp, Dim::Pressure)),
+            ("B", num_v(kxv, Dim::PerVolume)),
+            ("contract_start", num_v(tpw - tsa, Dim::Time)),
+            ("contract_duration", num_v(tsa / 2.0, Dim::Time)),
+            ("relax_start", num_v(tpw - tsa / 2.0, Dim::Time)),
+            ("relax_duration", num_v(tsa / 2.0, Dim::Time)),
+            ("T", num_v(t, Dim::Time)),
+        ];
+        b.circuit.add(el, "chamber_cosine", &[("node", at)], params);
+    };
+    // F(t) written out; the block's own PI is 3.14159265, kept so the series is its series.
+    let w = format!("2*3.14159265*t/({t:?} s)");
+    let fourier: Vec<String> = CLH_ELASTANCE_MODES
+        .iter()
+        .enumerate()
+        .map(|(i, (a, s))| if i == 0 { format!("{a:?}") } else { format!("({a:?})*cos({i}*{w}) - ({s:?})*sin({i}*{w})") })
+        .collect();
+    let fourier = fourier.join(" + ");
+    let ventricle = |b: &mut Builder, el: &str, at: &str, es: f64, vu: f64| {
+        let params = vec![
+            ("Emax", num_v(es, Dim::Elastance)),
+            ("Emin", num_v(0.0, Dim::Elastance)),
+            ("V0", num_v(vu, Dim::Volume)),
+            ("a", Val::Expr(fourier.clone())),
+        ];
+        b.circuit.add(el, "chamber_waveform", &[("node", at)], params);
+    };
+    let valve = |b: &mut Builder, el: &str, from: &str, to: &str, l: f64, r: f64| {
+        b.circuit.add(
+            el,
+            "inertial_valve",
+            &[("from", from), ("to", to)],
+            vec![("L", num_v(l, Dim::Inertance)), ("R", num_v(r, Dim::Resistance))],
+        );
+    };
+    atrium(b, "CLH_RA", &inlet, pos("Emax_ra")?, num("Kxp_ra")?, num("Kxv_ra")?, num("Vaso_ra")?);
+    ventricle(b, "CLH_RV", &rv, pos("Erv_s")?, num("Vrv_u")?);
+    atrium(b, "CLH_LA", &la, pos("Emax_la")?, num("Kxp_la")?, num("Kxv_la")?, num("Vaso_la")?);
+    ventricle(b, "CLH_LV", &lv, pos("Elv_s")?, num("Vlv_u")?);
+    valve(b, "CLH_tricuspid", &inlet, &rv, pos("Lra_v")?, num("Rra_v")?);
+    valve(b, "CLH_mitral", &la, &lv, pos("Lla_v")?, num("Rla_v")?);
+    valve(b, "CLH_aortic", &lv, &outlet, pos("Llv_a")?, num("Rlv_ao")?);
+    b.circuit.add("CLH_Cpa", "compliance", &[("node", &outlet)], vec![("C", num_v(pos("Cpa")?, Dim::Compliance))]);
+    b.circuit.add("CLH_Cp", "compliance", &[("node", &pul)], vec![("C", num_v(pos("Cp")?, Dim::Compliance))]);
+    let (lrv, rrv, rpd) = (pos("Lrv_a")?, num("Rrv_a")?, pos("Rpd")?);
+    let res = |x: f64| vec![("R", num_v(x, Dim::Resistance))];
+    let copy = |b: &mut Builder, el: &str, at: &str, of: &str| {
+        let ports = [("from", at), ("to", "ground"), ("sense_from", of), ("sense_to", "ground")];
+        b.circuit.add(el, "pressure_controlled_pressure", &ports, vec![("gain", num_v(1.0, Dim::Plain))]);
+    };
+    let mut notes = Vec::new();
+    if faithful {
+        let (into_la, rv_copy, la_copy) = (node(b, "pul_to_LA"), node(b, "RV_copy"), node(b, "LA_copy"));
+        valve(b, "CLH_pulmonary", &rv, &into_la, lrv, rrv);
+        let ports = [("from", into_la.as_str()), ("to", la.as_str()), ("sense_from", pul.as_str()), ("sense_to", la.as_str())];
+        b.circuit.add("CLH_pul_to_LA", "pressure_controlled_pressure", &ports, vec![("gain", num_v(1.0, Dim::Plain))]);
+        copy(b, "CLH_RV_copy", &rv_copy, &rv);
+        valve(b, "CLH_pulmonary_fill", &rv_copy, &pul, lrv, rrv);
+        copy(b, "CLH_LA_copy", &la_copy, &la);
+        b.circuit.add("CLH_Rpd", "resistor", &[("from", &pul), ("to", &la_copy)], res(rpd));
+        b.inits.push(("CLH_pulmonary_fill.q".into(), InitRule::Var { name: "Q_RV:CLH".into(), dim: Dim::Flow }));
+        notes.push(
+            "ClosedLoopHeartAndPulmonary as svZeroDSolver writes it: its left atrium fills with the right ventricle's outflow Q_RV, not with the pulmonary venous flow (P_pul - P_LA)/Rpd, so the blood volume changes at Q_RV - (P_pul - P_LA)/Rpd. CLH_pul_to_LA carries Q_RV into the left atrium across P_pul - P_LA; CLH_pulmonary_fill (the same valve law from CLH_RV_copy = P_RV) fills CLH_Cp with it; CLH_Rpd drains CLH_Cp into CLH_LA_copy = P_LA. `circuitc import --conserve-volume` writes the volume-conserving form instead.",
+        );
+    } else {
+        valve(b, "CLH_pulmonary", &rv, &pul, lrv, rrv);
+        b.circuit.add("CLH_Rpd", "resistor", &[("from", &pul), ("to", &la)], res(rpd));
+        notes.push(
+            "ClosedLoopHeartAndPulmonary in its volume-conserving form (--conserve-volume): the left atrium fills with the pulmonary venous flow (P_pul - P_LA)/Rpd through CLH_Rpd. svZeroDSolver's block fills it with the right ventricle's outflow instead, and its results differ.",
+        );
+    }
+    b.circuit.notes.extend(notes.into_iter().map(String::from));
+    let _ = (num("iml")?, num("imr")?); // the coronaries' intramyocardial scalings: no equation of this block uses them
+                                        // Its variables, in svZeroDSolver's order (setup_dofs), and what sets them initially.
+    let vars: [(&str, Probe, Dim); 12] = [
+        ("V_RA", Probe::State { name: "CLH_RA.V".into(), factor: 1.0, relative: false }, Dim::Volume),
+        ("Q_RA", Probe::State { name: "CLH_tricuspid.q".into(), factor: 1.0, relative: false }, Dim::Flow),
+        ("P_RV", Probe::Pressure(rv.clone()), Dim::Pressure),
+        ("V_RV", Probe::State { name: "CLH_RV.V".into(), factor: 1.0, relative: false }, Dim::Volume),
+        ("Q_RV", Probe::State { name: "CLH_pulmonary.q".into(), factor: 1.0, relative: false }, Dim::Flow),
+        ("P_pul", Probe::Pressure(pul.clone()), Dim::Pressure),
+        ("P_LA", Probe::Pressure(la.clone()), Dim::Pressure),
+        ("V_LA", Probe::State { name: "CLH_LA.V".into(), factor: 1.0, relative: false }, Dim::Volume),
+        ("Q_LA", Probe::State { name: "CLH_mitral.q".into(), factor: 1.0, relative: false }, Dim::Flow),
+        ("P_LV", Probe::Pressure(lv.clone()), Dim::Pressure),
+        ("V_LV", Probe::State { name: "CLH_LV.V".into(), factor: 1.0, relative: false }, Dim::Volume),
+        ("Q_LV", Probe::State { name: "CLH_aortic.q".into(), factor: 1.0, relative: false }, Dim::Flow),
+    ];
+    for (v, probe, dim) in vars {
+        if let Probe::State { name: state, .. } = &probe {
+            b.inits.push((state.clone(), InitRule::Var { name: format!("{v}:CLH"), dim }));
+        }
+        b.internal.push(Variable { name: format!("{v}:CLH"), probe, dim });
+    }
+    b.inits.push(("CLH_Cp.P".into(), InitRule::Var { name: "P_pul:CLH".into(), dim: Dim::Pressure }));
+    b.inits.push(("CLH_Cpa.P".into(), InitRule::Var { name: format!("pressure:{}", b.conn_name(outs[0])), dim: Dim::Pressure }));
+    Ok(())
+}

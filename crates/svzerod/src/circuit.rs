@@ -30,6 +30,8 @@ pub enum Dim {
     Quadratic,
     /// Per pressure (a tanh valve's steepness).
     PerPressure,
+    /// Per volume (an exponential chamber law's stiffness).
+    PerVolume,
     Time,
     Plain,
 }
@@ -61,6 +63,10 @@ impl Units {
             Elastance => e,
             Quadratic => k,
             PerPressure => pp,
+            PerVolume => match self {
+                Units::Si => "/m^3",
+                _ => "/ml",
+            },
             Time => "s",
             Plain => "",
         }
@@ -111,6 +117,8 @@ pub enum Val {
         y: Vec<f64>,
         dim: Dim,
     },
+    /// A dimensionless expression of the time `t` in seconds, written as is.
+    Expr(String),
 }
 
 impl Val {
@@ -130,6 +138,7 @@ impl Val {
             Val::Num(x, dim) => with_unit(*x, *dim),
             // svZeroDSolver's steady initial condition takes a table's plain mean.
             Val::Table { y, dim, .. } if steady => with_unit(y.iter().sum::<f64>() / y.len() as f64, *dim),
+            Val::Expr(e) => e.clone(),
             Val::Table { t, y, dim } => {
                 let list = |v: &[f64]| v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", ");
                 let period = t[t.len() - 1] - t[0];
@@ -174,7 +183,8 @@ impl Circuit {
             "inertance" => &[("q", "ml/s")],
             "rcr" => &[("Pc", "mmHg")],
             "two_terminal_compliance" => &[("dP", "mmHg")],
-            "chamber_cosine" => &[("V", "ml")],
+            "chamber_cosine" | "chamber_waveform" => &[("V", "ml")],
+            "inertial_valve" => &[("q", "ml/s")],
             _ => &[],
         };
         self.elements.push(Elem {

@@ -77,18 +77,26 @@ const SIM_KEYS: &[&str] = &[
     "sim_cycle_to_cycle_percent_error",
 ];
 
+/// How to map what svZeroDSolver's equations leave open to a choice.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Options {
+    /// Map ClosedLoopHeartAndPulmonary's pulmonary compartment in the volume-conserving form
+    /// instead of as svZeroDSolver writes it (which fills the left atrium with the right
+    /// ventricle's outflow).
+    pub conserve_volume: bool,
+}
+
 /// Read an svZeroDSolver file into a case (without the steady initial state: [`run`] and
 /// [`Case::yaml`] compute it on demand through [`steady_state`]).
 pub fn import(file: &Arc<SourceFile>, units: Units) -> Result<Case, Diagnostic> {
+    import_with(file, units, Options::default())
+}
+
+/// [`import`] with the choices of [`Options`].
+pub fn import_with(file: &Arc<SourceFile>, units: Units, options: Options) -> Result<Case, Diagnostic> {
     let doc = Doc::parse(file)?;
     let top = Obj::new(&doc, &doc.root, "", "the file")?;
     top.allow(TOP_KEYS)?;
-    if let Some(first) = top.list("closed_loop_blocks")?.first() {
-        let name = first.get("closed_loop_type").and_then(|v| v.as_str()).unwrap_or("closed_loop_blocks");
-        return Err(doc.error(name, "", format!("`closed_loop_blocks` (here `{name}`) are not mapped yet")).label(
-            "svZeroDSolver's ClosedLoopHeartAndPulmonary fills the left atrium with the right ventricle's outflow; no circuitc element mirrors it yet",
-        ));
-    }
     let stem = std::path::Path::new(&file.name).file_stem().and_then(|s| s.to_str()).unwrap_or("case");
     let name: String = stem.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
     let mut b = Builder {
@@ -107,11 +115,12 @@ pub fn import(file: &Arc<SourceFile>, units: Units) -> Result<Case, Diagnostic> 
     let sim = top.obj("simulation_parameters", "`simulation_parameters`")?;
     b.period = period(&b, &top, sim.as_ref())?;
     let vessels = connect(&mut b, &top)?;
-    map_blocks(&mut b, &top, &vessels)?;
+    map_blocks(&mut b, &top, &vessels, options)?;
     resolve_flows(&mut b);
     let mut case = settings(&b, &top, sim.as_ref(), name)?;
     case.init = initial_condition(&mut b, &top)?;
-    if !top.list("chambers")?.is_empty() && case.steady_initial {
+    let beats = !top.list("chambers")?.is_empty() || !top.list("closed_loop_blocks")?.is_empty();
+    if beats && case.steady_initial {
         // svZeroDSolver's steady start (31 steps of T/10 with tables at their means) still beats
         // the chambers, whose activation is no table; in a closed loop it only moves blood around
         // and keeps its volume, which is all the periodic state depends on.
@@ -192,6 +201,43 @@ fn connect(b: &mut Builder, top: &Obj) -> Result<Vec<(i64, String)>, Diagnostic>
             for c in b.conns.iter_mut().filter(|c| c.up == name || c.down == name) {
                 c.node = name.clone();
             }
+        }
+    }
+    // The closed-loop heart (SimulationParameters.cpp, create_closed_loop): block `CLH` between
+    // the junctions J_heart_inlet (fed by every ClosedLoopRCR with closed_loop_outlet) and
+    // J_heart_outlet (feeding its outlet_blocks).
+    let closed = top.list("closed_loop_blocks")?;
+    if closed.len() > 1 {
+        return Err(Obj::new(b.doc, &closed[1], "", "a closed-loop block")?
+            .err("closed_loop_type", "only one closed-loop block can be included")
+            .label("expected one ClosedLoopHeartAndPulmonary, as svZeroDSolver allows"));
+    }
+    for c in closed {
+        let o = Obj::new(b.doc, c, "", "a closed-loop block")?;
+        o.allow(&["closed_loop_type", "outlet_blocks", "cardiac_cycle_period", "parameters"])?;
+        let kind = o.str("closed_loop_type")?;
+        if kind != "ClosedLoopHeartAndPulmonary" {
+            return Err(unknown(&o, "closed_loop_type", kind, &["ClosedLoopHeartAndPulmonary"]));
+        }
+        add(b, "J_heart_inlet", "CLH");
+        for bc in top.list("boundary_conditions")? {
+            let v = bc.get("bc_values");
+            let outlet = v.and_then(|v| v.get("closed_loop_outlet")).and_then(|x| x.as_bool()) == Some(true);
+            if bc.get("bc_type").and_then(|x| x.as_str()) == Some("ClosedLoopRCR") && outlet {
+                if let Some(name) = bc.get("bc_name").and_then(|x| x.as_str()) {
+                    add(b, name, "J_heart_inlet");
+                }
+            }
+        }
+        add(b, "CLH", "J_heart_outlet");
+        for x in o.list("outlet_blocks")? {
+            add(b, "J_heart_outlet", x.as_str().ok_or_else(|| o.err("outlet_blocks", "block names must be strings"))?);
+        }
+        for j in ["J_heart_inlet", "J_heart_outlet"] {
+            for c in b.conns.iter_mut().filter(|c| c.up == j || c.down == j) {
+                c.node = j.to_string();
+            }
+            b.junctions.push(j.to_string());
         }
     }
     for v in top.list("valves")? {
@@ -319,7 +365,7 @@ fn junction_ends(o: &Obj, vessels: &[(i64, String)], end: &str) -> Result<Vec<St
 }
 
 /// Map every block, vessels first (they own the flows of their connections).
-fn map_blocks(b: &mut Builder, top: &Obj, vessels: &[(i64, String)]) -> Result<(), Diagnostic> {
+fn map_blocks(b: &mut Builder, top: &Obj, vessels: &[(i64, String)], options: Options) -> Result<(), Diagnostic> {
     for (v, (_, name)) in top.list("vessels")?.iter().zip(vessels) {
         let o = Obj::new(b.doc, v, name, &format!("vessel `{name}`"))?;
         let kind = o.str("zero_d_element_type")?;
@@ -381,8 +427,16 @@ fn map_blocks(b: &mut Builder, top: &Obj, vessels: &[(i64, String)]) -> Result<(
             "RESISTANCE" => blocks::resistance_bc(b, &o, &v, &name)?,
             "RCR" => blocks::rcr_bc(b, &o, &v, &name)?,
             "CORONARY" => blocks::coronary_bc(b, &o, &v, &name)?,
-            other => return Err(unknown(&o, "bc_type", other, &["FLOW", "PRESSURE", "RESISTANCE", "RCR", "CORONARY"])),
+            "ClosedLoopRCR" => blocks::closed_loop_rcr_bc(b, &o, &v, &name)?,
+            other => return Err(unknown(&o, "bc_type", other, &["FLOW", "PRESSURE", "RESISTANCE", "RCR", "CORONARY", "ClosedLoopRCR"])),
         }
+    }
+    for c in top.list("closed_loop_blocks")? {
+        let o = Obj::new(b.doc, c, "", "the closed-loop heart")?;
+        let p = o
+            .obj("parameters", "`parameters` of the closed-loop heart")?
+            .ok_or_else(|| o.err("closed_loop_type", "the closed-loop heart has no `parameters`"))?;
+        blocks::closed_loop_heart(b, &o, &p, !options.conserve_volume)?;
     }
     Ok(())
 }
@@ -405,7 +459,19 @@ fn period(b: &Builder, top: &Obj, sim: Option<&Obj>) -> Result<f64, Diagnostic> 
             }
         }
     }
-    let declared = sim.map(|s| s.num("cardiac_period")).transpose()?.flatten();
+    let mut declared = sim.map(|s| s.num("cardiac_period")).transpose()?.flatten();
+    // The closed-loop heart's own period (svZeroDSolver requires the two equal).
+    if let Some(c) = top.list("closed_loop_blocks")?.first() {
+        let o = Obj::new(b.doc, c, "", "the closed-loop heart")?;
+        if let Some(t) = o.num("cardiac_cycle_period")? {
+            if declared.is_some_and(|d| d != t) {
+                return Err(o
+                    .err("cardiac_cycle_period", format!("`cardiac_cycle_period` = {t} s disagrees with `cardiac_period`"))
+                    .label("expected them equal, as svZeroDSolver does"));
+            }
+            declared = Some(t);
+        }
+    }
     let table = spans.first().copied();
     if let Some(t) = table {
         if spans.iter().any(|s| (s - t).abs() > 1e-12 * t) {

@@ -9,6 +9,7 @@ pub mod elastance;
 pub mod flow_controlled_pressure;
 pub mod flow_source;
 pub mod inertance;
+pub mod inertial_valve;
 pub mod piecewise_valve;
 pub mod pressure_controlled_pressure;
 pub mod pressure_source;

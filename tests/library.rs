@@ -56,10 +56,8 @@ fn regazzoni2022_matches_its_independent_reference() {
     assert_eq!(compile(&load("models/library/regazzoni2022/regazzoni2022.yaml")).switch_count(), 4);
     let (metrics, waves) = run("models/library/regazzoni2022/regazzoni2022.yaml");
     let reference = Table::read("tests/reference/regazzoni2022_reference.csv");
-    let ref_metrics: HashMap<String, serde_json::Value> = serde_json::from_str(
-        &std::fs::read_to_string(repo_path("tests/reference/regazzoni2022_reference.json")).unwrap(),
-    )
-    .unwrap();
+    let ref_metrics: HashMap<String, serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(repo_path("tests/reference/regazzoni2022_reference.json")).unwrap()).unwrap();
 
     // The reference's phase grid is circuitc's output grid (0.5 ms from the cycle's start).
     let t = &waves["t"];
@@ -111,4 +109,65 @@ fn regazzoni2022_matches_its_independent_reference() {
         checked += 1;
     }
     assert!(checked >= 30, "only {checked} metrics compared");
+}
+
+/// svZeroDSolver's closed-loop heart (closedLoopHeart_singleVessel, volume-conserving form):
+/// exponential atria with the wrapping cosine, Fourier-elastance ventricles, inertial valves held
+/// shut while closed, against tests/reference/svzerod_closed_loop_heart.py --conserve-volume
+/// (DOP853 at 1e-11, every valve opening and closing located, 18 beats to a 1e-10 periodic state).
+#[test]
+fn coronary_closed_loop_matches_its_independent_reference() {
+    let rel = "models/library/coronary_closed_loop/coronary_closed_loop.yaml";
+    let (metrics, waves) = run(rel);
+    let reference = Table::read("tests/reference/coronary_closed_loop_reference.csv");
+    let ref_metrics: HashMap<String, serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(repo_path("tests/reference/coronary_closed_loop_reference.json")).unwrap()).unwrap();
+    let (t, phase) = (&waves["t"], reference.column("phase"));
+    assert_eq!(t.len(), phase.len());
+    assert!(((t[1] - t[0]) - (phase[1] - phase[0])).abs() < 1e-12);
+    let pairs = [
+        ("RA.V", "V_RA"),
+        ("RV.V", "V_RV"),
+        ("LA.V", "V_LA"),
+        ("LV.V", "V_LV"),
+        ("P[ra]", "P_RA"),
+        ("P[rv]", "P_RV"),
+        ("P[la]", "P_LA"),
+        ("P[lv]", "P_LV"),
+        ("P[pul]", "P_pul"),
+        ("P[ao]", "P_ao"),
+        ("P[sys]", "P_sys"),
+        ("TV.q", "Q_TV"),
+        ("PV.q", "Q_PV"),
+        ("MV.q", "Q_MV"),
+        ("AV.q", "Q_AV"),
+        ("L_ao.q", "Q_ao"),
+        ("systemic.Pc", "Pc"),
+    ];
+    let mut worst = (0.0, "");
+    for (ours, theirs) in pairs {
+        let e = worst_of_peak(&waves[ours], &reference.column(theirs));
+        eprintln!("{ours:12} worst / peak {e:.2e}");
+        if e > worst.0 {
+            worst = (e, ours);
+        }
+    }
+    // The library's bar is 1 % of peak; the measured worst is far below it.
+    assert!(worst.0 < 1e-4, "worst waveform error {:.2e} of peak in {}", worst.0, worst.1);
+    let mut checked = 0;
+    for (name, value) in &metrics.0 {
+        let Some(expected) = ref_metrics.get(name.as_str()).and_then(|v| v.as_f64()) else { continue };
+        let rel = (value - expected).abs() / expected.abs();
+        eprintln!("{name:10} {value:12.6} reference {expected:12.6}  rel {rel:.1e}");
+        assert!(rel < 1e-5, "{name}: {value} against the reference's {expected}");
+        checked += 1;
+    }
+    assert!(checked >= 30, "only {checked} metrics compared");
+    // A closed loop that conserves its blood: the volume of the initial state, 277.73 ml.
+    let volume = ["RA.V", "RV.V", "LA.V", "LV.V"].iter().map(|c| waves[*c][0]).sum::<f64>()
+        + 1.090989 * waves["C_pul.P"][0]
+        + 0.556854 * waves["C_ao.P"][0]
+        + 0.238401833 * waves["systemic.Pc"][0];
+    let initial = ref_metrics["volume_start_ml"].as_f64().unwrap();
+    assert!((volume - initial).abs() < 1e-6 * initial, "volume {volume} ml, initially {initial}");
 }

@@ -430,3 +430,31 @@ fn closed_loop_heart_volume_faithful_and_conserving() {
         assert!((v - initial).abs() < 1e-7 * initial, "conserving: {v} ml at t = {}, initially {initial}", out.table.times[k]);
     }
 }
+
+/// closedLoopHeart_singleVessel_decomposed (ChamberElastanceInductor and its exponential variant
+/// with the fourier and wrapping_cosine activations, ValveTanh, BloodVesselRC, a capacitor-only
+/// BloodVessel) against the exact solution of svZeroDSolver's block equations for that file
+/// (tests/reference/svzerod_decomposed_heart.py: scipy Radau at 1e-10, sharing no code with
+/// circuitc): every vessel column and chamber volume at the file's 1000 output times of its one
+/// cycle. The stored result starts from an inconsistent zero state (known.txt).
+#[test]
+fn decomposed_heart_matches_its_independent_reference() {
+    let path = common::repo_path("tests/svzerod/cases/closedLoopHeart_singleVessel_decomposed.json");
+    let file = circuitc_syntax::read_source(&path).unwrap();
+    let mut case = circuitc_svzerod::import(&file, Units::Mmhg).unwrap();
+    let out = circuitc_svzerod::run(&mut case).unwrap();
+    let (header, rows) = reference_table("tests/reference/svzerod_decomposed_heart_reference.csv");
+    assert_eq!(rows.len(), out.table.times.len());
+    let mut worst = (0.0, String::new());
+    for (c, name) in header.iter().enumerate().skip(1) {
+        let ours = ours(&case, &out.table, name).unwrap_or_else(|| panic!("no {name}"));
+        let reference: Vec<f64> = rows.iter().map(|r| r[c]).collect();
+        let peak = reference.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let e = ours.iter().zip(&reference).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / peak;
+        if e > worst.0 {
+            worst = (e, name.clone());
+        }
+    }
+    eprintln!("closedLoopHeart_singleVessel_decomposed against its reference: worst {:.2e} in {}", worst.0, worst.1);
+    assert!(worst.0 < 1e-5, "worst {:.3e} of peak in {}", worst.0, worst.1);
+}

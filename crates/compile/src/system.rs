@@ -840,8 +840,24 @@ impl System {
                 return Ok(());
             }
             let step = self.correction_jacobian().lu().solve(&nalgebra::DVector::from_column_slice(r)).ok_or(NonlinearSolveFailed)?;
-            for i in 0..nh {
-                self.u[l.correction(i)] -= step[i];
+            // Backtrack while the full step does not reduce the residual: a steep law (a tanh
+            // valve of steepness 1e4/mmHg behind an inertance) sends plain Newton far past the
+            // root, where its slope is flat.
+            let norm = |r: &[f64]| r.iter().map(|x| x * x).sum::<f64>();
+            let (base, start): (f64, Vec<f64>) = (norm(r), (0..nh).map(|i| self.u[l.correction(i)]).collect());
+            let mut lambda = 1.0;
+            loop {
+                for i in 0..nh {
+                    self.u[l.correction(i)] = start[i] - lambda * step[i];
+                }
+                if lambda < 1e-8 {
+                    break;
+                }
+                self.correction_residual(r);
+                if norm(r) < base {
+                    break;
+                }
+                lambda *= 0.5;
             }
         }
         let worst = self.correction_residual(r);

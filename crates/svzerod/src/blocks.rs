@@ -417,43 +417,147 @@ pub fn piecewise_valve(b: &mut Builder, o: &Obj, p: &Obj, name: &str) -> Result<
     Ok(())
 }
 
-/// `LinearElastanceChamber` (LinearElastanceChamber.h, Regazzoni et al. 2022): P = E(t) (Vc -
-/// Vrest), E(t) = Epass + Emax phi(t), at one node (P_in = P_out). circuitc's `chamber_cosine`
-/// writes E(t) = Emin + (Emax - Emin) a(t): Emin = Epass, its Emax = Epass + Emax, V0 = Vrest.
-pub fn linear_elastance_chamber(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -> Result<(), Diagnostic> {
-    v.allow(&["Emax", "Epass", "Vrest"])?;
-    let (emax, epass) = (positive(v, "Emax", name)?, positive(v, "Epass", name)?);
-    let vrest = v.num("Vrest")?.ok_or_else(|| v.err("", format!("`{name}` has no `Vrest`")).label("expected a `\"Vrest\"` value"))?;
+/// A chamber's activation a(t): piecewise-cosine phases (`chamber_cosine`) or an expression
+/// (`chamber_waveform`).
+enum Activation {
+    Cosine { contract_start: f64, contract_duration: f64, relax_start: f64, relax_duration: f64 },
+    Expr(String),
+}
+
+/// The 25-mode Fourier series F(t) (ClosedLoopHeartPulmonary.cpp, ActivationFunction.cpp), with
+/// `pi` written as given.
+fn fourier_series(period: f64, pi: &str) -> String {
+    let w = format!("2*{pi}*t/({period:?} s)");
+    let terms: Vec<String> = CLH_ELASTANCE_MODES
+        .iter()
+        .enumerate()
+        .map(|(i, (a, s))| if i == 0 { format!("{a:?}") } else { format!("({a:?})*cos({i}*{w}) - ({s:?})*sin({i}*{w})") })
+        .collect();
+    terms.join(" + ")
+}
+
+/// svZeroDSolver's activation functions (ActivationFunction.cpp) as circuitc activations.
+fn activation(b: &Builder, o: &Obj, name: &str) -> Result<Activation, Diagnostic> {
     let act = o.obj("activation_function", &format!("`activation_function` of `{name}`"))?.ok_or_else(|| {
-        o.err("", format!("chamber `{name}` has no `activation_function`")).label("expected a piecewise_cosine or half_cosine activation")
+        o.err("", format!("chamber `{name}` has no `activation_function`"))
+            .label("expected one of: piecewise_cosine, half_cosine, wrapping_cosine, fourier")
     })?;
-    let (tc, dc, tr, dr) = match act.str("type")? {
+    let num = |k: &str| act.num(k)?.ok_or_else(|| act.err("", format!("the activation of `{name}` has no `{k}`")));
+    let t = b.period;
+    Ok(match act.str("type")? {
         "piecewise_cosine" => {
             act.allow(&["type", "contract_start", "relax_start", "contract_duration", "relax_duration"])?;
-            let num = |k: &str| act.num(k)?.ok_or_else(|| act.err("", format!("the activation of `{name}` has no `{k}`")));
-            (
-                num("contract_start")?,
-                positive(&act, "contract_duration", name)?,
-                num("relax_start")?,
-                positive(&act, "relax_duration", name)?,
-            )
+            Activation::Cosine {
+                contract_start: num("contract_start")?,
+                contract_duration: positive(&act, "contract_duration", name)?,
+                relax_start: num("relax_start")?,
+                relax_duration: positive(&act, "relax_duration", name)?,
+            }
         }
         "half_cosine" => {
             // A(t) = (1 - cos(2 pi (t - t_active) / t_twitch)) / 2 for t - t_active in [0, t_twitch]:
             // a contraction and a relaxation of t_twitch / 2 each.
             act.allow(&["type", "t_active", "t_twitch"])?;
-            let start = act.num("t_active")?.ok_or_else(|| act.err("", format!("the activation of `{name}` has no `t_active`")))?;
-            let twitch = positive(&act, "t_twitch", name)?;
-            (start, twitch / 2.0, start + twitch / 2.0, twitch / 2.0)
+            let (start, twitch) = (num("t_active")?, positive(&act, "t_twitch", name)?);
+            Activation::Cosine {
+                contract_start: start,
+                contract_duration: twitch / 2.0,
+                relax_start: start + twitch / 2.0,
+                relax_duration: twitch / 2.0,
+            }
+        }
+        "wrapping_cosine" => {
+            // One bump of Tsa T ending at T / tpwave, wrapping across the beat's start.
+            act.allow(&["type", "Tsa", "tpwave"])?;
+            let (tsa, end) = (t * positive(&act, "Tsa", name)?, t / positive(&act, "tpwave", name)?);
+            Activation::Cosine {
+                contract_start: end - tsa,
+                contract_duration: tsa / 2.0,
+                relax_start: end - tsa / 2.0,
+                relax_duration: tsa / 2.0,
+            }
+        }
+        "fourier" => {
+            // Normalised to [0, 1] by its minimum and maximum over 10000 samples of the beat, as
+            // FourierActivation::calculate_normalization takes them.
+            act.allow(&["type"])?;
+            let raw = |x: f64| -> f64 {
+                CLH_ELASTANCE_MODES
+                    .iter()
+                    .enumerate()
+                    .map(|(i, (a, s))| {
+                        let arg = 2.0 * std::f64::consts::PI * i as f64 * x / t;
+                        a * arg.cos() - s * arg.sin()
+                    })
+                    .sum()
+            };
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for k in 0..10000 {
+                let v = raw(k as f64 * t / 10000.0);
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+            let range = if hi > lo { hi - lo } else { 1.0 };
+            Activation::Expr(format!("(({}) - ({lo:?})) / {range:?}", fourier_series(t, "pi")))
         }
         other => {
-            let known = ["piecewise_cosine", "half_cosine"];
+            let known = ["piecewise_cosine", "half_cosine", "wrapping_cosine", "fourier"];
             return Err(act
                 .err("type", format!("unknown or unmapped activation `{other}` of `{name}`"))
                 .label(format!("expected one of: {}", known.join(", ")))
                 .suggest(other, known.iter().copied()));
         }
+    })
+}
+
+/// The chambers (their sources in src/model/), each circuitc's shared elastance law
+/// P = a Emax x + (1 - a) (Emin x + A (exp(B x) - 1)), x = V - V0 - a dV0, driven by the
+/// chamber's activation:
+///
+/// - `LinearElastanceChamber` (Regazzoni et al. 2022): P = (Epass + Emax a) (Vc - Vrest) at one
+///   node (P_in = P_out): Emin = Epass, Emax = Epass + Emax, V0 = Vrest.
+/// - `ChamberElastanceInductor`: P_in = E (Vc - Vrest), E = Emin + (Emax - Emin) a, Vrest =
+///   (1 - a)(Vrd - Vrs) + Vrs, L dQ_out/dt = P_in - P_out: V0 = Vrd, dV0 = Vrs - Vrd, L =
+///   Impedance, with the port `out` at the outlet.
+/// - `ChamberElastanceInductorExponential`: P_in = a Emax (Vc - Vaso) + (1 - a) Kxp (exp(Kxv
+///   (Vc - Vaso)) - 1): Emin = 0, A = Kxp, B = Kxv, V0 = Vaso, L = Impedance, `out`.
+pub fn chamber(b: &mut Builder, o: &Obj, v: &Obj, name: &str, kind: &str) -> Result<(), Diagnostic> {
+    let need = |k: &str| v.num(k)?.ok_or_else(|| v.err("", format!("`{name}` has no `{k}`")).label(format!("expected a `\"{k}\"` value")));
+    let (params, inductance): (Vec<(&'static str, Val)>, Option<f64>) = match kind {
+        "LinearElastanceChamber" => {
+            v.allow(&["Emax", "Epass", "Vrest"])?;
+            let (emax, epass) = (positive(v, "Emax", name)?, positive(v, "Epass", name)?);
+            let p = vec![
+                ("Emax", Val::Num(epass + emax, Dim::Elastance)),
+                ("Emin", Val::Num(epass, Dim::Elastance)),
+                ("V0", Val::Num(need("Vrest")?, Dim::Volume)),
+            ];
+            (p, None)
+        }
+        "ChamberElastanceInductor" => {
+            v.allow(&["Emax", "Emin", "Vrd", "Vrs", "Impedance"])?;
+            let (vrd, vrs) = (need("Vrd")?, need("Vrs")?);
+            let p = vec![
+                ("Emax", Val::Num(positive(v, "Emax", name)?, Dim::Elastance)),
+                ("Emin", Val::Num(need("Emin")?, Dim::Elastance)),
+                ("V0", Val::Num(vrd, Dim::Volume)),
+                ("dV0", Val::Num(vrs - vrd, Dim::Volume)),
+            ];
+            (p, Some(positive(v, "Impedance", name)?))
+        }
+        _ => {
+            v.allow(&["Emax", "Impedance", "Kxp", "Kxv", "Vaso"])?;
+            let p = vec![
+                ("Emax", Val::Num(positive(v, "Emax", name)?, Dim::Elastance)),
+                ("Emin", Val::Num(0.0, Dim::Elastance)),
+                ("V0", Val::Num(need("Vaso")?, Dim::Volume)),
+                ("A", Val::Num(need("Kxp")?, Dim::Pressure)),
+                ("B", Val::Num(need("Kxv")?, Dim::PerVolume)),
+            ];
+            (p, Some(positive(v, "Impedance", name)?))
+        }
     };
+    let act = activation(b, o, name)?;
     let (ins, outs) = b.ends(name);
     if ins.len() != 1 || outs.len() != 1 {
         return Err(o
@@ -461,22 +565,61 @@ pub fn linear_elastance_chamber(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -
             .label("expected exactly one of each (a valve or a junction at each end)"));
     }
     let node = b.node_of(ins[0]);
+    let mut params = params;
     let time = |x: f64| Val::Num(x, Dim::Time);
-    let params = vec![
-        ("Emax", Val::Num(epass + emax, Dim::Elastance)),
-        ("Emin", Val::Num(epass, Dim::Elastance)),
-        ("V0", Val::Num(vrest, Dim::Volume)),
-        ("contract_start", time(tc)),
-        ("contract_duration", time(dc)),
-        ("relax_start", time(tr)),
-        ("relax_duration", time(dr)),
-        ("T", time(b.period)),
-    ];
-    b.circuit.add(name, "chamber_cosine", &[("node", &node)], params);
+    let element = match act {
+        Activation::Cosine { contract_start, contract_duration, relax_start, relax_duration } => {
+            params.extend([
+                ("contract_start", time(contract_start)),
+                ("contract_duration", time(contract_duration)),
+                ("relax_start", time(relax_start)),
+                ("relax_duration", time(relax_duration)),
+                ("T", time(b.period)),
+            ]);
+            "chamber_cosine"
+        }
+        Activation::Expr(e) => {
+            params.push(("a", Val::Expr(e)));
+            "chamber_waveform"
+        }
+    };
+    match inductance {
+        None => b.circuit.add(name, element, &[("node", &node)], params),
+        Some(l) => {
+            let out = b.node_of(outs[0]);
+            params.push(("L", Val::Num(l, Dim::Inertance)));
+            b.circuit.add(name, element, &[("node", &node), ("out", &out)], params);
+            if let Some(e) = b.circuit.elements.last_mut() {
+                e.states.push(("q", "ml/s"));
+            }
+            b.set_flow(outs[0], Probe::State { name: format!("{name}.q"), factor: 1.0, relative: false });
+            b.inits.push((format!("{name}.q"), InitRule::Var { name: format!("flow:{}", b.conn_name(outs[0])), dim: Dim::Flow }));
+        }
+    }
+    // Inflow - outflow = dVc/dt, whether or not the two ends are one node.
     b.through.push((name.to_string(), Some((format!("{name}.V"), 1.0))));
     b.inits.push((format!("{name}.V"), InitRule::Var { name: format!("Vc:{name}"), dim: Dim::Volume }));
     let probe = Probe::State { name: format!("{name}.V"), factor: 1.0, relative: false };
     b.internal.push(Variable { name: format!("Vc:{name}"), probe, dim: Dim::Volume });
+    Ok(())
+}
+
+/// `BloodVesselRC` (BloodVesselRC.h): Cp dP_in/dt + (P_in - P_out)/Rpd - Q_in = 0, Q_in = Q_out,
+/// a flow-through RC that does not conserve volume ([`flow_through_rc`]).
+pub fn blood_vessel_rc(b: &mut Builder, o: &Obj, name: &str) -> Result<(), Diagnostic> {
+    o.allow(&["Rpd", "Cp"])?;
+    let (a, z) = one_each(b, o, name)?;
+    let (rpd, cp) = (positive(o, "Rpd", name)?, positive(o, "Cp", name)?);
+    let (n_in, n_out) = (b.node_of(a), b.node_of(z));
+    let cap = format!("{name}_C");
+    flow_through_rc(b, &cap, name, &n_in, &n_out, rpd, cp);
+    let flow = Probe::Flow { label: name.to_string(), minus_c: Some((format!("{cap}.dP"), -b.units.to_internal(Dim::Compliance, cp))) };
+    b.set_flow(a, flow.clone());
+    b.set_flow(z, flow);
+    b.inits.push((format!("{cap}.dP"), InitRule::Var { name: format!("pressure:{}", b.conn_name(a)), dim: Dim::Pressure }));
+    b.circuit.notes.push(format!(
+        "BloodVesselRC `{name}` creates volume as svZeroDSolver's does: its outflow is its inflow while its capacitor fills ({cap} against {cap}_ref, handed on by {cap}_pass)."
+    ));
     Ok(())
 }
 
@@ -592,13 +735,7 @@ pub fn closed_loop_heart(b: &mut Builder, o: &Obj, p: &Obj, faithful: bool) -> R
         b.circuit.add(el, "chamber_cosine", &[("node", at)], params);
     };
     // F(t) written out; the block's own PI is 3.14159265, kept so the series is its series.
-    let w = format!("2*3.14159265*t/({t:?} s)");
-    let fourier: Vec<String> = CLH_ELASTANCE_MODES
-        .iter()
-        .enumerate()
-        .map(|(i, (a, s))| if i == 0 { format!("{a:?}") } else { format!("({a:?})*cos({i}*{w}) - ({s:?})*sin({i}*{w})") })
-        .collect();
-    let fourier = fourier.join(" + ");
+    let fourier = fourier_series(t, "3.14159265");
     let ventricle = |b: &mut Builder, el: &str, at: &str, es: f64, vu: f64| {
         let params = vec![
             ("Emax", num_v(es, Dim::Elastance)),
@@ -624,30 +761,22 @@ pub fn closed_loop_heart(b: &mut Builder, o: &Obj, p: &Obj, faithful: bool) -> R
     valve(b, "CLH_mitral", &la, &lv, pos("Lla_v")?, num("Rla_v")?);
     valve(b, "CLH_aortic", &lv, &outlet, pos("Llv_a")?, num("Rlv_ao")?);
     b.circuit.add("CLH_Cpa", "compliance", &[("node", &outlet)], vec![("C", num_v(pos("Cpa")?, Dim::Compliance))]);
-    b.circuit.add("CLH_Cp", "compliance", &[("node", &pul)], vec![("C", num_v(pos("Cp")?, Dim::Compliance))]);
     let (lrv, rrv, rpd) = (pos("Lrv_a")?, num("Rrv_a")?, pos("Rpd")?);
     let res = |x: f64| vec![("R", num_v(x, Dim::Resistance))];
-    let copy = |b: &mut Builder, el: &str, at: &str, of: &str| {
-        let ports = [("from", at), ("to", "ground"), ("sense_from", of), ("sense_to", "ground")];
-        b.circuit.add(el, "pressure_controlled_pressure", &ports, vec![("gain", num_v(1.0, Dim::Plain))]);
-    };
     let mut notes = Vec::new();
     if faithful {
-        let (into_la, rv_copy, la_copy) = (node(b, "pul_to_LA"), node(b, "RV_copy"), node(b, "LA_copy"));
-        valve(b, "CLH_pulmonary", &rv, &into_la, lrv, rrv);
-        let ports = [("from", into_la.as_str()), ("to", la.as_str()), ("sense_from", pul.as_str()), ("sense_to", la.as_str())];
-        b.circuit.add("CLH_pul_to_LA", "pressure_controlled_pressure", &ports, vec![("gain", num_v(1.0, Dim::Plain))]);
-        copy(b, "CLH_RV_copy", &rv_copy, &rv);
-        valve(b, "CLH_pulmonary_fill", &rv_copy, &pul, lrv, rrv);
-        copy(b, "CLH_LA_copy", &la_copy, &la);
-        b.circuit.add("CLH_Rpd", "resistor", &[("from", &pul), ("to", &la_copy)], res(rpd));
-        b.inits.push(("CLH_pulmonary_fill.q".into(), InitRule::Var { name: "Q_RV:CLH".into(), dim: Dim::Flow }));
+        valve(b, "CLH_pulmonary", &rv, &pul, lrv, rrv);
+        let pcp = pos("Cp")?;
+        flow_through_rc(b, "CLH_Cp", "CLH_Rpd", &pul, &la, rpd, pcp);
+        b.inits.push(("CLH_Cp.dP".into(), InitRule::Var { name: "P_pul:CLH".into(), dim: Dim::Pressure }));
         notes.push(
-            "ClosedLoopHeartAndPulmonary as svZeroDSolver writes it: its left atrium fills with the right ventricle's outflow Q_RV, not with the pulmonary venous flow (P_pul - P_LA)/Rpd, so the blood volume changes at Q_RV - (P_pul - P_LA)/Rpd. CLH_pul_to_LA carries Q_RV into the left atrium across P_pul - P_LA; CLH_pulmonary_fill (the same valve law from CLH_RV_copy = P_RV) fills CLH_Cp with it; CLH_Rpd drains CLH_Cp into CLH_LA_copy = P_LA. `circuitc import --conserve-volume` writes the volume-conserving form instead.",
+            "ClosedLoopHeartAndPulmonary as svZeroDSolver writes it: its left atrium fills with the right ventricle's outflow Q_RV, not with the pulmonary venous flow (P_pul - P_LA)/Rpd, so the blood volume changes at Q_RV - (P_pul - P_LA)/Rpd. The pulmonary compartment is a flow-through RC (as BloodVesselRC): CLH_Cp holds Cp P_pul against CLH_Cp_ref (P = 0) and CLH_Cp_pass hands its flow on to the left atrium. `circuitc import --conserve-volume` writes the volume-conserving form instead.",
         );
     } else {
         valve(b, "CLH_pulmonary", &rv, &pul, lrv, rrv);
+        b.circuit.add("CLH_Cp", "compliance", &[("node", &pul)], vec![("C", num_v(pos("Cp")?, Dim::Compliance))]);
         b.circuit.add("CLH_Rpd", "resistor", &[("from", &pul), ("to", &la)], res(rpd));
+        b.inits.push(("CLH_Cp.P".into(), InitRule::Var { name: "P_pul:CLH".into(), dim: Dim::Pressure }));
         notes.push(
             "ClosedLoopHeartAndPulmonary in its volume-conserving form (--conserve-volume): the left atrium fills with the pulmonary venous flow (P_pul - P_LA)/Rpd through CLH_Rpd. svZeroDSolver's block fills it with the right ventricle's outflow instead, and its results differ.",
         );
@@ -675,7 +804,21 @@ pub fn closed_loop_heart(b: &mut Builder, o: &Obj, p: &Obj, faithful: bool) -> R
         }
         b.internal.push(Variable { name: format!("{v}:CLH"), probe, dim });
     }
-    b.inits.push(("CLH_Cp.P".into(), InitRule::Var { name: "P_pul:CLH".into(), dim: Dim::Pressure }));
     b.inits.push(("CLH_Cpa.P".into(), InitRule::Var { name: format!("pressure:{}", b.conn_name(outs[0])), dim: Dim::Pressure }));
     Ok(())
+}
+
+/// A flow-through RC between two nodes (BloodVesselRC.h; ClosedLoopHeartAndPulmonary's pulmonary
+/// compartment as written): C dP_in/dt = Q_in - (P_in - P_out)/R and Q_out = Q_in. The capacitor's
+/// flow C dP_in/dt does not stay at the inlet: a two-terminal compliance `cap` carries it from the
+/// inlet to node `{cap}_ref`, held at P = 0 by the pressure-controlled pressure source
+/// `{cap}_pass` (P_ref - P_out = P_ground - P_out), which hands the same flow on into the outlet.
+/// So the inlet stores C P_in while the outlet still receives the whole inflow: the law creates
+/// volume at the rate C dP_in/dt, as svZeroDSolver's does.
+fn flow_through_rc(b: &mut Builder, cap: &str, res: &str, n_in: &str, n_out: &str, r: f64, c: f64) {
+    let reference = b.circuit.node(&format!("{cap}_ref"));
+    b.circuit.add(res, "resistor", &[("from", n_in), ("to", n_out)], vec![("R", Val::Num(r, Dim::Resistance))]);
+    b.circuit.add(cap, "two_terminal_compliance", &[("from", n_in), ("to", &reference)], vec![("C", Val::Num(c, Dim::Compliance))]);
+    let ports = [("from", reference.as_str()), ("to", n_out), ("sense_from", "ground"), ("sense_to", n_out)];
+    b.circuit.add(&format!("{cap}_pass"), "pressure_controlled_pressure", &ports, vec![("gain", Val::Num(1.0, Dim::Plain))]);
 }

@@ -50,8 +50,8 @@ impl Units {
         use Dim::*;
         let [p, q, v, r, c, l, k, pp, e] = match self {
             Units::Cgs => ["dyn/cm^2", "ml/s", "ml", "dyn*s/cm^5", "cm^5/dyn", "dyn*s^2/cm^5", "dyn*s^2/cm^8", "cm^2/dyn", "dyn/cm^5"],
-            Units::Si => ["Pa", "m^3/s", "m^3", "Pa*s/m^3", "m^3/Pa", "Pa*s^2/m^3", "Pa*s^2/m^6", "1/Pa", "Pa/m^3"],
-            Units::Mmhg => ["mmHg", "ml/s", "ml", "mmHg*s/ml", "ml/mmHg", "mmHg*s^2/ml", "mmHg*s^2/ml^2", "1/mmHg", "mmHg/ml"],
+            Units::Si => ["Pa", "m^3/s", "m^3", "Pa*s/m^3", "m^3/Pa", "Pa*s^2/m^3", "Pa*s^2/m^6", "/Pa", "Pa/m^3"],
+            Units::Mmhg => ["mmHg", "ml/s", "ml", "mmHg*s/ml", "ml/mmHg", "mmHg*s^2/ml", "mmHg*s^2/ml^2", "/mmHg", "mmHg/ml"],
         };
         match dim {
             Pressure => p,

@@ -249,10 +249,11 @@ fn connect(b: &mut Builder, top: &Obj) -> Result<Vec<(i64, String)>, Diagnostic>
         add(b, p.str("upstream_block")?, &name);
         add(b, &name, p.str("downstream_block")?);
     }
-    // A chamber, or a vessel with neither resistance nor inductance, holds one pressure at its
-    // inlet and outlet: both connections are one node (the chamber's name, else the junction's).
+    // A chamber without outflow inductance, or a vessel with neither resistance nor inductance,
+    // holds one pressure at its inlet and outlet: both connections are one node (the chamber's name, else the junction's).
     for ch in top.list("chambers")? {
-        if let Some(name) = ch.get("name").and_then(|x| x.as_str()) {
+        let one_node = ch.get("type").and_then(|x| x.as_str()) == Some("LinearElastanceChamber");
+        if let (true, Some(name)) = (one_node, ch.get("name").and_then(|x| x.as_str())) {
             merge_ends(b, name, Some(name));
         }
     }
@@ -375,7 +376,8 @@ fn map_blocks(b: &mut Builder, top: &Obj, vessels: &[(i64, String)], options: Op
         match kind {
             "BloodVessel" => blocks::blood_vessel(b, &values, name)?,
             "BloodVesselCRL" => blocks::blood_vessel_crl(b, &values, name)?,
-            other => return Err(unknown(&o, "zero_d_element_type", other, &["BloodVessel", "BloodVesselCRL"])),
+            "BloodVesselRC" => blocks::blood_vessel_rc(b, &values, name)?,
+            other => return Err(unknown(&o, "zero_d_element_type", other, &["BloodVessel", "BloodVesselCRL", "BloodVesselRC"])),
         }
     }
     for j in top.list("junctions")? {
@@ -409,8 +411,17 @@ fn map_blocks(b: &mut Builder, top: &Obj, vessels: &[(i64, String)], options: Op
         identifier(&o, &name, "name")?;
         let v = o.obj("values", &format!("`values` of `{name}`"))?.ok_or_else(|| o.err("", format!("chamber `{name}` has no `values`")))?;
         match o.str("type")? {
-            "LinearElastanceChamber" => blocks::linear_elastance_chamber(b, &o, &v, &name)?,
-            other => return Err(unknown(&o, "type", other, &["LinearElastanceChamber"])),
+            kind @ ("LinearElastanceChamber" | "ChamberElastanceInductor" | "ChamberElastanceInductorExponential") => {
+                blocks::chamber(b, &o, &v, &name, kind)?
+            }
+            other => {
+                return Err(unknown(
+                    &o,
+                    "type",
+                    other,
+                    &["LinearElastanceChamber", "ChamberElastanceInductor", "ChamberElastanceInductorExponential"],
+                ))
+            }
         }
     }
     for bc in top.list("boundary_conditions")? {

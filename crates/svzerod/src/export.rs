@@ -104,7 +104,7 @@ pub fn export(ast: &CircuitAst, units: Units) -> Result<String, Diagnostic> {
     }
     if let Some(el) = ast.elements.iter().find(|e| !ex.used.contains(&e.name.value.as_str())) {
         return Err(Diagnostic::at(&el.name.span, format!("element `{}` ({}) has no svZeroDSolver block", el.name.value, el.kind.value))
-            .label("expected only what `circuitc import` builds: vessels, NORMAL_JUNCTION nodes, tanh valves, FLOW, PRESSURE, RESISTANCE and RCR conditions"));
+            .label("expected only the subset export writes: vessels, NORMAL_JUNCTION nodes, tanh valves, FLOW, PRESSURE, RESISTANCE and RCR conditions (chambers, closed-loop blocks and coronary conditions are import-only)"));
     }
     for (v, bc) in vessels.iter_mut().zip(vessel_bcs) {
         if !bc.is_empty() {

@@ -24,10 +24,14 @@ pub enum Dim {
     Resistance,
     Compliance,
     Inertance,
+    /// Pressure per volume (a chamber's elastance).
+    Elastance,
     /// The stenosis coefficient: pressure per flow squared.
     Quadratic,
     /// Per pressure (a tanh valve's steepness).
     PerPressure,
+    /// Per volume (an exponential chamber law's stiffness).
+    PerVolume,
     Time,
     Plain,
 }
@@ -44,10 +48,10 @@ impl Units {
 
     pub fn unit(self, dim: Dim) -> &'static str {
         use Dim::*;
-        let [p, q, v, r, c, l, k, pp] = match self {
-            Units::Cgs => ["dyn/cm^2", "ml/s", "ml", "dyn*s/cm^5", "cm^5/dyn", "dyn*s^2/cm^5", "dyn*s^2/cm^8", "cm^2/dyn"],
-            Units::Si => ["Pa", "m^3/s", "m^3", "Pa*s/m^3", "m^3/Pa", "Pa*s^2/m^3", "Pa*s^2/m^6", "1/Pa"],
-            Units::Mmhg => ["mmHg", "ml/s", "ml", "mmHg*s/ml", "ml/mmHg", "mmHg*s^2/ml", "mmHg*s^2/ml^2", "1/mmHg"],
+        let [p, q, v, r, c, l, k, pp, e] = match self {
+            Units::Cgs => ["dyn/cm^2", "ml/s", "ml", "dyn*s/cm^5", "cm^5/dyn", "dyn*s^2/cm^5", "dyn*s^2/cm^8", "cm^2/dyn", "dyn/cm^5"],
+            Units::Si => ["Pa", "m^3/s", "m^3", "Pa*s/m^3", "m^3/Pa", "Pa*s^2/m^3", "Pa*s^2/m^6", "/Pa", "Pa/m^3"],
+            Units::Mmhg => ["mmHg", "ml/s", "ml", "mmHg*s/ml", "ml/mmHg", "mmHg*s^2/ml", "mmHg*s^2/ml^2", "/mmHg", "mmHg/ml"],
         };
         match dim {
             Pressure => p,
@@ -56,8 +60,13 @@ impl Units {
             Resistance => r,
             Compliance => c,
             Inertance => l,
+            Elastance => e,
             Quadratic => k,
             PerPressure => pp,
+            PerVolume => match self {
+                Units::Si => "/m^3",
+                _ => "/ml",
+            },
             Time => "s",
             Plain => "",
         }
@@ -87,6 +96,7 @@ impl Units {
             Dim::Pressure => x / p,
             Dim::Flow | Dim::Volume => x / v,
             Dim::Compliance => x * p / v,
+            Dim::Elastance => x * v / p,
             _ => x,
         }
     }
@@ -107,6 +117,8 @@ pub enum Val {
         y: Vec<f64>,
         dim: Dim,
     },
+    /// A dimensionless expression of the time `t` in seconds, written as is.
+    Expr(String),
 }
 
 impl Val {
@@ -126,6 +138,7 @@ impl Val {
             Val::Num(x, dim) => with_unit(*x, *dim),
             // svZeroDSolver's steady initial condition takes a table's plain mean.
             Val::Table { y, dim, .. } if steady => with_unit(y.iter().sum::<f64>() / y.len() as f64, *dim),
+            Val::Expr(e) => e.clone(),
             Val::Table { t, y, dim } => {
                 let list = |v: &[f64]| v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", ");
                 let period = t[t.len() - 1] - t[0];
@@ -170,6 +183,8 @@ impl Circuit {
             "inertance" => &[("q", "ml/s")],
             "rcr" => &[("Pc", "mmHg")],
             "two_terminal_compliance" => &[("dP", "mmHg")],
+            "chamber_cosine" | "chamber_waveform" => &[("V", "ml")],
+            "inertial_valve" => &[("q", "ml/s")],
             _ => &[],
         };
         self.elements.push(Elem {

@@ -149,16 +149,22 @@ pub struct Adaptive {
     pub target: f64,
     /// Whether the last stage reached it (else N reached the study's `samples`).
     pub reached: bool,
+    /// Every stage run, N doubling from the first.
     pub stages: Vec<AdaptiveStage>,
 }
 
 /// One stage of an adaptive study: N base samples and the widest intervals they gave.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AdaptiveStage {
+    /// N, the base samples analysed at this stage.
     pub base_samples: u64,
+    /// Runs those base samples take: N (D + 2), or N (2D + 2) with second order.
     pub rows: u64,
+    /// The widest S1 half-width over the analysed metrics and parameters (infinite, `null`
+    /// in JSON, where an interval is undefined).
     #[serde(deserialize_with = "nullable::f64")]
     pub max_s1_conf: f64,
+    /// The widest ST half-width, as `max_s1_conf`.
     #[serde(deserialize_with = "nullable::f64")]
     pub max_st_conf: f64,
     /// The metric and parameter of the widest interval.

@@ -140,7 +140,10 @@ pub fn yaml_comments(file: &Arc<SourceFile>) -> Vec<Span> {
             block = None;
         }
         let chars: Vec<(usize, char)> = body.char_indices().collect();
-        let mut prev_content: Option<char> = None;
+        // Whether a quote here would start a quoted scalar: at the line's start, after an
+        // indicator that starts a value (`: `, `- `, `? `, `,`, and `[` or `{` where a value
+        // may start). A quote inside a plain scalar (`A{"`) is just a character.
+        let mut opens = true;
         let mut k = 0;
         let mut code_end = body.len();
         while k < chars.len() {
@@ -151,6 +154,7 @@ pub fn yaml_comments(file: &Arc<SourceFile>) -> Vec<Span> {
                         k += 1;
                     } else if c == '"' {
                         quote = None;
+                        opens = false;
                     }
                 }
                 Some(_) => {
@@ -159,6 +163,7 @@ pub fn yaml_comments(file: &Arc<SourceFile>) -> Vec<Span> {
                             k += 1;
                         } else {
                             quote = None;
+                            opens = false;
                         }
                     }
                 }
@@ -169,13 +174,20 @@ pub fn yaml_comments(file: &Arc<SourceFile>) -> Vec<Span> {
                         code_end = i;
                         break;
                     }
-                    if (c == '"' || c == '\'') && prev_content.is_none_or(|p| ":[{,-?".contains(p)) {
+                    if (c == '"' || c == '\'') && opens {
                         quote = Some(c);
+                    } else if !c.is_whitespace() {
+                        let spaced = chars.get(k + 1).is_none_or(|x| x.1.is_whitespace());
+                        let after_quote = k > 0 && matches!(chars[k - 1].1, '"' | '\'');
+                        opens = match c {
+                            ':' => spaced || after_quote,
+                            '-' | '?' => spaced,
+                            ',' => true,
+                            '[' | '{' => opens,
+                            _ => false,
+                        };
                     }
                 }
-            }
-            if !c.is_whitespace() {
-                prev_content = Some(c);
             }
             k += 1;
         }

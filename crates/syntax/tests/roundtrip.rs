@@ -374,3 +374,17 @@ fn render_survives_odd_spans() {
         let _ = d.render();
     }
 }
+
+/// Found by the property test above: a `"` inside a plain scalar (`A{"`) was taken for the
+/// start of a quoted scalar running onto the next line, so that line's `#` inside quotes
+/// became a comment and formatting duplicated it.
+#[test]
+fn a_quote_inside_a_plain_scalar_opens_no_string() {
+    let yaml = "parameters:\n  A: A{\"\n  Aa: \"a #b\"\n";
+    assert_eq!(format_file(&SourceFile::new("g.yaml", yaml.to_string())).unwrap(), yaml);
+    // Quoted keys and values of a flow map still hide their `#`; the comment after it is one.
+    let flow =
+        std::sync::Arc::new(SourceFile::new("g.yaml", "a: {\"k #1\":\"v #2\", 'x #3': [\"y #4\"]}  # c\nb: A{\"  # d\n".to_string()));
+    let found: Vec<&str> = circuitc_syntax::read::yaml_comments(&flow).iter().map(|s| &flow.text[s.start..s.end]).collect();
+    assert_eq!(found, ["# c", "# d"]);
+}

@@ -22,6 +22,7 @@
 //! A parameter is a global (`T`), an element parameter (`RV.Emax`) or, for search and Sobol,
 //! an argument of one of the study's transforms (`pulmonary.alpha`).
 
+use crate::fit::{fitted_circuit, parse_fit, FitSettings, FitStudy, TargetKind, FIT_KEYS};
 use crate::simulate::{RunOptions, Simulator};
 use crate::study::{Study, StudyFile};
 use circuitc_batch::{
@@ -32,9 +33,13 @@ use circuitc_compile::System;
 use circuitc_model::netlist::Setting;
 use circuitc_model::transform::{Transform, RESECT_ARGS};
 use circuitc_model::{Netlist, Value};
+use circuitc_results::FitResult;
 use circuitc_syntax::circuit::{check_unique_keys, expect_list, expect_map, expect_scalar};
 use circuitc_syntax::{Diagnostic, Diagnostics, Span, Spanned, Tree};
+use std::path::PathBuf;
 use std::sync::Arc;
+
+static NO_METRICS: Option<Vec<MetricRef>> = None;
 
 /// A batch study's settings: its kind's own, and those every kind has.
 #[derive(Clone, Debug)]
@@ -183,6 +188,8 @@ pub enum Settings {
         metrics: Option<Vec<MetricRef>>,
         opts: LocalOptions,
     },
+    /// Calibration to measurements ([`crate::fit`]).
+    Fit(Box<FitSettings>),
 }
 
 impl Settings {
@@ -204,6 +211,8 @@ impl Settings {
                     1 + d
                 }
             }
+            // The screen; the fit's own simulations come after it.
+            Settings::Fit(f) => f.opts.screen,
         }
     }
 }
@@ -242,9 +251,9 @@ const LOCAL_KEYS: &[&str] = &["parameters", "step", "central", "metrics", "top",
 const REFINE_KEYS: &[&str] = &["starts", "max_evals", "max_iters", "xatol", "fatol", "initial_step", "adaptive"];
 
 /// A mapping's entries as the YAML tree holds them.
-type Entries = [(Spanned<String>, Spanned<Tree>)];
+pub(crate) type Entries = [(Spanned<String>, Spanned<Tree>)];
 
-fn fields<'a>(tree: &'a Spanned<Tree>, what: &str, expected: &str, allowed: &[&str]) -> Result<&'a Entries, Diagnostic> {
+pub(crate) fn fields<'a>(tree: &'a Spanned<Tree>, what: &str, expected: &str, allowed: &[&str]) -> Result<&'a Entries, Diagnostic> {
     let entries = expect_map(tree, what, expected)?;
     check_unique_keys(entries, &format!("{what} setting"))?;
     for (k, _) in entries {
@@ -257,17 +266,17 @@ fn fields<'a>(tree: &'a Spanned<Tree>, what: &str, expected: &str, allowed: &[&s
     Ok(entries)
 }
 
-fn get<'a>(entries: &'a Entries, key: &str) -> Option<&'a Spanned<Tree>> {
+pub(crate) fn get<'a>(entries: &'a Entries, key: &str) -> Option<&'a Spanned<Tree>> {
     entries.iter().find(|(k, _)| k.value == key).map(|(_, v)| v)
 }
 
 /// A number: plain, or an expression with units (`1 %`, `0.8 mmHg/ml`), in internal units.
-fn number(tree: &Spanned<Tree>, what: &str) -> Result<f64, Diagnostic> {
+pub(crate) fn number(tree: &Spanned<Tree>, what: &str) -> Result<f64, Diagnostic> {
     circuitc_model::number::number(&expect_scalar(tree, what)?)
 }
 
 /// A whole number >= `min`.
-fn count(tree: &Spanned<Tree>, what: &str, min: u64) -> Result<u64, Diagnostic> {
+pub(crate) fn count(tree: &Spanned<Tree>, what: &str, min: u64) -> Result<u64, Diagnostic> {
     let text = expect_scalar(tree, what)?;
     let v = number(tree, what)?;
     if v.fract() != 0.0 || v < 0.0 || v > 2f64.powi(53) {
@@ -291,7 +300,7 @@ fn fraction(tree: &Spanned<Tree>, what: &str, noun: &str, expected: &str) -> Res
     Ok(x)
 }
 
-fn boolean(tree: &Spanned<Tree>, what: &str) -> Result<bool, Diagnostic> {
+pub(crate) fn boolean(tree: &Spanned<Tree>, what: &str) -> Result<bool, Diagnostic> {
     let text = expect_scalar(tree, what)?;
     match text.value.as_str() {
         "true" | "yes" | "on" => Ok(true),
@@ -329,7 +338,12 @@ fn metric_list(tree: &Spanned<Tree>) -> Result<Vec<MetricRef>, Diagnostic> {
 }
 
 /// Checks a parameter path against the netlist and the study's transforms.
-fn param(netlist: &Netlist, transforms: &[Transform], path: &Spanned<String>, allow_transform_args: bool) -> Result<Param, Diagnostic> {
+pub(crate) fn param(
+    netlist: &Netlist,
+    transforms: &[Transform],
+    path: &Spanned<String>,
+    allow_transform_args: bool,
+) -> Result<Param, Diagnostic> {
     if let Some((element, arg)) = path.value.split_once('.') {
         if RESECT_ARGS.contains(&arg) {
             if let Some(i) = transforms.iter().position(|t| t.element() == element) {
@@ -456,6 +470,7 @@ pub fn parse(netlist: &Netlist, transforms: &[Transform], kind: &str, tree: &Spa
     let allowed = match kind {
         "sobol" => SOBOL_KEYS,
         "search" => SEARCH_KEYS,
+        "fit" => FIT_KEYS,
         _ => LOCAL_KEYS,
     };
     let common = common(fields(tree, &what, "a mapping of settings", allowed)?)?;
@@ -469,6 +484,7 @@ fn parse_kind(netlist: &Netlist, transforms: &[Transform], kind: &str, tree: &Sp
         "sobol" => parse_sobol(netlist, transforms, tree),
         "search" => parse_search(netlist, transforms, tree),
         "local" => parse_local(netlist, transforms, tree),
+        "fit" => Ok(Settings::Fit(Box::new(parse_fit(netlist, transforms, tree)?))),
         other => Err(Diagnostic::at(&tree.span, format!("unknown batch study kind `{other}`"))),
     }
 }
@@ -666,6 +682,9 @@ pub struct CircuitModel {
     warm: Option<Vec<f64>>,
     opts: RunOptions,
     solver: SolverOverride,
+    /// A fit's waveform targets: the column of the run's waveforms and the times from the
+    /// final cycle's start, their samples the last outputs (after the metrics).
+    waves: Vec<(usize, Vec<f64>)>,
 }
 
 /// One worker's evaluator: one [`Simulator`] (one CVODE instance) reused for every sample.
@@ -729,8 +748,34 @@ impl Evaluator for CircuitEvaluator {
         if !out.warnings.is_empty() {
             return Err(format!("unphysical: {}", out.warnings.join("; ")));
         }
-        m.outputs.iter().map(|name| out.metrics.get(name).ok_or_else(|| format!("the run has no metric `{name}`"))).collect()
+        let samples: usize = m.waves.iter().map(|(_, t)| t.len()).sum();
+        let metrics = &m.outputs[..m.outputs.len() - samples];
+        let mut y: Vec<f64> = metrics
+            .iter()
+            .map(|name| out.metrics.get(name).ok_or_else(|| format!("the run has no metric `{name}`")))
+            .collect::<Result<_, _>>()?;
+        if !m.waves.is_empty() {
+            let w = out.waveforms.as_ref().ok_or("the run kept no waveforms")?;
+            for (col, times) in &m.waves {
+                y.extend(times.iter().map(|t| interpolate(&w.rows, *col, out.final_cycle_start + t)));
+            }
+        }
+        Ok(y)
     }
+}
+
+/// Column `col` of waveform rows (time first) at time `t`, linearly; held at the ends.
+fn interpolate(rows: &[Vec<f64>], col: usize, t: f64) -> f64 {
+    let i = rows.partition_point(|r| r[0] < t);
+    if i == 0 {
+        return rows.first().map_or(f64::NAN, |r| r[col]);
+    }
+    if i == rows.len() {
+        return rows[i - 1][col];
+    }
+    let (a, b) = (&rows[i - 1], &rows[i]);
+    let f = if b[0] > a[0] { (t - a[0]) / (b[0] - a[0]) } else { 0.0 };
+    a[col] + f * (b[col] - a[col])
 }
 
 impl Settings {
@@ -740,6 +785,7 @@ impl Settings {
             Settings::Sobol { .. } => "sobol",
             Settings::Search { .. } => "search",
             Settings::Local { .. } => "local",
+            Settings::Fit(_) => "fit",
         }
     }
 
@@ -748,6 +794,7 @@ impl Settings {
         match self {
             Settings::Sobol { params, .. } | Settings::Search { params, .. } => params.iter().map(|r| r.param.clone()).collect(),
             Settings::Local { params, .. } => params.clone(),
+            Settings::Fit(f) => f.params.iter().map(|r| r.param.clone()).collect(),
         }
     }
 
@@ -756,6 +803,7 @@ impl Settings {
         match self {
             Settings::Sobol { metrics, .. } | Settings::Local { metrics, .. } => (metrics, Vec::new()),
             Settings::Search { metrics, targets, .. } => (metrics, targets.iter().map(|(m, _)| m).collect()),
+            Settings::Fit(f) => (&NO_METRICS, f.targets.iter().filter(|t| matches!(t.kind, TargetKind::Metric)).map(|t| &t.name).collect()),
         }
     }
 
@@ -770,6 +818,12 @@ impl Settings {
             Settings::Search { samples, opts, .. } => {
                 samples.value = n;
                 opts.samples = n;
+            }
+            Settings::Fit(f) => {
+                f.opts.screen = n;
+                if (f.opts.starts as u64) > n {
+                    f.opts.starts = n as usize;
+                }
             }
             Settings::Local { .. } => {
                 return Err(Diagnostic::at(
@@ -795,6 +849,12 @@ impl Settings {
             }
             Settings::Search { opts, .. } => format!("search over {}: {rows} runs, {} targets", names(&self.params()), opts.targets.len()),
             Settings::Local { params, .. } => format!("local sensitivity of {}: {rows} runs", names(params)),
+            Settings::Fit(f) => format!(
+                "fit of {} to {} target(s): a screen of {rows} runs, then Levenberg-Marquardt from the best {}",
+                names(&self.params()),
+                f.targets.len(),
+                f.opts.starts
+            ),
         }
     }
 }
@@ -837,6 +897,8 @@ pub enum BatchOutcome {
     Sobol(StudyRun<SobolResult>, Vec<(String, Bounds)>),
     Search(StudyRun<SearchResult>),
     Local(StudyRun<LocalResult>),
+    /// With the fitted circuit's path (`fitted.yaml`), or why it was not written.
+    Fit(StudyRun<FitResult>, Result<PathBuf, String>),
 }
 
 /// How to run a batch study, beyond its settings.
@@ -914,7 +976,8 @@ fn local_params(base: &Netlist, params: &[Param]) -> Result<Vec<(String, f64)>, 
 pub fn run(sf: &StudyFile, study: &Study, batch: &Batch, args: &RunArgs) -> Result<BatchOutcome, Failure> {
     let (settings, common) = (&batch.settings, &batch.common);
     let (base, resolved) = base_model(sf, study, common)?;
-    let opts = RunOptions { cycles: args.cycles, waveforms: false, whole_run: false };
+    let fit_waves = matches!(settings, Settings::Fit(f) if f.targets.iter().any(|t| matches!(t.kind, TargetKind::Waveform { .. })));
+    let opts = RunOptions { cycles: args.cycles, waveforms: fit_waves, whole_run: false };
     let system = System::compile(&base, &resolved)?;
     let mut sim = Simulator::new(system, &resolved).map_err(|r| Failure::Run(format!("baseline: {r}")))?;
     let baseline = sim.run(&opts, None).map_err(|e| Failure::Run(format!("baseline: {e}")))?;
@@ -925,11 +988,14 @@ pub fn run(sf: &StudyFile, study: &Study, batch: &Batch, args: &RunArgs) -> Resu
         )));
     }
     let known: Vec<String> = baseline.metrics.names().map(str::to_string).collect();
-    let outputs = outputs(settings, &known)?;
+    let (outputs, waves) = match settings {
+        Settings::Fit(f) => fit_outputs(f, &known, &baseline, resolved.simulation.period)?,
+        _ => (outputs(settings, &known)?, Vec::new()),
+    };
     let fixed = args.cycles.is_some() || resolved.simulation.cycles.is_some();
     let warm = if common.warm_start && !fixed { Some(baseline.final_state.clone()) } else { None };
     let model =
-        Arc::new(CircuitModel { base: base.clone(), params: settings.params(), outputs, warm, opts, solver: common.solver.clone() });
+        Arc::new(CircuitModel { base: base.clone(), params: settings.params(), outputs, warm, opts, solver: common.solver.clone(), waves });
     let make = move || -> Box<dyn Evaluator> { Box::new(CircuitEvaluator::new(model.clone())) };
     let fp = (args.fingerprint)(&fmt_sim_settings(&resolved.simulation), common.warm_start);
     let name = &study.name.value;
@@ -950,7 +1016,55 @@ pub fn run(sf: &StudyFile, study: &Study, batch: &Batch, args: &RunArgs) -> Resu
             (args.on_start)(settings.rows());
             BatchOutcome::Local(run_study(&LocalStudy { params: &ps, opts }, name, &fp, &make, &args.cfg)?)
         }
+        Settings::Fit(f) => {
+            let ps = bounds(&f.params);
+            let obs = f.observations();
+            (args.on_start)(settings.rows());
+            let run = run_study(&FitStudy { params: &ps, obs: &obs, opts: &f.opts }, name, &fp, &make, &args.cfg)?;
+            let fitted = match &run.result {
+                Some(r) => {
+                    let values: Vec<(String, f64)> = r.parameters.iter().map(|p| (p.name.clone(), p.value)).collect();
+                    fitted_circuit(&sf.file, name, &values).and_then(|text| {
+                        let path = args.cfg.out_dir.join("fitted.yaml");
+                        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+                        Ok(path)
+                    })
+                }
+                None => Err("the screen is not complete".to_string()),
+            };
+            BatchOutcome::Fit(run, fitted)
+        }
     })
+}
+
+/// A fit's outputs (its metric targets, then its waveform samples) and the waveform columns
+/// and times, each checked against the baseline run.
+fn fit_outputs(
+    f: &crate::fit::FitSettings,
+    known: &[String],
+    baseline: &crate::Outcome,
+    period: f64,
+) -> Result<(Vec<String>, Vec<(usize, Vec<f64>)>), Diagnostic> {
+    let mut waves = Vec::new();
+    for t in &f.targets {
+        match &t.kind {
+            TargetKind::Metric => check_metrics(std::slice::from_ref(&t.name), known, "metric in the targets")?,
+            TargetKind::Waveform { signal, times, file, .. } => {
+                let columns = baseline.waveforms.as_ref().map(|w| w.columns.clone()).unwrap_or_default();
+                let Some(col) = columns.iter().skip(1).position(|c| *c == signal.value) else {
+                    return Err(Diagnostic::at(&signal.span, format!("unknown signal `{}`", signal.value))
+                        .label(format!("expected a waveform column: {}", columns[1..].join(", ")))
+                        .suggest(&signal.value, columns.iter().map(String::as_str)));
+                };
+                if let Some(late) = times.iter().find(|t| t.value > period * (1.0 + 1e-9)) {
+                    return Err(Diagnostic::at(&late.span, format!("time {} s is past the cycle's end ({period} s)", late.value))
+                        .label(format!("expected times from the start of the cycle, 0 to {period} s, in {}", file.display())));
+                }
+                waves.push((col + 1, times.iter().map(|t| t.value).collect()));
+            }
+        }
+    }
+    Ok((f.output_names(), waves))
 }
 
 fn fmt_sim_settings(s: &circuitc_model::SimulationSettings) -> String {

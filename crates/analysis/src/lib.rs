@@ -3,6 +3,7 @@
 
 pub mod attribution;
 pub mod batch;
+pub mod fit;
 pub mod metrics;
 pub mod simulate;
 pub mod study;

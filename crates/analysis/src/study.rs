@@ -31,7 +31,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 pub use circuitc_syntax::circuit::STUDY_KEYS;
-const STUDY_FIELDS: &[&str] = &["description", "transforms", "sweep", "grid", "scenarios", "attribution", "search", "local", "sobol"];
+const STUDY_FIELDS: &[&str] =
+    &["description", "transforms", "sweep", "grid", "scenarios", "attribution", "search", "local", "sobol", "fit"];
 
 pub use circuitc_results::PointValue;
 
@@ -257,12 +258,13 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
                 kind = Some(StudyKind::Attribution(attribution::spec_from_tree(value)?));
                 results_kind = ResultsKind::Attribution;
             }
-            "search" | "local" | "sobol" => {
+            "search" | "local" | "sobol" | "fit" => {
                 // Read once the loop has every transform of the study (they may come later).
                 batch_tree = Some((key.value.clone(), value.clone()));
                 results_kind = match key.value.as_str() {
                     "search" => ResultsKind::Search,
                     "local" => ResultsKind::Local,
+                    "fit" => ResultsKind::Fit,
                     _ => ResultsKind::Sobol,
                 };
             }
@@ -279,7 +281,7 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
     }
     let Some(kind) = kind else {
         return Err(Diagnostic::at(&name.span, format!("study `{}` says nothing to run", name.value))
-            .label("expected `sweep`, `grid`, `scenarios`, `attribution`, `search`, `local` or `sobol`"));
+            .label("expected `sweep`, `grid`, `scenarios`, `attribution`, `search`, `local`, `sobol` or `fit`"));
     };
     Ok(Study { name: name.clone(), results_kind, description, parameters, transforms, kind })
 }

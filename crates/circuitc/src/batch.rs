@@ -29,6 +29,7 @@ use crate::Failure;
 use circuitc_analysis::batch::{self as study_batch, BatchOutcome, RunArgs};
 use circuitc_analysis::study::{Study, StudyFile, StudyKind};
 use circuitc_batch::{fingerprint, BatchError, BatchSummary, Bounds, Goal, LocalResult, RunConfig, SearchResult, SobolResult, StudyRun};
+use circuitc_results::FitResult;
 use circuitc_syntax::{Diagnostic, Tree};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -91,7 +92,7 @@ fn model_fingerprint(sf: &StudyFile, study: &Study, args: &BatchArgs, settings: 
                 for (name, body) in &cir.studies {
                     if let (true, Tree::Map(fs)) = (name.value == study.name.value, &body.value) {
                         for (fk, fv) in fs {
-                            if !["description", "search", "local", "sobol"].contains(&fk.value.as_str()) {
+                            if !["description", "search", "local", "sobol", "fit"].contains(&fk.value.as_str()) {
                                 parts.push(format!("study.{}={}", fk.value, fv.span.text()));
                             }
                         }
@@ -111,7 +112,7 @@ fn model_fingerprint(sf: &StudyFile, study: &Study, args: &BatchArgs, settings: 
                             }
                             if let Tree::Map(fs) = &body.value {
                                 for (fk, fv) in fs {
-                                    if !["description", "search", "local", "sobol"].contains(&fk.value.as_str()) {
+                                    if !["description", "search", "local", "sobol", "fit"].contains(&fk.value.as_str()) {
                                         parts.push(format!("study.{}={}", fk.value, fv.span.text()));
                                     }
                                 }
@@ -201,6 +202,16 @@ fn report(name: &str, root: &Path, outcome: &BatchOutcome, args: &BatchArgs, ela
             }
             print_local(name, run, args.json, elapsed);
         }
+        BatchOutcome::Fit(run, fitted) => {
+            report_warnings(run);
+            match fitted {
+                Ok(p) if !args.json => eprintln!("the fitted circuit: {}", p.display()),
+                Ok(_) => {}
+                Err(e) if run.result.is_some() => eprintln!("warning: no fitted.yaml: {e}"),
+                Err(_) => {}
+            }
+            print_fit(name, run, args.json, elapsed);
+        }
     }
 }
 
@@ -222,6 +233,10 @@ fn clear_batch_dir(dir: &Path) -> std::io::Result<()> {
         "local.json",
         "local_sensitivity.csv",
         "local_top.csv",
+        "fit.json",
+        "fit_parameters.csv",
+        "fit_residuals.csv",
+        "fitted.yaml",
         // Written for the figures before the results schema (sobol.json and local.json now).
         "indices.json",
         "sensitivity.json",
@@ -391,6 +406,66 @@ fn print_local(name: &str, run: &StudyRun<LocalResult>, json: bool, elapsed: std
     );
     for (i, e) in r.top.iter().enumerate() {
         let _ = writeln!(o, "  {:>3}. {:<8} {:<16} {:>+9.4}", i + 1, e.metric, e.parameter, e.sigma);
+    }
+}
+
+fn print_fit(name: &str, run: &StudyRun<FitResult>, json: bool, elapsed: std::time::Duration) {
+    let Some(r) = print_head(name, run, json, elapsed) else { return };
+    let mut o = std::io::stdout().lock();
+    let _ = writeln!(
+        o,
+        "{name}: chi2 = {:.4} with {} residual(s), {} parameter(s); {} screen rows ({} failed), {} further simulations",
+        r.chi2,
+        r.residuals.len(),
+        r.parameters.len(),
+        r.rows,
+        r.failed,
+        r.evaluations
+    );
+    let w = r.parameters.iter().map(|p| p.name.len()).max().unwrap_or(8).max(9);
+    let _ = writeln!(o, "  {:<w$} {:>12} {:>11} {:>25}  identifiable", "parameter", "value", "se", "95 % interval");
+    for p in &r.parameters {
+        let ci = format!("[{:.5}, {:.5}]", p.interval.0, p.interval.1);
+        let bound = if p.at_bound { " (at a bound)" } else { "" };
+        let _ = writeln!(
+            o,
+            "  {:<w$} {:>12.5} {:>11.3e} {ci:>25}  {}{bound}",
+            p.name,
+            p.value,
+            p.se,
+            if p.identifiable { "yes" } else { "NO" }
+        );
+    }
+    if !r.not_identifiable.is_empty() {
+        let _ = writeln!(
+            o,
+            "  not identifiable from these targets: {} (condition number {:.2e})",
+            r.not_identifiable.join(", "),
+            r.condition_number
+        );
+    }
+    let mut shown = std::collections::BTreeSet::new();
+    let _ = writeln!(o, "  {:<12} {:>12} {:>10} {:>12} {:>9}", "target", "value", "sd", "model", "residual");
+    for q in &r.residuals {
+        // A waveform target: its root-mean-square residual over its samples.
+        if q.time.is_some() {
+            if shown.insert(q.target.clone()) {
+                let rs: Vec<f64> = r.residuals.iter().filter(|x| x.target == q.target).map(|x| x.residual).collect();
+                let rms = (rs.iter().map(|v| v * v).sum::<f64>() / rs.len() as f64).sqrt();
+                let _ = writeln!(
+                    o,
+                    "  {:<12} {:>12} {:>10.4} {:>12} {:>9.3}  (rms over {} samples)",
+                    q.target,
+                    "waveform",
+                    q.sd,
+                    "",
+                    rms,
+                    rs.len()
+                );
+            }
+            continue;
+        }
+        let _ = writeln!(o, "  {:<12} {:>12.4} {:>10.4} {:>12.4} {:>+9.3}", q.target, q.value, q.sd, q.model, q.residual);
     }
 }
 

@@ -365,8 +365,8 @@ impl Results {
                             .map(|e| (e.metric.clone(), e.parameter.clone(), e.sigma))
                             .collect(),
                     }),
-                    // No figure shows a search; its tables are in the directory.
-                    BatchResult::Search(_) => {}
+                    // No figure shows a search or a fit yet; their tables are in the directory.
+                    BatchResult::Search(_) | BatchResult::Fit(_) => {}
                 }
             }
         }

@@ -5,7 +5,7 @@ use crate::{nullable, Named};
 use serde::{Deserialize, Serialize};
 
 /// A batch study's summary file: `{"schema_version": 1, "study": NAME, "kind": "sobol" |
-/// "search" | "local", ...the kind's fields}`.
+/// "search" | "local" | "fit", ...the kind's fields}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BatchResults {
     pub schema_version: u32,
@@ -22,6 +22,7 @@ pub enum BatchResult {
     Sobol(SobolResult),
     Search(SearchResult),
     Local(LocalResult),
+    Fit(crate::FitResult),
 }
 
 impl BatchResult {
@@ -31,6 +32,7 @@ impl BatchResult {
             BatchResult::Sobol(_) => "sobol.json",
             BatchResult::Search(_) => "search.json",
             BatchResult::Local(_) => "local.json",
+            BatchResult::Fit(_) => "fit.json",
         }
     }
 
@@ -39,12 +41,13 @@ impl BatchResult {
             BatchResult::Sobol(_) => crate::StudyKind::Sobol,
             BatchResult::Search(_) => crate::StudyKind::Search,
             BatchResult::Local(_) => crate::StudyKind::Local,
+            BatchResult::Fit(_) => crate::StudyKind::Fit,
         }
     }
 }
 
 /// The file names a batch study's summary can have, one per kind.
-pub const BATCH_FILES: [&str; 3] = ["sobol.json", "search.json", "local.json"];
+pub const BATCH_FILES: [&str; 4] = ["sobol.json", "search.json", "local.json", "fit.json"];
 
 /// One parameter's indices for one metric. `S2[q]` is the second-order index of this
 /// parameter with each later parameter `q` (the upper triangle), present with second order.

@@ -6,7 +6,7 @@
 //! |------|------|------------|
 //! | `metrics.json` | [`RunResults`] | `circuitc run CIRCUIT --out DIR` |
 //! | `results.json` | [`StudyResults`] | `circuitc run STUDY.yaml --out DIR` (sweeps, grids, scenarios, attribution) |
-//! | `<study>/sobol.json`, `<study>/local.json`, `<study>/search.json` | [`BatchResults`] | a batch study (`--study NAME`) |
+//! | `<study>/sobol.json`, `<study>/local.json`, `<study>/search.json`, `<study>/fit.json` | [`BatchResults`] | a batch study (`--study NAME`) |
 //!
 //! Every file carries [`SCHEMA_VERSION`] as `schema_version`, and each study its kind
 //! ([`StudyKind`], [`BatchResult`]'s `kind`): readers choose what to do with a study by its
@@ -15,6 +15,7 @@
 //! and says what to do. docs/design.md ("Results directory") describes the fields and units.
 
 mod batch;
+mod fit;
 mod named;
 pub mod nullable;
 mod read;
@@ -25,6 +26,7 @@ pub use batch::{
     BatchResult, BatchResults, ConvergenceStep, Goal, LocalEntry, LocalResult, ParamIndices, RankedRow, RefinedPoint, SearchResult,
     SobolResult, Target, BATCH_FILES,
 };
+pub use fit::{FitParameter, FitResidual, FitResult, FitStart};
 pub use named::Named;
 pub use read::{read, ReadError, Redo};
 pub use run::{ChamberColumns, ModelSummary, RunResults, SolverCounts};

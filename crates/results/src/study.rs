@@ -44,6 +44,8 @@ pub enum StudyKind {
     Sobol,
     Search,
     Local,
+    /// Calibration to measurements (`fit:`), [`crate::FitResult`].
+    Fit,
 }
 
 impl StudyKind {
@@ -57,6 +59,7 @@ impl StudyKind {
             StudyKind::Sobol => "sobol",
             StudyKind::Search => "search",
             StudyKind::Local => "local",
+            StudyKind::Fit => "fit",
         }
     }
 }

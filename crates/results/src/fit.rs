@@ -1,0 +1,93 @@
+//! `fit.json`: a calibration (`fit:` study) in its study's directory: the fitted parameters
+//! with their standard errors and intervals from the Fisher information, the correlation
+//! matrix, the parameters that are not identifiable, and the residual of every target.
+
+use crate::{nullable, Named};
+use serde::{Deserialize, Serialize};
+
+/// A fit's analysis. Undefined numbers (the standard error of a parameter the data does not
+/// determine) are `null` in JSON, NaN here.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitResult {
+    /// Rows of the screen (the Sobol design the starts are chosen from) and how many failed.
+    pub rows: u64,
+    pub failed: u64,
+    /// The fitted parameters, as declared.
+    pub parameters: Vec<FitParameter>,
+    /// Correlations of the parameter estimates (from the inverse Fisher information).
+    #[serde(deserialize_with = "nullable::named2")]
+    pub correlation: Named<Named<f64>>,
+    /// Parameters the data does not determine (huge relative standard error, or a direction
+    /// of the Fisher information that is nearly zero).
+    pub not_identifiable: Vec<String>,
+    /// Largest over smallest eigenvalue of the Fisher information scaled to unit diagonal.
+    #[serde(deserialize_with = "nullable::f64")]
+    pub condition_number: f64,
+    /// `sum r_i^2` at the optimum, with `r_i = w_i (model_i - value_i) / sd_i`.
+    pub chi2: f64,
+    /// Residual count minus parameter count (may be zero or negative: then no goodness of fit).
+    pub dof: i64,
+    /// One entry per residual (a waveform target has one per measured sample).
+    pub residuals: Vec<FitResidual>,
+    /// Each Levenberg-Marquardt start, best first.
+    pub starts: Vec<FitStart>,
+    /// Simulations outside the screen (Levenberg-Marquardt and the Jacobians).
+    pub evaluations: u64,
+}
+
+/// A fitted parameter. `interval` is the 95 % Wald interval (`value +- 1.96 se`; for a
+/// `log: true` parameter `value * exp(+-1.96 se_log)`, with `se` still in the parameter's units).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitParameter {
+    pub name: String,
+    pub value: f64,
+    pub lower: f64,
+    pub upper: f64,
+    pub log: bool,
+    #[serde(deserialize_with = "nullable::f64")]
+    pub se: f64,
+    /// `se / |value|`.
+    #[serde(deserialize_with = "nullable::f64")]
+    pub relative_se: f64,
+    #[serde(deserialize_with = "nullable_pair")]
+    pub interval: (f64, f64),
+    /// Within 0.1 % of the bounds' width (or log width) of a bound: the optimum may lie beyond it.
+    pub at_bound: bool,
+    pub identifiable: bool,
+}
+
+fn nullable_pair<'de, D: serde::Deserializer<'de>>(d: D) -> Result<(f64, f64), D::Error> {
+    let (a, b) = <(Option<f64>, Option<f64>)>::deserialize(d)?;
+    Ok((a.unwrap_or(f64::NAN), b.unwrap_or(f64::NAN)))
+}
+
+/// One residual: a metric target, or one sample of a waveform target (`time` set).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitResidual {
+    pub target: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<f64>,
+    pub value: f64,
+    pub sd: f64,
+    pub weight: f64,
+    #[serde(deserialize_with = "nullable::f64")]
+    pub model: f64,
+    #[serde(deserialize_with = "nullable::f64")]
+    pub residual: f64,
+}
+
+/// One Levenberg-Marquardt run from a screen row.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitStart {
+    pub row: u64,
+    pub start_chi2: f64,
+    #[serde(deserialize_with = "nullable::f64")]
+    pub chi2: f64,
+    pub start: Named<f64>,
+    pub end: Named<f64>,
+    /// Residual evaluations the optimiser asked for (each Jacobian adds one per parameter).
+    pub evaluations: u64,
+    /// The optimiser's termination (`Converged { ftol: true, .. }`, `LostPatience`, ...).
+    pub termination: String,
+    pub converged: bool,
+}

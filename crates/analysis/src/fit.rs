@@ -1033,6 +1033,8 @@ mod tests {
             let sf = study_file(text).unwrap_or_else(|d| panic!("{d}"));
             let (r, fitted) = fit(&sf, &dir.join(format!("run{seed}")));
             assert!(r.not_identifiable.is_empty(), "{r:?}");
+            let line: Vec<String> = r.parameters.iter().map(|p| format!("{} = {:.5} +- {:.5}", p.name, p.value, p.se)).collect();
+            eprintln!("seed {seed}: {}, chi2 {:.2}, {} simulations after the screen", line.join(", "), r.chi2, r.evaluations);
             for (p, truth) in r.parameters.iter().zip([r_true, c_true]) {
                 total += 1;
                 covered += covers(p, truth) as usize;
@@ -1071,30 +1073,33 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
     }
 
-    fn error_at(fit: &str, at: &str, says: &str) {
+    /// The rendered error of a bad `fit:` mapping (written on line 11 from column 10), which
+    /// must point at the first occurrence of `token` in it and say `says`.
+    fn error_at(fit: &str, token: &str, says: &str) {
         let text = format!("{}  bad:\n    fit: {fit}\n", circuit(ONE_R));
         let e = match study_file(text) {
             Ok(_) => panic!("accepted: {fit}"),
             Err(e) => e.to_string(),
         };
-        assert!(e.contains(&format!("fit_test.yaml:{at}")), "not at {at}:\n{e}");
+        let at = format!("fit_test.yaml:11:{}", 10 + fit.find(token).expect("the token is in the study"));
+        assert!(e.contains(&at), "not at {at} (`{token}`):\n{e}");
         assert!(e.contains(says), "`{says}` missing:\n{e}");
     }
 
     #[test]
     fn bad_fit_studies_are_located() {
-        // Line 14 holds `fit: ...`; its column 10 is the mapping's start.
-        error_at("{parameters: {R1.R: [1, 3]}, targets: {mAP: {value: 20}}}", "14:45", "needs `sd`");
-        error_at("{parameters: {R1.R: [1, 3]}, targets: {mAP: {value: 20, sd: 0}}}", "14:62", "must be positive");
-        error_at("{parameters: {R1.Q: [1, 3]}, targets: {mAP: {value: 20, sd: 1}}}", "14:24", "unknown parameter `R1.Q`");
-        error_at("{parameters: {R1.R: [0, 3, log]}, targets: {mAP: {value: 20, sd: 1}}}", "14:31", "log-scale range needs positive");
-        error_at("{parameters: {R1.R: [1, 3]}}", "14:10", "no targets");
-        error_at("{parametres: {R1.R: [1, 3]}}", "14:11", "did you mean `parameters`");
+        error_at("{parameters: {R1.R: [1, 3]}, targets: {mAP: {value: 20}}}", "{value", "needs `sd`");
+        error_at("{parameters: {R1.R: [1, 3]}, targets: {mAP: {value: 20, sd: 0}}}", "0}", "must be positive");
+        error_at("{parameters: {R1.Q: [1, 3]}, targets: {mAP: {value: 20, sd: 1}}}", "R1.Q", "unknown parameter `R1.Q`");
+        error_at("{parameters: {R1.R: [0, 3, log]}, targets: {mAP: {value: 20, sd: 1}}}", "0,", "log-scale range needs positive");
+        error_at("{parameters: {R1.R: [1, 3]}}", "{", "no targets");
+        error_at("{parametres: {R1.R: [1, 3]}}", "parametres", "did you mean `parameters`");
         error_at(
             "{parameters: {R1.R: [1, 3]}, targets: {mAP: {value: 20, sd: 1}}, screen: 2, starts: 3}",
-            "14:91",
+            "3}",
             "expected `starts` <= `screen`",
         );
+        error_at("{parameters: {R1.R: [1, 3]}, targets: {mAP: {value: 20, sd: 1, signal: x}}}", "signal", "belongs to a waveform");
         // A targets file: the error points into it.
         let dir = scratch("bad");
         std::fs::create_dir_all(&dir).unwrap();

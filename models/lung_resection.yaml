@@ -132,3 +132,24 @@ studies:
         RV.Emin: [0.01, 0.16]
       metrics: [LVSP, LVEDV, LVESV, LVSV, LVEF, RVSP, PASP, PADP, RVEDV, RVESV, RVSV, RVEF]
       solver: {rtol: 1e-4, atol: 1e-6, steady_tol: 1e-4}
+
+  fit_preop:
+    description: >-
+      Calibration of the systemic afterload (R, C) and RV contractility to the pre-operative
+      physiological targets of the paper's search (LVSP 120 mmHg, AODP 80 mmHg, LVSV 73 ml,
+      RVSP 30 mmHg, RVEF 61 %) with Levenberg-Marquardt from the best points of a 32-point
+      Sobol screen. The paper gives no spreads: every sd here (about 5 % of the value) is an
+      assumption.
+    fit:
+      parameters:
+        systemic.R: [0.3, 4, log]
+        systemic.C: [0.27, 8, log]
+        RV.Emax: [0.2, 2, log]
+      targets:
+        LVSP: {value: 120, sd: 6}
+        AODP: {value: 80, sd: 4}
+        LVSV: {value: 73, sd: 4}
+        RVSP: {value: 30, sd: 1.5}
+        RVEF: {value: 61, sd: 3}
+      screen: 32
+      starts: 2

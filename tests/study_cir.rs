@@ -78,7 +78,7 @@ fn the_cir_study_file_declares_the_yaml_studies() {
     let c = cir_study(&repo("models/lung_resection.cir"));
     let names = |sf: &StudyFile| sf.studies.iter().map(|s| s.name.value.clone()).collect::<Vec<_>>();
     assert_eq!(names(&y), names(&c));
-    assert_eq!(names(&c), ["afterload", "anatomical", "contractility", "combined", "attribution", "search", "local", "sobol"]);
+    assert_eq!(names(&c), ["afterload", "anatomical", "contractility", "combined", "attribution", "search", "local", "sobol", "fit_preop"]);
     for (a, b) in y.studies.iter().zip(&c.studies) {
         assert_eq!(describe(a), describe(b), "study `{}`", a.name.value);
         // Sanity: the comparison sees the points and settings, not only the names.

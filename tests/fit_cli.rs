@@ -55,6 +55,9 @@ fn a_fit_recovers_r_and_c_and_writes_a_fitted_circuit() {
     assert_eq!(fit.study, "rc_fit");
     assert_eq!(f.parameters[0].value, value("R1.R"));
 
+    // The correlation heatmap is drawn beside the study's directory.
+    assert!(out.join("figures/fit_correlation_rc_fit.png").exists() && out.join("figures/fit_correlation_rc_fit.svg").exists());
+
     // The fitted circuit runs to the fitted model's metrics.
     let fitted = out.join("rc_fit/fitted.yaml");
     let m = json(&circuitc(&["run", fitted.to_str().unwrap(), "--json"]));

@@ -204,6 +204,9 @@ fn report(name: &str, root: &Path, outcome: &BatchOutcome, args: &BatchArgs, ela
         }
         BatchOutcome::Fit(run, fitted) => {
             report_warnings(run);
+            if run.result.is_some() {
+                draw(root, args);
+            }
             match fitted {
                 Ok(p) if !args.json => eprintln!("the fitted circuit: {}", p.display()),
                 Ok(_) => {}
@@ -261,7 +264,7 @@ fn report_warnings<R>(run: &StudyRun<R>) {
     }
 }
 
-/// Draws the figures of `root` (the heatmaps of its Sobol and local studies); a drawing
+/// Draws the figures of `root` (the heatmaps of its Sobol, local and fit studies); a drawing
 /// failure is a warning, the batch results stand.
 fn draw(root: &Path, args: &BatchArgs) {
     match circuitc_plot::plot_dir(root) {

@@ -295,7 +295,19 @@ pub(crate) struct Results {
     /// Every Sobol study found (in the directory itself or one level down), by study name.
     pub sobol: Vec<Sobol>,
     pub local: Vec<Local>,
+    pub fits: Vec<Fit>,
     pub cohorts: Vec<Cohort>,
+}
+
+/// A fit's correlation matrix (parameters in declared order) and the parameters it could not
+/// determine.
+#[derive(Debug, Clone)]
+pub(crate) struct Fit {
+    pub study: String,
+    pub parameters: Vec<String>,
+    /// correlation[i][j], NaN where undefined.
+    pub correlation: Vec<Vec<f64>>,
+    pub not_identifiable: Vec<String>,
 }
 
 impl Results {
@@ -306,6 +318,7 @@ impl Results {
             && self.study.is_none()
             && self.baseline_waves.is_none()
             && self.sobol.is_empty()
+            && self.fits.is_empty()
             && self.local.is_empty()
             && self.cohorts.is_empty()
     }
@@ -365,8 +378,21 @@ impl Results {
                             .map(|e| (e.metric.clone(), e.parameter.clone(), e.sigma))
                             .collect(),
                     }),
-                    // No figure shows a search or a fit yet; their tables are in the directory.
-                    BatchResult::Search(_) | BatchResult::Fit(_) => {}
+                    BatchResult::Fit(f) => {
+                        let parameters: Vec<String> = f.parameters.iter().map(|p| p.name.clone()).collect();
+                        let correlation = parameters
+                            .iter()
+                            .map(|a| {
+                                parameters
+                                    .iter()
+                                    .map(|b| f.correlation.get(a).and_then(|r| r.get(b)).copied().unwrap_or(f64::NAN))
+                                    .collect()
+                            })
+                            .collect();
+                        self.fits.push(Fit { study: b.study, parameters, correlation, not_identifiable: f.not_identifiable });
+                    }
+                    // No figure shows a search; its tables are in the directory.
+                    BatchResult::Search(_) => {}
                 }
             }
         }

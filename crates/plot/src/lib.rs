@@ -25,6 +25,7 @@
 //! | `sobol_s1`, `sobol_st` | a Sobol study's `sobol.json` (in the directory or `<study>/`) |
 //! | `sobol_convergence` | `sobol.json` with two or more convergence steps |
 //! | `attribution` | attribution studies in `results.json` |
+//! | `fit_correlation_<study>` | a fit study's `fit.json` with two or more parameters (in the directory or `<study>/`) |
 
 mod bitmap;
 mod data;
@@ -79,7 +80,7 @@ impl fmt::Display for PlotError {
             PlotError::NoResults { dir } => write!(
                 f,
                 "{}: no results to plot (expected metrics.json, waveforms.csv, results.json, \
-                 or a batch study's sobol.json or local.json, in it or one level down)",
+                 or a batch study's sobol.json, local.json or fit.json, in it or one level down)",
                 dir.display()
             ),
         }
@@ -97,7 +98,7 @@ impl std::error::Error for PlotError {
 
 /// Every figure name with its size in pixels (width, height), in drawing order.
 /// `scenarios_<study>` stands for one figure per scenario study.
-pub const FIGURES: [(&str, (u32, u32)); 12] = [
+pub const FIGURES: [(&str, (u32, u32)); 13] = [
     ("waveforms", (1600, 1100)),
     ("waveforms_run", (1600, 1100)),
     ("pv_loops", (1400, 1200)),
@@ -110,6 +111,7 @@ pub const FIGURES: [(&str, (u32, u32)); 12] = [
     ("sobol_st", (1300, 1100)),
     ("sobol_convergence", (1800, 1300)),
     ("attribution", (1800, 900)),
+    ("fit_correlation", (1200, 1100)),
 ];
 
 /// Cohorts per row of the attribution figure.
@@ -139,7 +141,7 @@ pub(crate) fn figure_kind(name: &str) -> &str {
     if name.starts_with("scenarios_") {
         return "scenarios_<study>";
     }
-    ["local_sensitivity", "sobol_s1", "sobol_st", "sobol_convergence"]
+    ["local_sensitivity", "sobol_s1", "sobol_st", "sobol_convergence", "fit_correlation"]
         .into_iter()
         .find(|k| name.strip_prefix(k).is_some_and(|rest| rest.starts_with('_')))
         .unwrap_or(name)
@@ -160,6 +162,7 @@ enum AnyFigure {
     Sobol(SobolHeatmap),
     Convergence(SobolConvergence),
     Attribution(Attribution),
+    FitCorrelation(FitCorrelation),
 }
 
 macro_rules! each {
@@ -174,6 +177,7 @@ macro_rules! each {
             AnyFigure::Sobol($f) => $e,
             AnyFigure::Convergence($f) => $e,
             AnyFigure::Attribution($f) => $e,
+            AnyFigure::FitCorrelation($f) => $e,
         }
     };
 }
@@ -286,6 +290,9 @@ fn build(results: &Results) -> Result<Vec<AnyFigure>, PlotError> {
         if sobol.convergence.len() >= 2 {
             out.push(AnyFigure::Convergence(SobolConvergence { sobol: sobol.clone() }));
         }
+    }
+    for fit in results.fits.iter().filter(|f| f.parameters.len() >= 2) {
+        out.push(AnyFigure::FitCorrelation(FitCorrelation { fit: fit.clone() }));
     }
     if !results.cohorts.is_empty() {
         out.push(AnyFigure::Attribution(Attribution { cohorts: results.cohorts.clone() }));

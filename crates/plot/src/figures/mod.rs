@@ -4,6 +4,7 @@
 mod attribution;
 mod change;
 mod convergence;
+mod fit;
 mod local;
 mod pv_loops;
 mod scenarios;
@@ -14,6 +15,7 @@ mod waveforms;
 pub(crate) use attribution::Attribution;
 pub(crate) use change::{change_of, Change, ChangeKind};
 pub(crate) use convergence::SobolConvergence;
+pub(crate) use fit::FitCorrelation;
 pub(crate) use local::LocalHeatmap;
 pub(crate) use pv_loops::PvLoops;
 pub(crate) use scenarios::Scenarios;
@@ -21,7 +23,7 @@ pub(crate) use sobol::{pm, Order, SobolHeatmap};
 pub(crate) use sweep_overlay::{spread, SweepCurves, SweepOverlay};
 pub(crate) use waveforms::Waveforms;
 
-use crate::data::{Chamber, Cohort, Index, Local, ModelInfo, Sobol, Study, Table};
+use crate::data::{Chamber, Cohort, Fit, Index, Local, ModelInfo, Sobol, Study, Table};
 use crate::panel::{
     self, colorbar, draw_legend, fixed, legend_height, line_chart, short, titled, Colorbar, Heatmap, LegendEntry, LineChart, Marker,
     Series, Swatch, XScale, MARKERS,
@@ -156,6 +158,7 @@ pub(crate) fn caption(name: &str) -> String {
         "sobol_st" => "Total Sobol indices ST with their confidence intervals; ST − S1 is the share of interactions.".into(),
         "sobol_convergence" => "Sobol indices against the number of base samples (log scale), with confidence intervals as bars.".into(),
         "attribution" => "Attribution study: the objective over the grid of the two mechanisms, the best fit (star) and the grid points inside the confidence region (outlined).".into(),
+        "fit_correlation" => "Correlations of a fit's parameter estimates (from the inverse Fisher information at the optimum); a parameter marked † is not identifiable from the targets, its cells empty.".into(),
         n if n.starts_with("scenarios_") => "Percent change against baseline for each named scenario of the study.".into(),
         _ => String::new(),
     }

@@ -28,7 +28,10 @@
 //! errors, 95 % Wald intervals and correlations. A parameter is named not identifiable when
 //! its relative standard error exceeds 1, when it has no effect on any target, or when it
 //! weighs in a direction of `F` (scaled to unit diagonal) whose eigenvalue is below 1e-8 of
-//! the largest (two resistors in series: only their sum is determined).
+//! the largest (two resistors in series: only their sum is determined). `profile: [path, ...]`
+//! adds the profile likelihood of those parameters: each held at 7 values, +-3 standard errors
+//! of its (log) value around the optimum (across its range when it has no standard error),
+//! with the others refitted; `chi2 - chi2_min` below 3.84 there is the 95 % profile interval.
 //!
 //! A waveform target's file is CSV: a header line, then rows `time,value`, the time in
 //! seconds from the start of the cycle (0 <= t <= period), the value in the signal's units
@@ -44,7 +47,7 @@ use circuitc_batch::{
 };
 use circuitc_model::transform::Transform;
 use circuitc_model::Netlist;
-use circuitc_results::{BatchResult, BatchResults, FitParameter, FitResidual, FitResult, FitStart, Named, SCHEMA_VERSION};
+use circuitc_results::{BatchResult, BatchResults, FitParameter, FitProfile, FitResidual, FitResult, FitStart, Named, SCHEMA_VERSION};
 use circuitc_syntax::circuit::{check_unique_keys, expect_map, expect_scalar};
 use circuitc_syntax::{Diagnostic, SourceFile, Span, Spanned, Tree};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
@@ -55,7 +58,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
 pub(crate) const FIT_KEYS: &[&str] =
-    &["parameters", "targets", "targets_file", "screen", "seed", "starts", "max_evals", "step", "solver", "start"];
+    &["parameters", "targets", "targets_file", "screen", "seed", "starts", "max_evals", "step", "profile", "solver", "start"];
 
 /// What a target compares.
 #[derive(Clone, Debug)]
@@ -88,11 +91,13 @@ pub struct FitOptions {
     pub max_evals: usize,
     /// Finite-difference step, as a fraction of each parameter's (log) range.
     pub step: f64,
+    /// Indices of the parameters whose profile likelihood is computed.
+    pub profile: Vec<usize>,
 }
 
 impl Default for FitOptions {
     fn default() -> Self {
-        FitOptions { screen: 64, seed: 0, starts: 3, max_evals: 100, step: 1e-3 }
+        FitOptions { screen: 64, seed: 0, starts: 3, max_evals: 100, step: 1e-3, profile: Vec::new() }
     }
 }
 
@@ -214,6 +219,19 @@ pub(crate) fn parse_fit(netlist: &Netlist, transforms: &[Transform], tree: &Span
         if !(opts.step > 0.0 && opts.step < 0.5) {
             return Err(Diagnostic::at(&v.span, format!("the finite-difference step must be between 0 and 0.5, not {}", opts.step))
                 .label("expected a fraction of the parameter's range, e.g. 1e-3"));
+        }
+    }
+    if let Some(v) = get(f, "profile") {
+        for item in circuitc_syntax::circuit::expect_list(v, "`profile`")? {
+            let name = expect_scalar(item, "a parameter")?;
+            let Some(j) = params.iter().position(|p| p.param.path.value == name.value) else {
+                return Err(Diagnostic::at(&name.span, format!("`{}` is not a parameter of this fit", name.value))
+                    .label("expected one of the fit's `parameters`")
+                    .suggest(&name.value, params.iter().map(|p| p.param.path.value.as_str())));
+            };
+            if !opts.profile.contains(&j) {
+                opts.profile.push(j);
+            }
         }
     }
     if opts.starts as u64 > opts.screen {
@@ -508,9 +526,6 @@ impl Coords<'_> {
         let (a, b) = self.s_bounds(j);
         (b - a) * u.cos() / 2.0
     }
-    fn x_of_u(&self, u: &[f64]) -> Vec<f64> {
-        u.iter().enumerate().map(|(j, &u)| self.x_of_s(j, self.s_of_u(j, u))).collect()
-    }
 }
 
 /// The evaluators the fit's simulations share (one per concurrent simulation).
@@ -563,15 +578,15 @@ impl Ctx<'_> {
         self.pool.eval(x).map(|y| residuals(self.obs, &y))
     }
 
-    /// `dr/ds` by finite differences of `step * (b - a)` in each (log) value, the columns in
-    /// parallel; forward (inward at a bound) from `r0`, or central when `r0` is `None`.
-    fn jacobian_s(&self, s: &[f64], r0: Option<&[f64]>) -> DMatrix<f64> {
+    /// `dr/ds` for the (log) values `cols` of `s` by finite differences of `step * (b - a)`,
+    /// the columns in parallel; forward (inward at a bound) from `r0`, or central when `r0` is
+    /// `None`.
+    fn jacobian_s(&self, s: &[f64], cols: &[usize], r0: Option<&[f64]>) -> DMatrix<f64> {
         let d = s.len();
         let m = self.obs.len();
-        let cols: Vec<Vec<f64>> = self.threads.install(|| {
-            (0..d)
-                .into_par_iter()
-                .map(|j| {
+        let columns: Vec<Vec<f64>> = self.threads.install(|| {
+            cols.par_iter()
+                .map(|&j| {
                     let (a, b) = self.coords.s_bounds(j);
                     let h = self.step * (b - a);
                     let at = |sj: f64| -> Option<Vec<f64>> {
@@ -598,22 +613,41 @@ impl Ctx<'_> {
                 })
                 .collect()
         });
-        DMatrix::from_fn(m, d, |i, j| cols[j][i])
+        DMatrix::from_fn(m, cols.len(), |i, k| columns[k][i])
     }
 }
 
-/// The optimiser's view: the free variables, and the residuals there (simulated once per
-/// `set_params`, reused by `jacobian`).
+/// The optimiser's view: the free variables `u` of the parameters `free` (the others held
+/// at their values in `s`), and the residuals there (simulated once per `set_params`, reused
+/// by `jacobian`).
 struct Problem<'a> {
     ctx: &'a Ctx<'a>,
+    free: Vec<usize>,
+    /// Every parameter's (log) value.
+    s: Vec<f64>,
     u: DVector<f64>,
     r: Option<Vec<f64>>,
 }
 
-impl Problem<'_> {
+impl<'a> Problem<'a> {
+    /// The problem over `free`, starting from the parameters `x`.
+    fn new(ctx: &'a Ctx<'a>, x: &[f64], free: Vec<usize>) -> Self {
+        let c = &ctx.coords;
+        let s: Vec<f64> = x.iter().enumerate().map(|(j, &x)| c.s_of_x(j, x)).collect();
+        let u = DVector::from_iterator(free.len(), free.iter().map(|&j| c.u_of_s(j, s[j])));
+        let mut p = Problem { ctx, free, s, u: u.clone(), r: None };
+        p.set(&u);
+        p
+    }
     fn set(&mut self, u: &DVector<f64>) {
         self.u = u.clone();
-        self.r = self.ctx.residuals_x(&self.ctx.coords.x_of_u(u.as_slice()));
+        for (k, &j) in self.free.iter().enumerate() {
+            self.s[j] = self.ctx.coords.s_of_u(j, u[k]);
+        }
+        self.r = self.ctx.residuals_x(&self.x());
+    }
+    fn x(&self) -> Vec<f64> {
+        self.s.iter().enumerate().map(|(j, &s)| self.ctx.coords.x_of_s(j, s)).collect()
     }
 }
 
@@ -637,12 +671,9 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
     }
     fn jacobian(&self) -> Option<DMatrix<f64>> {
         let r0 = self.r.as_deref()?;
-        let c = &self.ctx.coords;
-        let s: Vec<f64> = self.u.iter().enumerate().map(|(j, &u)| c.s_of_u(j, u)).collect();
-        let mut jac = self.ctx.jacobian_s(&s, Some(r0));
-        for (j, &u) in self.u.iter().enumerate() {
-            let f = c.ds_du(j, u);
-            jac.column_mut(j).scale_mut(f);
+        let mut jac = self.ctx.jacobian_s(&self.s, &self.free, Some(r0));
+        for (k, &j) in self.free.iter().enumerate() {
+            jac.column_mut(k).scale_mut(self.ctx.coords.ds_du(j, self.u[k]));
         }
         Some(jac)
     }
@@ -696,12 +727,9 @@ pub fn fit_analyze(dir: &Path, study: &FitStudy, make: EvaluatorFactory<'_>, thr
     let mut starts = Vec::new();
     let mut best: Option<(f64, Vec<f64>)> = None;
     for (c0, row, x0) in &ranked {
-        let u0 = DVector::from_iterator(d, x0.iter().enumerate().map(|(j, &x)| ctx.coords.u_of_s(j, ctx.coords.s_of_x(j, x))));
         let before = pool.evals.load(Ordering::Relaxed);
-        let mut p = Problem { ctx: &ctx, u: u0.clone(), r: None };
-        p.set(&u0);
-        let (p, report) = lm.minimize(p);
-        let x = ctx.coords.x_of_u(p.u.as_slice());
+        let (p, report) = lm.minimize(Problem::new(&ctx, x0, (0..d).collect()));
+        let x = p.x();
         let c = p.r.as_deref().map_or(f64::NAN, chi2);
         if c.is_finite() && best.as_ref().is_none_or(|(b, _)| c < *b) {
             best = Some((c, x.clone()));
@@ -726,7 +754,8 @@ pub fn fit_analyze(dir: &Path, study: &FitStudy, make: EvaluatorFactory<'_>, thr
     let y = pool.eval(&x).ok_or_else(|| BatchError::Run("the simulation at the fitted parameters failed".into()))?;
     let r = residuals(obs, &y);
     let s: Vec<f64> = x.iter().enumerate().map(|(j, &x)| ctx.coords.s_of_x(j, x)).collect();
-    let mut jx = ctx.jacobian_s(&s, None);
+    let all: Vec<usize> = (0..d).collect();
+    let mut jx = ctx.jacobian_s(&s, &all, None);
     for (j, &xj) in x.iter().enumerate() {
         if params[j].1.scale == Scale::Log {
             jx.column_mut(j).scale_mut(1.0 / xj);
@@ -785,7 +814,35 @@ pub fn fit_analyze(dir: &Path, study: &FitStudy, make: EvaluatorFactory<'_>, thr
             residual: res,
         })
         .collect();
+    // Profile likelihoods: each listed parameter held at 7 values around the optimum (+-3
+    // standard errors of its (log) value, or across its range when it has none), the others
+    // refitted from the optimum.
+    let mut profiles = Vec::new();
+    for &j in &opts.profile {
+        let (a, b) = ctx.coords.s_bounds(j);
+        let se_s = if params[j].1.scale == Scale::Log { ident.se[j] / x[j] } else { ident.se[j] };
+        let h = if se_s.is_finite() && se_s > 0.0 { se_s } else { (b - a) / 6.0 };
+        let mut grid: Vec<f64> = (-3..=3).map(|k| (s[j] + k as f64 * h).clamp(a, b)).collect();
+        grid.dedup();
+        let free: Vec<usize> = (0..d).filter(|&k| k != j).collect();
+        let mut values = Vec::new();
+        let mut chi2s = Vec::new();
+        for sj in grid {
+            let mut x0 = x.clone();
+            x0[j] = ctx.coords.x_of_s(j, sj);
+            let c = if free.is_empty() {
+                ctx.residuals_x(&x0).as_deref().map_or(f64::NAN, chi2)
+            } else {
+                let (p, _) = lm.minimize(Problem::new(&ctx, &x0, free.clone()));
+                p.r.as_deref().map_or(f64::NAN, chi2)
+            };
+            values.push(x0[j]);
+            chi2s.push(c);
+        }
+        profiles.push(FitProfile { parameter: names[j].clone(), values, chi2: chi2s });
+    }
     let result = FitResult {
+        profiles,
         rows: m.rows,
         failed,
         parameters,
@@ -1026,9 +1083,10 @@ mod tests {
             let text = format!(
                 "{}  calibrate:\n    fit:\n      parameters: {{R1.R: [0.5, 5], C1.C: [0.05, 5, log]}}\n      \
                  targets:\n        mAP: {{value: {map}, sd: 0.2}}\n        trace: {{waveform: {}, signal: \"P[a]\", sd: 0.1}}\n      \
-                 screen: 16\n      starts: 2\n",
+                 screen: 16\n      starts: 2\n{}",
                 circuit(ONE_R),
-                wave.display()
+                wave.display(),
+                if seed == 1 { "      profile: [R1.R, C1.C]\n" } else { "" }
             );
             let sf = study_file(text).unwrap_or_else(|d| panic!("{d}"));
             let (r, fitted) = fit(&sf, &dir.join(format!("run{seed}")));
@@ -1040,6 +1098,25 @@ mod tests {
                 covered += covers(p, truth) as usize;
                 assert!((p.value - truth).abs() < 4.0 * p.se, "seed {seed}: {} = {} +- {}, truth {truth}", p.name, p.value, p.se);
                 assert!(p.relative_se < 0.1, "{p:?}");
+            }
+            // Near the optimum chi2 is quadratic in the parameters: held k standard errors away
+            // (the others refitted) it rises by about k^2.
+            if seed == 1 {
+                assert_eq!(r.profiles.len(), 2);
+                for pr in &r.profiles {
+                    assert_eq!(pr.chi2.len(), 7, "{pr:?}");
+                    for (i, c) in pr.chi2.iter().enumerate() {
+                        let k2 = (i as f64 - 3.0).powi(2);
+                        assert!(
+                            (c - r.chi2 - k2).abs() < 0.1 * k2 + 1e-3,
+                            "{}: {k2} SE^2 away, chi2 rises by {}",
+                            pr.parameter,
+                            c - r.chi2
+                        );
+                    }
+                }
+            } else {
+                assert!(r.profiles.is_empty());
             }
             // 21 residuals of unit variance at the truth: chi2 at the optimum is of that size.
             assert_eq!(r.residuals.len(), 21);
@@ -1100,6 +1177,7 @@ mod tests {
             "expected `starts` <= `screen`",
         );
         error_at("{parameters: {R1.R: [1, 3]}, targets: {mAP: {value: 20, sd: 1, signal: x}}}", "signal", "belongs to a waveform");
+        error_at("{parameters: {R1.R: [1, 3]}, targets: {mAP: {value: 20, sd: 1}}, profile: [R2.R]}", "R2.R", "is not a parameter of this fit");
         // A targets file: the error points into it.
         let dir = scratch("bad");
         std::fs::create_dir_all(&dir).unwrap();

@@ -447,6 +447,10 @@ fn print_fit(name: &str, run: &StudyRun<FitResult>, json: bool, elapsed: std::ti
             r.condition_number
         );
     }
+    for pr in &r.profiles {
+        let cells: Vec<String> = pr.values.iter().zip(&pr.chi2).map(|(v, c)| format!("{v:.5}: {:+.2}", c - r.chi2)).collect();
+        let _ = writeln!(o, "  profile of {} (chi2 - chi2_min; 3.84 bounds the 95 % interval): {}", pr.parameter, cells.join(", "));
+    }
     let mut shown = std::collections::BTreeSet::new();
     let _ = writeln!(o, "  {:<12} {:>12} {:>10} {:>12} {:>9}", "target", "value", "sd", "model", "residual");
     for q in &r.residuals {

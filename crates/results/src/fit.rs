@@ -31,8 +31,25 @@ pub struct FitResult {
     pub residuals: Vec<FitResidual>,
     /// Each Levenberg-Marquardt start, best first.
     pub starts: Vec<FitStart>,
-    /// Simulations outside the screen (Levenberg-Marquardt and the Jacobians).
+    /// Simulations outside the screen (Levenberg-Marquardt, the Jacobians, the profiles).
     pub evaluations: u64,
+    /// Profile likelihoods of the parameters the study lists under `profile`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub profiles: Vec<FitProfile>,
+}
+
+/// One parameter's profile: `chi2[k]` is the best `chi2` with the parameter held at
+/// `values[k]` and the others refitted (NaN where that failed).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitProfile {
+    pub parameter: String,
+    pub values: Vec<f64>,
+    #[serde(deserialize_with = "nullable_vec")]
+    pub chi2: Vec<f64>,
+}
+
+fn nullable_vec<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    Ok(Vec::<Option<f64>>::deserialize(d)?.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
 }
 
 /// A fitted parameter. `interval` is the 95 % Wald interval (`value +- 1.96 se`; for a

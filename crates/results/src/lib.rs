@@ -26,7 +26,7 @@ pub use batch::{
     BatchResult, BatchResults, ConvergenceStep, Goal, LocalEntry, LocalResult, ParamIndices, RankedRow, RefinedPoint, SearchResult,
     SobolResult, Target, BATCH_FILES,
 };
-pub use fit::{FitParameter, FitResidual, FitResult, FitStart};
+pub use fit::{FitParameter, FitProfile, FitResidual, FitResult, FitStart};
 pub use named::Named;
 pub use read::{read, ReadError, Redo};
 pub use run::{ChamberColumns, ModelSummary, RunResults, SolverCounts};

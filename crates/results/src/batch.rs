@@ -5,7 +5,7 @@ use crate::{nullable, Named};
 use serde::{Deserialize, Serialize};
 
 /// A batch study's summary file: `{"schema_version": 1, "study": NAME, "kind": "sobol" |
-/// "search" | "local", ...the kind's fields}`.
+/// "search" | "local" | "fit", ...the kind's fields}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BatchResults {
     /// The schema version the file was written with ([`crate::SCHEMA_VERSION`]).
@@ -27,6 +27,8 @@ pub enum BatchResult {
     Search(SearchResult),
     /// A local study's sensitivities (`local.json`).
     Local(LocalResult),
+    /// A calibration (`fit:`), in `fit.json`.
+    Fit(crate::FitResult),
 }
 
 impl BatchResult {
@@ -36,6 +38,7 @@ impl BatchResult {
             BatchResult::Sobol(_) => "sobol.json",
             BatchResult::Search(_) => "search.json",
             BatchResult::Local(_) => "local.json",
+            BatchResult::Fit(_) => "fit.json",
         }
     }
 
@@ -45,6 +48,7 @@ impl BatchResult {
             BatchResult::Sobol(_) => crate::StudyKind::Sobol,
             BatchResult::Search(_) => crate::StudyKind::Search,
             BatchResult::Local(_) => crate::StudyKind::Local,
+            BatchResult::Fit(_) => crate::StudyKind::Fit,
         }
     }
 }
@@ -61,6 +65,12 @@ impl From<SearchResult> for BatchResult {
     }
 }
 
+impl From<crate::FitResult> for BatchResult {
+    fn from(r: crate::FitResult) -> Self {
+        BatchResult::Fit(r)
+    }
+}
+
 impl From<LocalResult> for BatchResult {
     fn from(r: LocalResult) -> Self {
         BatchResult::Local(r)
@@ -68,7 +78,7 @@ impl From<LocalResult> for BatchResult {
 }
 
 /// The file names a batch study's summary can have, one per kind.
-pub const BATCH_FILES: [&str; 3] = ["sobol.json", "search.json", "local.json"];
+pub const BATCH_FILES: [&str; 4] = ["sobol.json", "search.json", "local.json", "fit.json"];
 
 /// One parameter's indices for one metric. `S2[q]` is the second-order index of this
 /// parameter with each later parameter `q` (the upper triangle), present with second order.

@@ -7,7 +7,7 @@
 //! | `metrics.json` | [`RunResults`] | `circuitc run CIRCUIT --out DIR` |
 //! | `results.json` | [`StudyResults`] | `circuitc run STUDY.yaml --out DIR` (sweeps, grids, scenarios, attribution) |
 //! | `<study>/manifest.json` | [`Manifest`] | a batch study: what its `chunks/` hold (its version is `format`) |
-//! | `<study>/sobol.json`, `<study>/local.json`, `<study>/search.json` | [`BatchResults`] | a batch study (`--study NAME`) |
+//! | `<study>/sobol.json`, `<study>/local.json`, `<study>/search.json`, `<study>/fit.json` | [`BatchResults`] | a batch study (`--study NAME`) |
 //!
 //! Every file carries [`SCHEMA_VERSION`] as `schema_version`, and each study its kind
 //! ([`StudyKind`], [`BatchResult`]'s `kind`): readers choose what to do with a study by its
@@ -18,6 +18,7 @@
 #![warn(missing_docs)]
 
 mod batch;
+mod fit;
 mod manifest;
 mod named;
 pub mod nullable;
@@ -29,6 +30,7 @@ pub use batch::{
     Adaptive, AdaptiveStage, BatchResult, BatchResults, ConvergenceStep, Goal, LocalEntry, LocalResult, ParamIndices, RankedRow,
     RefinedPoint, SearchResult, SobolResult, Target, BATCH_FILES,
 };
+pub use fit::{FitParameter, FitProfile, FitResidual, FitResult, FitStart};
 pub use manifest::{Manifest, Shard, BATCH_FORMAT};
 pub use named::Named;
 pub use read::{read, ReadError, Redo};

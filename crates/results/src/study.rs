@@ -53,6 +53,8 @@ pub enum StudyKind {
     Search,
     /// A local sensitivity study (`local.json`).
     Local,
+    /// Calibration to measurements (`fit:`), [`crate::FitResult`].
+    Fit,
 }
 
 impl StudyKind {
@@ -66,6 +68,7 @@ impl StudyKind {
             StudyKind::Sobol => "sobol",
             StudyKind::Search => "search",
             StudyKind::Local => "local",
+            StudyKind::Fit => "fit",
         }
     }
 }

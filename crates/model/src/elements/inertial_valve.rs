@@ -8,6 +8,7 @@ use crate::registry::{Constraint, ElementKind, Expansion, ParamSpec, StateSpec};
 use circuitc_expr::Dim;
 use std::sync::Arc;
 
+/// The `inertial_valve` kind.
 pub static KIND: ElementKind = ElementKind {
     name: "inertial_valve",
     summary: "valve with inertia: L dq/dt = dP - R q while open; closed (q held at 0) from q = 0 with dP < 0 until dP > 0",
@@ -31,9 +32,12 @@ pub static KIND: ElementKind = ElementKind {
 /// q fall through zero. 1e-9 ml/s is far below any tolerance on a flow.
 const CLOSING_FLOW: f64 = 1e-9;
 
+/// The open valve's flow law, frozen at q = 0 while closed.
 #[derive(Debug)]
 pub struct InertialValve {
+    /// Inertance L, mmHg s^2/ml.
     pub l: f64,
+    /// Resistance R, mmHg s/ml.
     pub r: f64,
 }
 

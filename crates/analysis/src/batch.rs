@@ -355,6 +355,13 @@ fn param(netlist: &Netlist, transforms: &[Transform], path: &Spanned<String>, al
     Ok(Param { path: path.clone(), slot: Slot::Setting(path.value.clone()) })
 }
 
+/// Where a value for `path` goes (a netlist parameter or a transform argument of
+/// `transforms`), for a caller that names parameters itself (the Python package's
+/// `Model.evaluate`); an unknown path is reported at its span with the known ones.
+pub fn parameter(netlist: &Netlist, transforms: &[Transform], path: &Spanned<String>) -> Result<Param, Diagnostic> {
+    param(netlist, transforms, path, true)
+}
+
 /// `parameters: {path: [lower, upper], path: {lower: .., upper: .., scale: log}, path: [lower, upper, log]}`.
 fn ranged_params(netlist: &Netlist, transforms: &[Transform], tree: &Spanned<Tree>) -> Result<Vec<Ranged>, Diagnostic> {
     let entries = expect_map(tree, "`parameters`", "parameter paths mapped to `[lower, upper]`")?;
@@ -678,6 +685,21 @@ pub struct CircuitEvaluator {
     sim: Option<Simulator>,
 }
 
+impl CircuitModel {
+    /// `base` run with each sample's values in `params`, reporting `outputs` (metric
+    /// names); `solver` overrides the circuit's settings, `warm` is the start of every sample.
+    pub fn new(
+        base: Netlist,
+        params: Vec<Param>,
+        outputs: Vec<String>,
+        opts: RunOptions,
+        solver: SolverOverride,
+        warm: Option<Vec<f64>>,
+    ) -> Self {
+        CircuitModel { base, params, outputs, warm, opts, solver }
+    }
+}
+
 impl CircuitEvaluator {
     pub fn new(model: Arc<CircuitModel>) -> Self {
         CircuitEvaluator { model, sim: None }
@@ -951,6 +973,74 @@ pub fn run(sf: &StudyFile, study: &Study, batch: &Batch, args: &RunArgs) -> Resu
             BatchOutcome::Local(run_study(&LocalStudy { params: &ps, opts }, name, &fp, &make, &args.cfg)?)
         }
     })
+}
+
+/// A hash of everything that decides a sample's metrics: the circuit's text, the parts of
+/// the study file that change the model (everything but the `studies` section, and this
+/// study's own transforms), the command-line overrides (`model_args`: `--set`, `--no-merge`), solver settings and the program's
+/// version. The batch crate adds the design (parameters, bounds, sample count, seeds).
+pub fn model_fingerprint(
+    sf: &StudyFile,
+    study: &Study,
+    cycles: Option<u32>,
+    model_args: &[String],
+    settings: &str,
+    warm_start: bool,
+) -> String {
+    let mut parts: Vec<String> = vec!["circuitc batch model 1".into(), env!("CARGO_PKG_VERSION").into()];
+    if let Some(p) = &sf.circuit_path {
+        parts.push(std::fs::read_to_string(p).unwrap_or_else(|e| format!("unreadable circuit {}: {e}", p.display())));
+    }
+    if circuitc_syntax::Format::of(&sf.file.name) == circuitc_syntax::Format::Cir {
+        // A `.cir` study file: its circuit in canonical text (included files spliced in, no
+        // comments: detached from the file, the writer finds none) and this study's own
+        // non-batch fields, so that editing another study changes nothing. (Not the netlist's
+        // Debug text: element kinds hold function pointers, which differ from run to run.)
+        match circuitc_syntax::parse_cir_file(&sf.file) {
+            Ok(cir) => {
+                let mut circuit = cir.circuit.clone();
+                circuit.file = circuitc_syntax::SourceFile::new("", "");
+                parts.push(circuitc_syntax::to_cir(&circuit));
+                for (name, body) in &cir.studies {
+                    if let (true, Tree::Map(fs)) = (name.value == study.name.value, &body.value) {
+                        for (fk, fv) in fs {
+                            if !["description", "search", "local", "sobol"].contains(&fk.value.as_str()) {
+                                parts.push(format!("study.{}={}", fk.value, fv.span.text()));
+                            }
+                        }
+                    }
+                }
+            }
+            Err(d) => parts.push(format!("unreadable study file: {}", d.message)),
+        }
+    } else if let Ok(tree) = circuitc_syntax::parse_yaml(&sf.file) {
+        if let Tree::Map(top) = &tree.value {
+            for (k, v) in top {
+                if k.value == "studies" {
+                    if let Tree::Map(studies) = &v.value {
+                        for (name, body) in studies {
+                            if name.value != study.name.value {
+                                continue;
+                            }
+                            if let Tree::Map(fs) = &body.value {
+                                for (fk, fv) in fs {
+                                    if !["description", "search", "local", "sobol"].contains(&fk.value.as_str()) {
+                                        parts.push(format!("study.{}={}", fk.value, fv.span.text()));
+                                    }
+                                }
+                            }
+                        }
+                    }
+                } else {
+                    parts.push(format!("{}={}", k.value, v.span.text()));
+                }
+            }
+        }
+    }
+    parts.push(format!("simulation={settings}"));
+    parts.push(format!("cycles={:?} warm_start={warm_start} merge_parallel={}", cycles, sf.netlist.merge_parallel));
+    parts.extend(model_args.iter().cloned());
+    circuitc_batch::fingerprint(&parts)
 }
 
 fn fmt_sim_settings(s: &circuitc_model::SimulationSettings) -> String {

@@ -181,3 +181,18 @@ mod tests {
         assert!((e.t_min - 0.75).abs() < 1.5 / n as f64, "{}", e.t_min);
     }
 }
+
+/// The unit a metric is reported in, from its name.
+pub fn unit_of(metric: &str) -> &'static str {
+    if ["Qmean_", "Qmax_", "Qmin_"].iter().any(|q| metric.starts_with(q)) {
+        "ml/s"
+    } else if metric == "CO" {
+        "l/min"
+    } else if metric.ends_with("EF") {
+        "%"
+    } else if metric.ends_with("DV") || metric.ends_with("SV") && !metric.ends_with("ESV") && metric.len() > 2 || metric.ends_with("ESV") {
+        "ml"
+    } else {
+        "mmHg"
+    }
+}

@@ -78,6 +78,20 @@ pub fn is_study(tree: &Spanned<Tree>) -> bool {
 }
 
 impl StudyFile {
+    /// The file with study `name` alone (and the grid an attribution of it reads).
+    pub fn only(&self, name: &str) -> StudyFile {
+        let grid = self.studies.iter().find(|s| s.name.value == name).and_then(|s| match &s.kind {
+            StudyKind::Attribution(a) => Some(a.grid.value.clone()),
+            _ => None,
+        });
+        StudyFile {
+            file: self.file.clone(),
+            circuit_path: self.circuit_path.clone(),
+            netlist: self.netlist.clone(),
+            studies: self.studies.iter().filter(|s| s.name.value == name || Some(&s.name.value) == grid.as_ref()).cloned().collect(),
+        }
+    }
+
     /// Read a study file. `load_circuit` reads a circuit file named by `circuit:` (relative
     /// paths are relative to the study file).
     pub fn from_tree(

@@ -28,7 +28,7 @@
 use crate::Failure;
 use circuitc_analysis::batch::{self as study_batch, BatchOutcome, RunArgs};
 use circuitc_analysis::study::{Study, StudyFile, StudyKind};
-use circuitc_batch::{fingerprint, BatchError, BatchSummary, Bounds, Goal, LocalResult, RunConfig, SearchResult, SobolResult, StudyRun};
+use circuitc_batch::{BatchError, BatchSummary, Bounds, Goal, LocalResult, RunConfig, SearchResult, SobolResult, StudyRun};
 use circuitc_syntax::{Diagnostic, Tree};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -69,67 +69,6 @@ fn batch_failure(e: BatchError) -> Failure {
     }
 }
 
-/// A hash of everything that decides a sample's metrics: the circuit's text, the parts of
-/// the study file that change the model (everything but the `studies` section, and this
-/// study's own transforms), the command-line overrides, solver settings and the program's
-/// version. The batch crate adds the design (parameters, bounds, sample count, seeds).
-fn model_fingerprint(sf: &StudyFile, study: &Study, args: &BatchArgs, settings: &str, warm_start: bool) -> String {
-    let mut parts: Vec<String> = vec!["circuitc batch model 1".into(), env!("CARGO_PKG_VERSION").into()];
-    if let Some(p) = &sf.circuit_path {
-        parts.push(std::fs::read_to_string(p).unwrap_or_else(|e| format!("unreadable circuit {}: {e}", p.display())));
-    }
-    if circuitc_syntax::Format::of(&sf.file.name) == circuitc_syntax::Format::Cir {
-        // A `.cir` study file: its circuit in canonical text (included files spliced in, no
-        // comments: detached from the file, the writer finds none) and this study's own
-        // non-batch fields, so that editing another study changes nothing. (Not the netlist's
-        // Debug text: element kinds hold function pointers, which differ from run to run.)
-        match circuitc_syntax::parse_cir_file(&sf.file) {
-            Ok(cir) => {
-                let mut circuit = cir.circuit.clone();
-                circuit.file = circuitc_syntax::SourceFile::new("", "");
-                parts.push(circuitc_syntax::to_cir(&circuit));
-                for (name, body) in &cir.studies {
-                    if let (true, Tree::Map(fs)) = (name.value == study.name.value, &body.value) {
-                        for (fk, fv) in fs {
-                            if !["description", "search", "local", "sobol"].contains(&fk.value.as_str()) {
-                                parts.push(format!("study.{}={}", fk.value, fv.span.text()));
-                            }
-                        }
-                    }
-                }
-            }
-            Err(d) => parts.push(format!("unreadable study file: {}", d.message)),
-        }
-    } else if let Ok(tree) = circuitc_syntax::parse_yaml(&sf.file) {
-        if let Tree::Map(top) = &tree.value {
-            for (k, v) in top {
-                if k.value == "studies" {
-                    if let Tree::Map(studies) = &v.value {
-                        for (name, body) in studies {
-                            if name.value != study.name.value {
-                                continue;
-                            }
-                            if let Tree::Map(fs) = &body.value {
-                                for (fk, fv) in fs {
-                                    if !["description", "search", "local", "sobol"].contains(&fk.value.as_str()) {
-                                        parts.push(format!("study.{}={}", fk.value, fv.span.text()));
-                                    }
-                                }
-                            }
-                        }
-                    }
-                } else {
-                    parts.push(format!("{}={}", k.value, v.span.text()));
-                }
-            }
-        }
-    }
-    parts.push(format!("simulation={settings}"));
-    parts.push(format!("cycles={:?} warm_start={warm_start} merge_parallel={}", args.cycles, sf.netlist.merge_parallel));
-    parts.extend(args.model_args.iter().cloned());
-    fingerprint(&parts)
-}
-
 /// Runs one batch study of a study file, in phases: the settings with `--samples`, the
 /// output directory, the run (in the library), the report of its outcome.
 pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failure> {
@@ -148,7 +87,7 @@ pub fn run(sf: &StudyFile, study: &Study, args: &BatchArgs) -> Result<(), Failur
         let shard = args.shard.map_or(String::new(), |(k, n)| format!(", shard {k}/{n} of them"));
         eprintln!("{name}: {rows} simulations{shard} on {threads} thread(s) into {}", dir.display());
     };
-    let fingerprint = |sim: &str, warm: bool| model_fingerprint(sf, study, args, sim, warm);
+    let fingerprint = |sim: &str, warm: bool| study_batch::model_fingerprint(sf, study, args.cycles, &args.model_args, sim, warm);
     let started = std::time::Instant::now();
     let run_args = RunArgs { cycles: args.cycles, cfg, fingerprint: &fingerprint, on_start: &rows_note };
     let outcome = study_batch::run(sf, study, &batch, &run_args)?;

@@ -160,62 +160,9 @@ pub fn plot(dir: &Path) -> Result<usize, Failure> {
         .map_err(|e| Failure::Input(Diagnostic::new(format!("cannot draw figures: {e}")).into()))
 }
 
-/// What a file on the command line turned out to be.
-pub enum Input {
-    Circuit(Netlist),
-    Study(circuitc_analysis::study::StudyFile),
-}
-
-impl Input {
-    pub fn load(path: &Path, sets: &[String], no_merge: bool) -> Result<Input, Failure> {
-        let file = circuitc_syntax::read_source(path)?;
-        let is_cir = circuitc_syntax::Format::of(&path.display().to_string()) == circuitc_syntax::Format::Cir;
-        let mut input = if is_cir {
-            // A `.cir` file with `study` statements is a study file.
-            let cir = circuitc_syntax::parse_cir_file(&file)?;
-            if cir.studies.is_empty() {
-                Input::Circuit(netlist_with_sets(&cir.circuit, sets)?)
-            } else {
-                Input::Study(study::load_study_cir(&file, &cir, sets)?)
-            }
-        } else {
-            let tree = circuitc_syntax::parse_yaml(&file)?;
-            if circuitc_analysis::study::is_study(&tree) {
-                Input::Study(study::load_study(&file, &tree, sets)?)
-            } else {
-                Input::Circuit(load_circuit(path, sets)?)
-            }
-        };
-        match &mut input {
-            Input::Circuit(n) => n.merge_parallel = !no_merge,
-            Input::Study(s) => s.netlist.merge_parallel = !no_merge,
-        }
-        Ok(input)
-    }
-}
-
-/// Read and check a circuit file, applying `--set` overrides.
-pub fn load_circuit(path: &Path, sets: &[String]) -> Result<Netlist, Failure> {
-    if svzerod::is_svzerod(path) {
-        // An svZeroDSolver file (`circuit: case.json` in a study), in its default CGS units.
-        let mut netlist = svzerod::netlist(path, circuitc_svzerod::Units::Cgs)?;
-        for s in sets {
-            netlist.set_from_arg(s)?;
-        }
-        return Ok(netlist);
-    }
-    let file = circuitc_syntax::read_source(path)?;
-    let ast = circuitc_syntax::parse_circuit_file(&file)?;
-    netlist_with_sets(&ast, sets)
-}
-
-fn netlist_with_sets(ast: &circuitc_syntax::CircuitAst, sets: &[String]) -> Result<Netlist, Failure> {
-    let mut netlist = Netlist::from_ast(ast)?;
-    for s in sets {
-        netlist.set_from_arg(s)?;
-    }
-    Ok(netlist)
-}
+/// What a file on the command line turned out to be, and how it is read (shared with the
+/// Python package).
+pub use circuitc_input::{load_circuit, Input};
 
 /// A closed stdout (`circuitc elements | head -0`) ends the program quietly, as it does any
 /// Unix filter: Rust ignores SIGPIPE, which turns every later `println!` into a panic.

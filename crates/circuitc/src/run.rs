@@ -78,20 +78,7 @@ fn print_metrics(name: &str, o: &Outcome, duration: f64, elapsed: std::time::Dur
     );
 }
 
-/// The unit a metric is reported in, from its name.
-pub fn unit_of(metric: &str) -> &'static str {
-    if ["Qmean_", "Qmax_", "Qmin_"].iter().any(|q| metric.starts_with(q)) {
-        "ml/s"
-    } else if metric == "CO" {
-        "l/min"
-    } else if metric.ends_with("EF") {
-        "%"
-    } else if metric.ends_with("DV") || metric.ends_with("SV") && !metric.ends_with("ESV") && metric.len() > 2 || metric.ends_with("ESV") {
-        "ml"
-    } else {
-        "mmHg"
-    }
-}
+pub use circuitc_analysis::metrics::unit_of;
 
 /// metrics.json (metrics, run facts, which columns are which), waveforms.csv (final
 /// cycle), waveforms_run.csv (the whole run) and a copy of the circuit file.

@@ -15,29 +15,6 @@ use std::sync::Arc;
 const TABLE_METRICS: &[&str] =
     &["LVEDV", "LVESV", "LVSV", "LVEF", "LVSP", "RVEDV", "RVESV", "RVSV", "RVEF", "RVSP", "PASP", "PADP", "mPAP", "CO"];
 
-pub fn load_study(file: &Arc<SourceFile>, tree: &Spanned<Tree>, sets: &[String]) -> Result<StudyFile, Failure> {
-    let loader = |path: &Path, span: &Span| -> Result<Netlist, Diagnostics> {
-        crate::load_circuit(path, &[]).map_err(|f| match f {
-            Failure::Input(d) => d,
-            Failure::Run(m) => Diagnostic::at(span, m).into(),
-        })
-    };
-    let mut sf = StudyFile::from_tree(file, tree, &loader)?;
-    for s in sets {
-        sf.netlist.set_from_arg(s)?;
-    }
-    Ok(sf)
-}
-
-/// A `.cir` study file: its circuit and `study` statements, then the `--set` overrides.
-pub fn load_study_cir(file: &Arc<SourceFile>, cir: &circuitc_syntax::CirFile, sets: &[String]) -> Result<StudyFile, Failure> {
-    let mut sf = StudyFile::from_cir(file, cir)?;
-    for s in sets {
-        sf.netlist.set_from_arg(s)?;
-    }
-    Ok(sf)
-}
-
 /// Runs the study file: one study with `--study NAME` (a batch study only then), else every
 /// points study (sweeps, grids, scenarios, attribution), noting the batch studies left out.
 pub fn run(
@@ -91,17 +68,7 @@ pub fn run(
             .into(),
         ));
     }
-    // That study alone (with the grid an attribution reads).
-    let grid = match &study.kind {
-        circuitc_analysis::study::StudyKind::Attribution(a) => Some(a.grid.value.clone()),
-        _ => None,
-    };
-    let only = StudyFile {
-        file: sf.file.clone(),
-        circuit_path: sf.circuit_path.clone(),
-        netlist: sf.netlist.clone(),
-        studies: sf.studies.iter().filter(|s| s.name.value == name || Some(&s.name.value) == grid.as_ref()).cloned().collect(),
-    };
+    let only = sf.only(name);
     run_points(&only, json, out, cycles)
 }
 

@@ -7,41 +7,11 @@ use circuitc_syntax::Diagnostic;
 use circuitc_syntax::Format;
 use std::path::Path;
 
-/// Whether a command-line file is an svZeroDSolver input file.
-pub fn is_svzerod(path: &Path) -> bool {
-    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"))
-}
+pub use circuitc_input::is_svzerod;
+use circuitc_input::{load_svzerod as load, svzerod_failure as failure, svzerod_with_initial_state as with_initial_state};
 
 pub fn units(arg: &str) -> Result<Units, String> {
     Units::parse(arg).ok_or_else(|| format!("unknown unit system `{arg}`; expected cgs, si or mmhg"))
-}
-
-/// A refused circuit is bad input (exit 2), a failed run a run failure (exit 1).
-fn failure(e: circuitc_svzerod::RunError) -> Failure {
-    match e {
-        circuitc_svzerod::RunError::Input(d) => Failure::Input(d),
-        circuitc_svzerod::RunError::Run(m) => Failure::Run(m),
-    }
-}
-
-fn load(path: &Path, units: Units) -> Result<Case, Failure> {
-    let file = circuitc_syntax::read_source(path)?;
-    Ok(circuitc_svzerod::import(&file, units)?)
-}
-
-/// The circuit with the case's initial state (svZeroDSolver's steady one when it asks for it).
-fn with_initial_state(case: &mut Case) -> Result<String, Failure> {
-    if case.steady_initial {
-        case.init = circuitc_svzerod::steady_state(case).map_err(failure)?;
-    }
-    Ok(case.yaml())
-}
-
-/// The case as a netlist, from its initial state: what a study runs.
-pub fn netlist(path: &Path, units: Units) -> Result<circuitc_model::Netlist, Failure> {
-    let mut case = load(path, units)?;
-    let yaml = with_initial_state(&mut case)?;
-    Ok(case.netlist(&yaml)?)
 }
 
 /// `circuitc import CASE.json [-o OUT.yaml|OUT.cir]`: the circuit on stdout or in OUT.

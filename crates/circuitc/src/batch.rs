@@ -29,7 +29,7 @@ use crate::Failure;
 use circuitc_analysis::batch::{self as study_batch, BatchOutcome, RunArgs};
 use circuitc_analysis::study::{Study, StudyFile, StudyKind};
 use circuitc_batch::{BatchError, BatchSummary, Bounds, Goal, LocalResult, RunConfig, SearchResult, SobolResult, StudyRun};
-use circuitc_syntax::{Diagnostic, Tree};
+use circuitc_syntax::Diagnostic;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

@@ -9,7 +9,6 @@ mod run;
 mod study;
 mod svzerod;
 
-use circuitc_model::Netlist;
 use circuitc_syntax::Diagnostic;
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};

@@ -4,12 +4,10 @@ use crate::run::write_csv;
 use crate::Failure;
 use circuitc_analysis::study::{run_studies, StudyFile, StudyReport};
 use circuitc_analysis::RunOptions;
-use circuitc_model::Netlist;
 use circuitc_results::{Attribution, Cohort, PointValue};
-use circuitc_syntax::{Diagnostic, Diagnostics, SourceFile, Span, Spanned, Tree};
+use circuitc_syntax::Diagnostic;
 use std::io::{IsTerminal, Write};
 use std::path::Path;
-use std::sync::Arc;
 
 /// Metrics shown in the printed tables (all of them go to JSON and CSV).
 const TABLE_METRICS: &[&str] =

@@ -1,7 +1,7 @@
 //! `circuitc import CASE.json` and `circuitc run CASE.json`: svZeroDSolver files.
 
 use crate::Failure;
-use circuitc_svzerod::{Case, Units};
+use circuitc_svzerod::Units;
 use circuitc_syntax::write::write_checked;
 use circuitc_syntax::Diagnostic;
 use circuitc_syntax::Format;

@@ -1,0 +1,67 @@
+"""Per-sample cost of Model.evaluate against the command line's batch engine, on the same rows.
+
+The command line runs `models/lung_resection.yaml --study sobol --samples N` (N (5 + 2) rows)
+and reports its rate; the rows it ran are read back from its chunks (circuitc.read_batch) and
+run again through Model.evaluate with the study's solver settings, which must give the same
+outputs row for row. Both on the same thread count, interleaved, REPEAT times each; medians.
+
+    python examples/python/bench_evaluate.py [N] [REPEAT] [THREADS]     # defaults 64 5 1
+"""
+
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import circuitc
+from sobol_with_salib import METRICS, PARAMS, SOLVER, STUDY, cli_bin
+
+
+def cli_run(bin, n, threads, out):
+    p = subprocess.run(
+        [bin, "run", str(STUDY), "--study", "sobol", "--samples", str(n), "--out", out, "--threads", str(threads), "--overwrite"],
+        capture_output=True,
+        text=True,
+    )
+    if p.returncode != 0:
+        sys.exit(p.stderr)
+    # "sobol: R rows, R run now, ..., X simulations/s; results in ..." (the batch's own time).
+    rate = float(re.search(r"([0-9.]+) simulations/s", p.stderr).group(1))
+    return 1.0 / rate
+
+
+def main():
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 64
+    repeat = int(sys.argv[2]) if len(sys.argv) > 2 else 5
+    threads = int(sys.argv[3]) if len(sys.argv) > 3 else 1
+    bin = cli_bin()
+    model = circuitc.load(STUDY)
+    names = list(PARAMS)
+    cli_s, py_s = [], []
+    with tempfile.TemporaryDirectory() as out:
+        cli_s.append(cli_run(bin, n, threads, out))
+        rows = circuitc.read_batch(Path(out) / "sobol")
+        X = np.column_stack([np.asarray(rows[k]) for k in names])
+        want = np.column_stack([np.asarray(rows[m]) for m in METRICS])
+        Y, status = model.evaluate(names, X, metrics=METRICS, set=SOLVER, threads=threads)
+        same = np.array_equal(Y, want, equal_nan=True)
+        print(f"{len(X)} rows; evaluate equal to the CLI's chunks row for row: {same}")
+        for _ in range(repeat):
+            t = time.perf_counter()
+            model.evaluate(names, X, metrics=METRICS, set=SOLVER, threads=threads)
+            py_s.append((time.perf_counter() - t) / len(X))
+            cli_s.append(cli_run(bin, n, threads, out))
+    c, p = statistics.median(cli_s), statistics.median(py_s)
+    print(f"per sample on {threads} thread(s), median of {len(cli_s)} CLI and {len(py_s)} evaluate runs:")
+    print(f"  CLI batch engine   {c * 1e3:8.3f} ms")
+    print(f"  Model.evaluate     {p * 1e3:8.3f} ms   ({100 * (p / c - 1):+.1f} %)")
+    sys.exit(0 if same else 1)
+
+
+if __name__ == "__main__":
+    main()

@@ -210,3 +210,15 @@ def test_batch_study_equals_the_cli(circuitc_bin, root, tmp_path):
     with pytest.raises(circuitc.CircuitError) as e:
         circuitc.run_study(root / "models/lung_resection.yaml", study="lcoal")
     assert "did you mean `local`" in str(e.value)
+
+
+def test_numpy_tables_without_pandas(monkeypatch):
+    monkeypatch.setattr(circuitc, "_pd", None)
+    r = circuitc.load(RC).run(cycles=2)
+    w = r.waveforms
+    assert isinstance(w, dict) and list(w) == ["t", "P[a]", "C1.P", "Q[Q]", "Q[R1]"]
+    # The final (second) cycle of a 1 s period on a 0.01 s grid, both ends included.
+    assert w["t"][0] == pytest.approx(1.0) and w["t"][-1] == pytest.approx(2.0) and len(w["t"]) == 101
+    # Q = 10 + 5 sin(2 pi t / T), sampled.
+    np.testing.assert_allclose(w["Q[Q]"], 10 + 5 * np.sin(2 * np.pi * w["t"]), atol=1e-9)
+    assert circuitc.load(RC).parameters()["R1.R"] == (2.0, "mmHg*s/ml")

@@ -185,7 +185,7 @@ def load(path_or_text: Union[str, "os.PathLike[str]"], format: Optional[str] = N
 class StudyResult:
     """What `circuitc run STUDY --study NAME` gives. `.kind` is "points" (sweeps, grids,
     scenarios, attributions: `.results` is the results.json document, `.tables` one
-    DataFrame per study, a row per point) or a batch kind ("sobol", "search", "local":
+    DataFrame per study, a row per point) or a batch kind ("sobol", "search", "local", "fit":
     `.results` is {summary, result, warnings}, the result as `--json` prints it, `.tables`
     the CSV files the batch wrote, by file name, and `rows`: every sample, as `read_batch`)."""
 

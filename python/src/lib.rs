@@ -372,12 +372,13 @@ fn study_native(
     let mut cfg = RunConfig::new(PathBuf::from(out).join(name));
     cfg.threads = threads;
     let fingerprint = |sim: &str, warm: bool| study_batch::model_fingerprint(&sf, study, cycles, &[], sim, warm);
-    let args = study_batch::RunArgs { cycles, cfg, fingerprint: &fingerprint, on_start: &|_| {} };
+    let args = study_batch::RunArgs { cycles, until_ci: None, cfg, fingerprint: &fingerprint, on_start: &|_| {} };
     let json = |v: Result<String, serde_json::Error>| v.map_err(|e| Failure::Run(format!("cannot write the results: {e}")));
     Ok(match study_batch::run(&sf, study, &batch, &args)? {
         BatchOutcome::Sobol(r, _) => ("sobol".into(), json(serde_json::to_string(&r))?),
         BatchOutcome::Search(r) => ("search".into(), json(serde_json::to_string(&r))?),
         BatchOutcome::Local(r) => ("local".into(), json(serde_json::to_string(&r))?),
+        BatchOutcome::Fit(r, _) => ("fit".into(), json(serde_json::to_string(&r))?),
     })
 }
 

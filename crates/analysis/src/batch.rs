@@ -376,8 +376,9 @@ pub fn parameter(netlist: &Netlist, transforms: &[Transform], path: &Spanned<Str
     param(netlist, transforms, path, true)
 }
 
-/// `parameters: {path: [lower, upper], path: {lower: .., upper: .., scale: log}, path: [lower, upper, log]}`.
-fn ranged_params(netlist: &Netlist, transforms: &[Transform], tree: &Spanned<Tree>) -> Result<Vec<Ranged>, Diagnostic> {
+/// `parameters: {path: [lower, upper], path: [lower, upper, log], path: {lower: .., upper: ..,
+/// scale: log}}` (or `log: true` in the map), for search, Sobol and fit studies.
+pub(crate) fn ranged_params(netlist: &Netlist, transforms: &[Transform], tree: &Spanned<Tree>) -> Result<Vec<Ranged>, Diagnostic> {
     let entries = expect_map(tree, "`parameters`", "parameter paths mapped to `[lower, upper]`")?;
     check_unique_keys(entries, "parameter")?;
     if entries.is_empty() {
@@ -386,30 +387,44 @@ fn ranged_params(netlist: &Netlist, transforms: &[Transform], tree: &Spanned<Tre
     let mut out = Vec::new();
     for (path, range) in entries {
         let p = param(netlist, transforms, path, true)?;
+        let scale_of = |s: Option<&Spanned<Tree>>| -> Result<Scale, Diagnostic> {
+            match s {
+                None => Ok(Scale::Linear),
+                Some(s) => match expect_scalar(s, "the scale")?.value.as_str() {
+                    "linear" | "lin" => Ok(Scale::Linear),
+                    "log" => Ok(Scale::Log),
+                    other => Err(Diagnostic::at(&s.span, format!("unknown scale `{other}`")).label("expected `linear` or `log`")),
+                },
+            }
+        };
         let (lo, hi, scale) = match &range.value {
-            Tree::List(items) if items.len() == 2 || items.len() == 3 => (&items[0], &items[1], items.get(2)),
+            Tree::List(items) if items.len() == 2 || items.len() == 3 => (&items[0], &items[1], scale_of(items.get(2))?),
             Tree::Map(_) => {
-                let f = fields(range, "range", "`{lower: .., upper: .., scale: linear | log}`", &["lower", "upper", "scale"])?;
+                let f = fields(range, "range", "`{lower: .., upper: .., scale: linear | log}`", &["lower", "upper", "scale", "log"])?;
                 let (Some(lo), Some(hi)) = (get(f, "lower"), get(f, "upper")) else {
                     return Err(Diagnostic::at(&range.span, format!("the range of `{}` needs `lower` and `upper`", path.value))
                         .label("expected `{lower: .., upper: ..}`"));
                 };
-                (lo, hi, get(f, "scale"))
+                let scale = match (get(f, "scale"), get(f, "log")) {
+                    (Some(_), Some(log)) => {
+                        return Err(Diagnostic::at(&log.span, "both `scale` and `log` are given").label("expected one of them"))
+                    }
+                    // `log: true` is `scale: log`.
+                    (None, Some(log)) => {
+                        if boolean(log, "`log`")? {
+                            Scale::Log
+                        } else {
+                            Scale::Linear
+                        }
+                    }
+                    (s, None) => scale_of(s)?,
+                };
+                (lo, hi, scale)
             }
             _ => {
                 return Err(Diagnostic::at(&range.span, format!("the range of `{}` is not `[lower, upper]`", path.value))
                     .label("expected `[lower, upper]`, `[lower, upper, log]` or `{lower: .., upper: .., scale: log}`"))
             }
-        };
-        let scale = match scale {
-            None => Scale::Linear,
-            Some(s) => match expect_scalar(s, "the scale")?.value.as_str() {
-                "linear" | "lin" => Scale::Linear,
-                "log" => Scale::Log,
-                other => {
-                    return Err(Diagnostic::at(&s.span, format!("unknown scale `{other}`")).label("expected `linear` or `log`"));
-                }
-            },
         };
         let (a, b) = (number(lo, "the lower bound")?, number(hi, "the upper bound")?);
         if a >= b {

@@ -40,7 +40,7 @@
 //! rows `name,value,sd[,weight]` (a first line starting `name` is a header; blank lines and
 //! lines starting `#` are skipped), each a metric target as if written under `targets:`.
 
-use crate::batch::{count, fields, get, number, param, Ranged, Slot};
+use crate::batch::{count, fields, get, number, Ranged, Slot};
 use circuitc_batch::{
     for_each_chunk, read_manifest, search_plan, BatchError, BatchPlan, BatchStudy, Bounds, Evaluator, EvaluatorFactory, RunConfig, Sampler,
     Scale,
@@ -242,63 +242,17 @@ pub(crate) fn parse_fit(netlist: &Netlist, transforms: &[Transform], tree: &Span
     Ok(FitSettings { params, targets, opts, screen_span })
 }
 
-/// `parameters: {path: [lower, upper], path: [lower, upper, log], path: {lower, upper, log: true}}`.
+/// `parameters:` as every ranged study reads them ([`crate::batch::ranged_params`]), each a
+/// circuit parameter: `fitted.yaml` holds the fitted values, and a transform argument has no
+/// place there.
 fn fit_params(netlist: &Netlist, transforms: &[Transform], tree: &Spanned<Tree>) -> Result<Vec<Ranged>, Diagnostic> {
-    let entries = expect_map(tree, "`parameters`", "parameter paths mapped to `[lower, upper]`")?;
-    check_unique_keys(entries, "parameter")?;
-    if entries.is_empty() {
-        return Err(Diagnostic::at(&tree.span, "the fit has no parameters").label("expected `path: [lower, upper]`, ..."));
+    let params = crate::batch::ranged_params(netlist, transforms, tree)?;
+    if let Some(r) = params.iter().find(|r| matches!(r.param.slot, Slot::TransformArg { .. })) {
+        let path = &r.param.path;
+        return Err(Diagnostic::at(&path.span, format!("`{}` is a transform argument", path.value))
+            .label("a fit needs a circuit parameter (`RV.Emax`), whose fitted value `fitted.yaml` holds"));
     }
-    let mut out = Vec::new();
-    for (path, range) in entries {
-        let p = param(netlist, transforms, path, true)?;
-        if matches!(p.slot, Slot::TransformArg { .. }) {
-            return Err(Diagnostic::at(&path.span, format!("`{}` is a transform argument", path.value))
-                .label("a fit needs a circuit parameter (`RV.Emax`), whose fitted value `fitted.yaml` holds"));
-        }
-        let (lo, hi, log) = match &range.value {
-            Tree::List(items) if items.len() == 2 || items.len() == 3 => {
-                let log = match items.get(2) {
-                    None => false,
-                    Some(s) => match expect_scalar(s, "the scale")?.value.as_str() {
-                        "log" => true,
-                        "linear" | "lin" => false,
-                        other => {
-                            return Err(Diagnostic::at(&s.span, format!("unknown scale `{other}`")).label("expected `log` or `linear`"))
-                        }
-                    },
-                };
-                (&items[0], &items[1], log)
-            }
-            Tree::Map(_) => {
-                let f = fields(range, "parameter", "`{lower: .., upper: .., log: true}`", &["lower", "upper", "log"])?;
-                let (Some(lo), Some(hi)) = (get(f, "lower"), get(f, "upper")) else {
-                    return Err(Diagnostic::at(&range.span, format!("the range of `{}` needs `lower` and `upper`", path.value))
-                        .label("expected `{lower: .., upper: ..}`"));
-                };
-                let log = get(f, "log").map(|v| crate::batch::boolean(v, "`log`")).transpose()?.unwrap_or(false);
-                (lo, hi, log)
-            }
-            _ => {
-                return Err(Diagnostic::at(&range.span, format!("the range of `{}` is not `[lower, upper]`", path.value))
-                    .label("expected `[lower, upper]`, `[lower, upper, log]` or `{lower: .., upper: .., log: true}`"))
-            }
-        };
-        let (a, b) = (number(lo, "the lower bound")?, number(hi, "the upper bound")?);
-        if !(a < b) {
-            return Err(Diagnostic::at(&range.span, format!("the range of `{}` is empty: lower {a} >= upper {b}", path.value))
-                .label("expected lower < upper"));
-        }
-        if log && a <= 0.0 {
-            return Err(Diagnostic::at(
-                &lo.span,
-                format!("a log-scale range needs positive bounds; the lower bound of `{}` is {a}", path.value),
-            )
-            .label("expected a lower bound > 0 with `log`"));
-        }
-        out.push(Ranged { param: p, bounds: Bounds { lower: a, upper: b, scale: if log { Scale::Log } else { Scale::Linear } } });
-    }
-    Ok(out)
+    Ok(params)
 }
 
 fn fit_target(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<FitTarget, Diagnostic> {
@@ -1050,7 +1004,7 @@ mod tests {
         let study = &sf.studies[0];
         let StudyKind::Batch { batch, .. } = &study.kind else { panic!("not a batch study") };
         let fp = |sim: &str, warm: bool| format!("fit test {sim} {warm}");
-        let args = RunArgs { cycles: None, cfg: RunConfig::new(dir), fingerprint: &fp, on_start: &|_| {} };
+        let args = RunArgs { cycles: None, until_ci: None, cfg: RunConfig::new(dir), fingerprint: &fp, on_start: &|_| {} };
         match run(sf, study, batch, &args).unwrap_or_else(|e| panic!("{e:?}")) {
             BatchOutcome::Fit(r, fitted) => (r.result.expect("complete"), fitted),
             other => panic!("{other:?}"),

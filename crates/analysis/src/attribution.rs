@@ -15,24 +15,34 @@ use circuitc_syntax::{Diagnostic, Spanned, Tree};
 /// chi-square quantile, 2 degrees of freedom, 95 %: -2 ln(0.05).
 pub const DELTA_CHI2_95: f64 = 5.991464547107979;
 
+/// One metric's observed change in a cohort.
 #[derive(Clone, Debug)]
 pub struct Observation {
+    /// The metric's name, as [`crate::Metrics`] names it (`RVEF`).
     pub metric: String,
+    /// The observed percent change, 100 (after - before) / before, in percentage points.
     pub change_pct: f64,
+    /// Its standard deviation (or standard error), in percentage points; weights the metric in chi2.
     pub sd: f64,
 }
 
+/// A group of patients whose observed changes are fitted together.
 #[derive(Clone, Debug)]
 pub struct Cohort {
+    /// The cohort's key under `cohorts:`.
     pub name: String,
+    /// The cohort's `description:` (its source, say).
     pub description: Option<String>,
+    /// The observed changes, in the order written.
     pub observations: Vec<Observation>,
 }
 
+/// An `attribution:` study as read.
 #[derive(Clone, Debug)]
 pub struct AttributionSpec {
     /// The grid study whose points are fitted.
     pub grid: Spanned<String>,
+    /// The cohorts, each fitted on its own.
     pub cohorts: Vec<Cohort>,
 }
 
@@ -55,6 +65,9 @@ fn num(s: &Spanned<String>) -> Result<f64, Diagnostic> {
     }
 }
 
+/// Read an `attribution:` mapping: `grid`, `cohorts` and optionally `default_sd` (percentage
+/// points, for observations given without one; 5 when absent).
+///
 /// ```yaml
 /// attribution:
 ///   grid: combined

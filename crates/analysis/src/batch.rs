@@ -44,7 +44,9 @@ static NO_METRICS: Option<Vec<MetricRef>> = None;
 /// A batch study's settings: its kind's own, and those every kind has.
 #[derive(Clone, Debug)]
 pub struct Batch {
+    /// The kind's own settings.
     pub settings: Settings,
+    /// The settings every kind has (`solver`, `start`).
     pub common: Common,
 }
 
@@ -52,19 +54,32 @@ pub struct Batch {
 /// transforms (`pulmonary.alpha` of a `resect`).
 #[derive(Clone, Debug)]
 pub enum Slot {
+    /// A global or element parameter of the netlist, by path (`T`, `RV.Emax`).
     Setting(String),
-    TransformArg { transform: usize, arg: String },
+    /// An argument of a transform of the study.
+    TransformArg {
+        /// The transform's index in the study's transforms.
+        transform: usize,
+        /// The argument's name (`alpha`).
+        arg: String,
+    },
 }
 
+/// A parameter a batch study varies: its path as written, and where its value goes.
 #[derive(Clone, Debug)]
 pub struct Param {
+    /// The path as written (`RV.Emax`), for located errors and column names.
     pub path: Spanned<String>,
+    /// Where a value for the path goes.
     pub slot: Slot,
 }
 
+/// A sampled parameter with the range it is drawn from.
 #[derive(Clone, Debug)]
 pub struct Ranged {
+    /// The parameter.
     pub param: Param,
+    /// Its lower and upper bound (internal units) and scale (linear or log).
     pub bounds: Bounds,
 }
 
@@ -74,18 +89,26 @@ pub type MetricRef = Spanned<String>;
 /// Solver settings of a batch study that override the circuit's `simulation:` section.
 #[derive(Clone, Debug, Default)]
 pub struct SolverOverride {
+    /// CVODE's relative tolerance.
     pub rtol: Option<f64>,
+    /// CVODE's absolute tolerance, one for every state.
     pub atol: Option<f64>,
+    /// The cycle-boundary change below which a run is at periodic steady state.
     pub steady_tol: Option<f64>,
+    /// Cycles after which the steady-state search gives up.
     pub max_cycles: Option<u32>,
+    /// Time step of the output grid metrics are read on, s.
     pub output_step: Option<f64>,
     /// Where `output_step` was written, for the error when its grid is too fine.
     pub output_step_span: Option<Span>,
+    /// Run exactly this many cycles and read the last, instead of seeking steady state.
     pub cycles: Option<u32>,
+    /// Past cycles Anderson acceleration combines (0: none).
     pub anderson: Option<u32>,
 }
 
 impl SolverOverride {
+    /// Set the given settings in `s`, leaving the rest as the circuit has them.
     pub fn apply(&self, s: &mut circuitc_model::SimulationSettings) {
         if let Some(v) = self.rtol {
             s.rtol = v;
@@ -114,6 +137,7 @@ impl SolverOverride {
 /// Settings every batch study has.
 #[derive(Clone, Debug, Default)]
 pub struct Common {
+    /// `solver:`, overriding the circuit's `simulation:` for this study.
     pub solver: SolverOverride,
     /// Start each sample from the baseline's periodic steady state (`start: baseline`)
     /// instead of the circuit's initial state (`start: initial`, the default).
@@ -170,22 +194,37 @@ fn common(f: &Entries) -> Result<Common, Diagnostic> {
 /// errors found once the model's metrics are known.
 #[derive(Clone, Debug)]
 pub enum Settings {
+    /// Sobol sensitivity indices from a Saltelli design (`sobol:`).
     Sobol {
+        /// The base sample count N (the design has N (D + 2) rows, N (2D + 2) with second order).
         samples: Spanned<u64>,
+        /// The sampled parameters with their ranges.
         params: Vec<Ranged>,
+        /// The metrics analysed, as written; `None`: every metric of the model.
         metrics: Option<Vec<MetricRef>>,
+        /// The design and the bootstrap, as the batch engine takes them.
         opts: SobolOptions,
     },
+    /// A sampled search for the parameter sets nearest to targets (`search:`).
     Search {
+        /// The point count, or a Saltelli design's base count N.
         samples: Spanned<u64>,
+        /// The sampled parameters with their ranges.
         params: Vec<Ranged>,
+        /// The metrics kept, as written; `None`: every metric of the model.
         metrics: Option<Vec<MetricRef>>,
+        /// Each target metric as written, with its value or range and weight.
         targets: Vec<(MetricRef, Target)>,
+        /// Sampler, objective, `top` and `refine`, as the batch engine takes them.
         opts: SearchOptions,
     },
+    /// Local sensitivities by finite differences around the baseline (`local:`).
     Local {
+        /// The parameters stepped, each with a baseline value.
         params: Vec<Param>,
+        /// The metrics differentiated, as written; `None`: every metric of the model.
         metrics: Option<Vec<MetricRef>>,
+        /// The relative step, central or forward differences, and `top`.
         opts: LocalOptions,
     },
     /// Calibration to measurements ([`crate::fit`]).
@@ -720,6 +759,7 @@ impl CircuitModel {
 }
 
 impl CircuitEvaluator {
+    /// An evaluator of `model`; its simulator is made on the first sample.
     pub fn new(model: Arc<CircuitModel>) -> Self {
         CircuitEvaluator { model, sim: None }
     }
@@ -925,7 +965,9 @@ impl From<BatchError> for Failure {
 pub enum BatchOutcome {
     /// With the parameters' bounds, for the table of indices.
     Sobol(StudyRun<SobolResult>, Vec<(String, Bounds)>),
+    /// The best rows found (and refined).
     Search(StudyRun<SearchResult>),
+    /// The sensitivities of every metric to every parameter.
     Local(StudyRun<LocalResult>),
     /// With the fitted circuit's path (`fitted.yaml`), or why it was not written.
     Fit(StudyRun<FitResult>, Result<PathBuf, String>),
@@ -937,6 +979,7 @@ pub struct RunArgs<'a> {
     pub cycles: Option<u32>,
     /// `--until-ci H`: run a Sobol study adaptively ([`circuitc_batch::sobol_adaptive`]).
     pub until_ci: Option<f64>,
+    /// Where and how the batch engine runs: output directory, `--resume`, chunking, threads.
     pub cfg: RunConfig,
     /// The model's fingerprint, from the resolved simulation settings (text) and whether
     /// samples start from the baseline.

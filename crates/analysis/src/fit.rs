@@ -66,19 +66,34 @@ pub enum TargetKind {
     /// A metric of the final cycle (the target's name).
     Metric,
     /// Samples of a waveform column (`P[a]`, `Q[R1]`, a state) at times from the cycle's start.
-    Waveform { signal: Spanned<String>, file: PathBuf, times: Vec<Spanned<f64>>, values: Vec<f64> },
+    Waveform {
+        /// The waveform column compared, as written (`P[pa]`).
+        signal: Spanned<String>,
+        /// The measured samples' CSV file (a relative path is taken from the study file's folder).
+        file: PathBuf,
+        /// Sample times, s from the start of the final cycle, each with its place in the file.
+        times: Vec<Spanned<f64>>,
+        /// The measured values, in the signal's units (mmHg, ml/s or ml).
+        values: Vec<f64>,
+    },
 }
 
+/// One entry of a fit's `targets:` (or a row of its `targets_file`).
 #[derive(Clone, Debug)]
 pub struct FitTarget {
+    /// The metric's name, or a waveform target's own name.
     pub name: Spanned<String>,
+    /// What the target compares.
     pub kind: TargetKind,
     /// A metric target's value (unused for a waveform).
     pub value: f64,
+    /// The measurement's standard deviation, in the target's units: the residual's scale.
     pub sd: f64,
+    /// Factor on the target's residuals (1 when not written; 0 leaves the target out).
     pub weight: f64,
 }
 
+/// How a fit searches, beyond its parameters and targets.
 #[derive(Clone, Debug)]
 pub struct FitOptions {
     /// Points of the Sobol screen.
@@ -104,8 +119,11 @@ impl Default for FitOptions {
 /// A fit's settings, as read from the study file.
 #[derive(Clone, Debug)]
 pub struct FitSettings {
+    /// The fitted parameters with their bounds.
     pub params: Vec<Ranged>,
+    /// The targets, those under `targets:` first, then the `targets_file` rows.
     pub targets: Vec<FitTarget>,
+    /// Screen, starts, evaluation budget, step and profiles.
     pub opts: FitOptions,
     /// Where `screen` was written (or the `fit:` mapping), for `--samples`.
     pub screen_span: Span,
@@ -137,10 +155,15 @@ impl FitSettings {
 /// One residual's data.
 #[derive(Clone, Debug)]
 pub struct Observation {
+    /// The target's name.
     pub target: String,
+    /// A waveform sample's time, s from the final cycle's start; `None` for a metric.
     pub time: Option<f64>,
+    /// The measured value.
     pub value: f64,
+    /// The measurement's standard deviation, in the value's units.
     pub sd: f64,
+    /// Factor on the residual.
     pub weight: f64,
 }
 
@@ -458,8 +481,11 @@ fn waveform_file(path: &Path, at: &Span) -> Result<(Vec<Spanned<f64>>, Vec<f64>)
 
 /// The fit as a [`BatchStudy`]: the screen is the batch, the fit its analysis.
 pub struct FitStudy<'a> {
+    /// Each fitted parameter's path and bounds, in the evaluator's input order.
     pub params: &'a [(String, Bounds)],
+    /// The residuals' data, in the evaluator's output order.
     pub obs: &'a [Observation],
+    /// How the fit searches.
     pub opts: &'a FitOptions,
 }
 

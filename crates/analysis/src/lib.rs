@@ -1,6 +1,8 @@
 //! Simulations and the studies built on them: metrics of the final cycle, periodic steady
 //! state, and (in later modules) sweeps, searches and sensitivity analyses.
 
+#![warn(missing_docs)]
+
 pub mod attribution;
 pub mod batch;
 pub mod fit;

@@ -15,9 +15,11 @@ use serde::ser::{Serialize, SerializeMap, Serializer};
 pub struct Metrics(pub Vec<(String, f64)>);
 
 impl Metrics {
+    /// The value of metric `name`, if the run has it.
     pub fn get(&self, name: &str) -> Option<f64> {
         self.0.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
     }
+    /// The metrics' names, in order.
     pub fn names(&self) -> impl Iterator<Item = &str> {
         self.0.iter().map(|(n, _)| n.as_str())
     }
@@ -36,7 +38,9 @@ impl Serialize for Metrics {
 /// Running max / min / integral of one signal.
 #[derive(Clone, Copy, Debug)]
 pub struct Extremes {
+    /// The largest value so far (-inf before the first).
     pub max: f64,
+    /// The smallest value so far (+inf before the first).
     pub min: f64,
     /// When the minimum was first reached.
     pub t_min: f64,
@@ -52,6 +56,7 @@ impl Default for Extremes {
 }
 
 impl Extremes {
+    /// Add the value `v` at time `t` (s); times must increase.
     pub fn push(&mut self, t: f64, v: f64) {
         self.max = self.max.max(v);
         if v < self.min {
@@ -64,6 +69,8 @@ impl Extremes {
         }
         self.last = Some((t, v));
     }
+    /// The time average over the points pushed (trapezoidal); the value itself for one point,
+    /// NaN for none.
     pub fn mean(&self) -> f64 {
         match self.last {
             Some((t, _)) if t > self.first_t => self.integral / (t - self.first_t),
@@ -84,9 +91,11 @@ pub struct MetricPlan {
     pub flows: Vec<(String, usize)>,
     /// Index into `chambers` of the cardiac-output chamber.
     pub cardiac_output: Option<usize>,
+    /// The cardiac period (s), for the cardiac output.
     pub period: f64,
 }
 
+/// The running extremes of one cycle's signals, fed by [`MetricPlan::push`].
 #[derive(Clone, Debug)]
 pub struct MetricAccumulator {
     volumes: Vec<Extremes>,
@@ -96,6 +105,7 @@ pub struct MetricAccumulator {
 }
 
 impl MetricPlan {
+    /// An empty accumulator for one cycle.
     pub fn start(&self) -> MetricAccumulator {
         MetricAccumulator {
             volumes: vec![Extremes::default(); self.chambers.len()],
@@ -131,6 +141,7 @@ impl MetricPlan {
             .collect()
     }
 
+    /// The cycle's metrics, in the plan's order: chambers, then node pressures, CO, flows.
     pub fn finish(&self, acc: &MetricAccumulator) -> Metrics {
         let mut out = Vec::new();
         for (i, (name, _, _)) in self.chambers.iter().enumerate() {

@@ -24,14 +24,21 @@ pub struct RunOptions {
 /// Time series on the output grid: `columns[0]` is `t`.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Waveforms {
+    /// Column names: `t` (s), `P[node]` (mmHg), the states (`LV.V` in ml, `AV.q` in ml/s, ...),
+    /// `Q[label]` (ml/s).
     pub columns: Vec<String>,
+    /// One row per output time, in `columns` order.
     pub rows: Vec<Vec<f64>>,
 }
 
+/// CVODE's work for one run.
 #[derive(Clone, Debug, Serialize)]
 pub struct SolverReport {
+    /// Internal steps taken.
     pub steps: u64,
+    /// Right-hand side evaluations (failed ones included).
     pub rhs_evals: u64,
+    /// Jacobian evaluations (failed ones included).
     pub jac_evals: u64,
 }
 
@@ -53,9 +60,12 @@ pub enum RunMode {
     Transient,
 }
 
+/// A successful run: its metrics, how it went, and what the caller asked to keep.
 #[derive(Clone, Debug, Serialize)]
 pub struct Outcome {
+    /// What kind of run it was.
     pub mode: RunMode,
+    /// The metrics of the final cycle (a transient: of the whole run).
     pub metrics: Metrics,
     /// Cycles integrated (1 for a transient, which is one stretch of time).
     pub cycles: u32,
@@ -67,9 +77,13 @@ pub struct Outcome {
     /// A fixed cycle count was run (`--cycles`, `simulation: cycles`): not reaching steady
     /// state is then a fact to report, not a failure.
     pub fixed_cycles: bool,
+    /// The last cycle-boundary change, the convergence measure compared with `steady_tol`
+    /// (0 for a transient).
     #[serde(skip)]
     pub residual: f64,
+    /// CVODE's work for this run alone.
     pub solver: SolverReport,
+    /// The sampled waveforms, when [`RunOptions::waveforms`] asked for them.
     #[serde(skip)]
     pub waveforms: Option<Waveforms>,
     /// State at the end of the run (a warm start for nearby parameter sets).
@@ -113,7 +127,9 @@ impl Outcome {
 /// A failed run: CVODE's own message with the time and cycle it failed in.
 #[derive(Clone, Debug)]
 pub struct RunFailure {
+    /// The cycle being integrated, counting from 1 (0: the solver could not be set up).
     pub cycle: u32,
+    /// CVODE's error, with the time it failed at.
     pub error: SolveError,
 }
 
@@ -190,6 +206,7 @@ fn set_tolerances(cv: &mut Cvode<System>, s: &SimulationSettings) -> Result<(), 
 }
 
 impl Simulator {
+    /// Set up CVODE for a compiled system with the resolved circuit's simulation settings.
     pub fn new(system: System, resolved: &Resolved) -> Result<Simulator, RunFailure> {
         let plan = metric_plan(&system, resolved);
         let s = &resolved.simulation;
@@ -239,6 +256,7 @@ impl Simulator {
         ModelSummary { name: Some(name.to_string()), period: Some(self.settings.period), chambers, pressures, roles }
     }
 
+    /// The compiled system being integrated.
     pub fn system(&self) -> &System {
         self.cvode.as_ref().expect("simulator holds a solver").system()
     }
@@ -388,6 +406,8 @@ impl Simulator {
 /// Why a simulation could not even start.
 #[derive(Debug)]
 pub enum SetupError {
+    /// The circuit does not resolve or compile (bad values, a bad topology): located errors.
     Input(Diagnostics),
+    /// CVODE refused the system before the first step.
     Run(RunFailure),
 }

@@ -36,40 +36,58 @@ const STUDY_FIELDS: &[&str] =
 
 pub use circuitc_results::PointValue;
 
+/// One point of a points study: the settings of one simulation.
 #[derive(Clone, Debug)]
 pub struct Point {
+    /// The scenario's name (scenarios only; sweep and grid points are named by their values).
     pub label: Option<String>,
+    /// Parameter path, its value at this point, and where the value (or its range) was written.
     pub values: Vec<(String, PointValue, Span)>,
 }
 
+/// What a study runs.
 #[derive(Clone, Debug)]
 pub enum StudyKind {
     /// Points to simulate (sweep, grid, scenarios).
     Points(Vec<Point>),
+    /// Attribution of observed changes to mechanisms, read off a grid study of the same file.
     Attribution(AttributionSpec),
     /// A batch study (search, local, sobol), run by the batch engine ([`crate::batch::run`]):
     /// its settings as written (for fingerprints) and as read.
     Batch {
+        /// The settings mapping as written.
         settings: Spanned<Tree>,
+        /// The settings as read.
         batch: Box<crate::batch::Batch>,
     },
 }
 
+/// One entry of a study file's `studies:`.
 #[derive(Clone, Debug)]
 pub struct Study {
+    /// The study's key in `studies:`, with its place in the file.
     pub name: Spanned<String>,
     /// What the study is (`sweep`, `grid`, ...), as its results record it.
     pub results_kind: ResultsKind,
+    /// The `description:` text, carried into the results.
     pub description: Option<String>,
+    /// The parameter paths the study varies, in the order written (sweep, grid and scenarios).
     pub parameters: Vec<String>,
+    /// The transforms every point runs with: the circuit's and file's, then the study's own.
     pub transforms: Vec<Transform>,
+    /// What the study runs.
     pub kind: StudyKind,
 }
 
+/// A read study file: the circuit every study starts from, and the studies.
 pub struct StudyFile {
+    /// The study file's text, for located errors.
     pub file: Arc<SourceFile>,
+    /// The circuit file named by `circuit:`; `None` when the circuit is embedded.
     pub circuit_path: Option<PathBuf>,
+    /// The circuit with the file's top-level `transforms` and `set` overrides applied.
     pub netlist: Netlist,
+    /// The studies, in the order written.
     pub studies: Vec<Study>,
 }
 
@@ -445,16 +463,25 @@ pub fn apply_point(base: &Netlist, transforms: &[Transform], point: &Point) -> R
 /// One simulated point; [`PointResult::to_results`] is its entry in `results.json`.
 #[derive(Clone, Debug)]
 pub struct PointResult {
+    /// Parameter path -> its value at this point.
     pub values: Named<PointValue>,
+    /// The scenario's name (scenarios only).
     pub label: Option<String>,
+    /// The point's metrics (of its final cycle; a transient: of the run); empty when it failed.
     pub metrics: Metrics,
+    /// 100 (metric - baseline) / baseline, per metric, in %.
     pub change_pct: Metrics,
+    /// `ok`, `warning` (an unphysical orbit; the reason is in `message`) or `failed`.
     pub status: String,
+    /// Why the point failed or is suspect.
     pub message: Option<String>,
+    /// The final cycle's waveforms, kept when the study varies one parameter and the point is
+    /// not a scenario (for figures).
     pub waveforms: Option<Waveforms>,
 }
 
 impl PointResult {
+    /// The point as `results.json` records it (without waveforms).
     pub fn to_results(&self) -> circuitc_results::PointResult {
         circuitc_results::PointResult {
             values: self.values.clone(),
@@ -471,15 +498,22 @@ impl PointResult {
 /// in `results.json`.
 #[derive(Clone, Debug)]
 pub struct StudyResult {
+    /// What the study is, as the results record it.
     pub kind: ResultsKind,
+    /// The parameter paths the study varies (an attribution: its grid's two).
     pub parameters: Vec<String>,
+    /// The study's `description:`.
     pub description: Option<String>,
+    /// Every point, in the study's order; empty for an attribution.
     pub points: Vec<PointResult>,
+    /// How many points failed.
     pub failed: usize,
+    /// The attribution's result; `None` for points studies.
     pub attribution: Option<circuitc_results::Attribution>,
 }
 
 impl StudyResult {
+    /// The study's entry in `results.json`.
     pub fn to_results(&self) -> StudyEntry {
         StudyEntry {
             kind: self.kind,
@@ -492,17 +526,22 @@ impl StudyResult {
     }
 }
 
+/// The unchanged circuit's run, which every point's change is measured against.
 #[derive(Clone, Debug, Serialize)]
 pub struct Baseline {
+    /// The baseline's metrics (of its final cycle; a transient: of the run).
     pub metrics: Metrics,
+    /// Cycles integrated for the baseline.
     pub cycles: u32,
     /// `None` for a transient (`simulation: duration`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub converged: Option<bool>,
+    /// What makes the baseline suspect though it ran (a negative chamber volume).
     pub warnings: Vec<String>,
 }
 
 impl Baseline {
+    /// The baseline as `results.json` records it.
     pub fn to_results(&self) -> circuitc_results::Baseline {
         circuitc_results::Baseline {
             metrics: Named(self.metrics.0.clone()),
@@ -517,10 +556,15 @@ impl Baseline {
 /// and [`StudyReport::to_results`] the `results.json` document.
 #[derive(Clone, Debug, Serialize)]
 pub struct StudyReport {
+    /// The unchanged circuit's run.
     pub baseline: Baseline,
+    /// Study name -> its `results.json` entry, for the points and attribution studies, in the
+    /// file's order.
     pub studies: Named<StudyEntry>,
+    /// The same studies' full results (with waveforms), for figures and tables.
     #[serde(skip)]
     pub results: Vec<(String, StudyResult)>,
+    /// The baseline's run itself (its waveforms and final state).
     #[serde(skip)]
     pub baseline_outcome: Option<Outcome>,
 }

@@ -13,11 +13,29 @@ pub enum Probe {
     Pressure(String),
     /// A branch flow, less `C dP/dt` of a compliance state (a vessel's outflow behind its
     /// compliance when it has no inductance): (state, C in ml/mmHg).
-    Flow { label: String, minus_c: Option<(String, f64)> },
+    Flow {
+        /// The flow's label in the compiled system (`V`, `V_L`).
+        label: String,
+        /// The compliance's pressure state and its C, when the flow is behind a compliance.
+        minus_c: Option<(String, f64)>,
+    },
     /// A state; `relative` subtracts its initial value (svZeroDSolver's volume_im).
-    State { name: String, factor: f64, relative: bool },
+    State {
+        /// The state's name (`BC.Pc`, `LV.V`).
+        name: String,
+        /// Factor on the state, in internal units (a compliance's C in ml/mmHg turns its
+        /// pressure into a volume).
+        factor: f64,
+        /// Subtract the state's value at the first output time.
+        relative: bool,
+    },
     /// `factor` times the time derivative of a state (a chamber's dV/dt).
-    Rate { state: String, factor: f64 },
+    Rate {
+        /// The state's name.
+        state: String,
+        /// Factor on the derivative, in internal units.
+        factor: f64,
+    },
     /// A weighted sum: the flow of a connection that no block owns, from the flow balance of
     /// the junction or chamber at one of its ends.
     Sum(Vec<(f64, Probe)>),
@@ -36,8 +54,11 @@ pub enum InitRule {
 /// One output variable of svZeroDSolver (`pressure:A:B`, `flow:A:B`, `pressure_c:OUT`).
 #[derive(Clone, Debug)]
 pub struct Variable {
+    /// svZeroDSolver's name for it.
     pub name: String,
+    /// The circuit quantity it is.
     pub probe: Probe,
+    /// What it measures, for its unit in the output.
     pub dim: Dim,
 }
 

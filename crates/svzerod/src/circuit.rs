@@ -18,11 +18,17 @@ pub enum Units {
 /// What a value measures, for its unit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Dim {
+    /// A pressure (internal unit mmHg).
     Pressure,
+    /// A flow (internal unit ml/s).
     Flow,
+    /// A volume (internal unit ml).
     Volume,
+    /// Pressure per flow (internal mmHg*s/ml).
     Resistance,
+    /// Volume per pressure (internal ml/mmHg).
     Compliance,
+    /// Pressure per rate of change of flow (internal mmHg*s^2/ml).
     Inertance,
     /// Pressure per volume (a chamber's elastance).
     Elastance,
@@ -32,11 +38,14 @@ pub enum Dim {
     PerPressure,
     /// Per volume (an exponential chamber law's stiffness).
     PerVolume,
+    /// A time: seconds in every unit system.
     Time,
+    /// Dimensionless: never converted.
     Plain,
 }
 
 impl Units {
+    /// The system named on the command line (`cgs`, `si`, `mmhg`); `None` for another name.
     pub fn parse(s: &str) -> Option<Units> {
         match s {
             "cgs" => Some(Units::Cgs),
@@ -46,6 +55,7 @@ impl Units {
         }
     }
 
+    /// The unit a value of `dim` has in this system, as circuitc YAML writes it.
     pub fn unit(self, dim: Dim) -> &'static str {
         use Dim::*;
         let [p, q, v, r, c, l, k, pp, e] = match self {

@@ -9,6 +9,8 @@
 //! it is, so [`run`] can write svZeroDSolver's own output layout. The files carry no units:
 //! [`Units`] names the system the bare numbers are in.
 
+#![warn(missing_docs)]
+
 mod blocks;
 mod circuit;
 mod export;
@@ -29,15 +31,25 @@ use std::sync::Arc;
 
 /// An imported case: the circuit, how svZeroDSolver runs and writes it, and its variables.
 pub struct Case {
+    /// The circuit's name: the file's stem, with `_` for anything but ASCII letters and digits.
     pub circuit_name: String,
+    /// The unit system the file's numbers are in.
     pub units: Units,
     circuit: Circuit,
+    /// The cardiac period, s: the span of the boundary conditions' tables, `cardiac_period` or
+    /// the closed-loop heart's (which must agree), else 1.
     pub period: f64,
+    /// Cycles to run (`number_of_cardiac_cycles`, or as `use_cycle_to_cycle_error` computes).
     pub cycles: u32,
+    /// Output times per cycle, both ends included (`number_of_time_pts_per_cardiac_cycle`).
     pub points_per_cycle: u32,
+    /// Start from the steady solution with the tables at their means (`steady_initial`).
     pub steady_initial: bool,
+    /// Write every cycle, not only the last (`output_all_cycles`).
     pub all_cycles: bool,
+    /// Write one row per variable and time instead of per vessel (`output_variable_based`).
     pub variable_based: bool,
+    /// Write each variable's mean over the output times only (`output_mean_only`).
     pub mean_only: bool,
     /// Every output variable, in svZeroDSolver's order (connections, then block internals).
     pub variables: Vec<Variable>,

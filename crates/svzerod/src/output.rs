@@ -11,7 +11,9 @@ use std::fmt::Write;
 
 /// Every output variable on the output times, in the file's units.
 pub struct Table {
+    /// svZeroDSolver's variable names, in [`Case::variables`] order.
     pub names: Vec<String>,
+    /// Output times, s from the start of what is written (the last cycle, or the run).
     pub times: Vec<f64>,
     /// `values[variable][time]`.
     pub values: Vec<Vec<f64>>,
@@ -19,7 +21,9 @@ pub struct Table {
 
 /// A finished run: the table and svZeroDSolver's CSV of it.
 pub struct Output {
+    /// Every variable on the output times.
     pub table: Table,
+    /// The table in svZeroDSolver's CSV layout (vessel- or variable-based, as the file asks).
     pub csv: String,
     /// The YAML that was run (initial state included).
     pub yaml: String,
@@ -28,7 +32,9 @@ pub struct Output {
 /// Why a case did not run: its circuit is refused (bad input) or the run failed.
 #[derive(Debug)]
 pub enum RunError {
+    /// The imported circuit is refused: located errors in the generated YAML.
     Input(Diagnostics),
+    /// The simulation failed, with the reason.
     Run(String),
 }
 

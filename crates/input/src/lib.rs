@@ -3,6 +3,8 @@
 //! command line and the Python package both load through here, so they see the same model
 //! and the same located errors.
 
+#![warn(missing_docs)]
+
 use circuitc_analysis::batch::Failure;
 use circuitc_analysis::study::StudyFile;
 use circuitc_model::Netlist;
@@ -13,11 +15,15 @@ use std::sync::Arc;
 
 /// What a file turned out to be.
 pub enum Input {
+    /// A circuit file (YAML, `.cir` without `study` statements, svZeroDSolver JSON).
     Circuit(Netlist),
+    /// A study file: YAML with `studies:`, or `.cir` with `study` statements.
     Study(StudyFile),
 }
 
 impl Input {
+    /// Read the file at `path`, whichever it is, with the `--set PATH=VALUE` overrides in
+    /// `sets`; `no_merge` keeps identical parallel branches apart (`--no-merge`).
     pub fn load(path: &Path, sets: &[String], no_merge: bool) -> Result<Input, Failure> {
         let file = circuitc_syntax::read_source(path)?;
         let is_cir = circuitc_syntax::Format::of(&path.display().to_string()) == circuitc_syntax::Format::Cir;

@@ -186,7 +186,7 @@ class StudyResult:
     """What `circuitc run STUDY --study NAME` gives. `.kind` is "points" (sweeps, grids,
     scenarios, attributions: `.results` is the results.json document, `.tables` one
     DataFrame per study, a row per point) or a batch kind ("sobol", "search", "local", "fit":
-    `.results` is {summary, result, warnings}, the result as `--json` prints it, `.tables`
+    `.results` is {summary, result, warnings}, the result being the kind's part of its summary file (sobol.json, ...), `.tables`
     the CSV files the batch wrote, by file name, and `rows`: every sample, as `read_batch`)."""
 
     def __init__(self, kind: str, results: Dict[str, Any], tables: Dict[str, Any], out: Optional[str]):

@@ -9,7 +9,7 @@
 
 use crate::study::StudyResult;
 use circuitc_results::{Attribution, Axis, BestFit, Cohort as CohortResult, CohortFit, FitEntry, Named};
-use circuitc_syntax::circuit::{check_unique_keys, expect_list, expect_map, expect_scalar};
+use circuitc_syntax::circuit::{check_unique_keys, expect_map, expect_scalar};
 use circuitc_syntax::{Diagnostic, Spanned, Tree};
 
 /// chi-square quantile, 2 degrees of freedom, 95 %: -2 ln(0.05).
@@ -129,7 +129,6 @@ pub fn spec_from_tree(tree: &Spanned<Tree>) -> Result<AttributionSpec, Diagnosti
         }
         cohorts.push(c);
     }
-    let _ = expect_list;
     Ok(AttributionSpec { grid, cohorts })
 }
 

@@ -3,12 +3,19 @@
 
 use std::process::Command;
 
+/// The tests' directory, with the circuit copied in once: the tests run in parallel, and
+/// copying it again (truncate, then write) while another test's run reads it gave that run an
+/// empty file.
 fn dir() -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("circuitc-study-input-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    let circuit = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/heart_lung.yaml");
-    std::fs::copy(circuit, d.join("heart_lung.yaml")).unwrap();
-    d
+    static DIR: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let d = std::env::temp_dir().join(format!("circuitc-study-input-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let circuit = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/heart_lung.yaml");
+        std::fs::copy(circuit, d.join("heart_lung.yaml")).unwrap();
+        d
+    })
+    .clone()
 }
 
 fn run_study(name: &str, studies: &str) -> (i32, String, String) {

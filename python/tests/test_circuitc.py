@@ -202,7 +202,9 @@ def test_batch_study_equals_the_cli(circuitc_bin, root, tmp_path):
         text=True,
     )
     assert p.returncode == 0, p.stderr
+    # The CLI prints local.json's document: its header, then the kind's result.
     want = json.loads(p.stdout)
+    assert (want.pop("schema_version"), want.pop("study"), want.pop("kind")) == (1, "local", "local")
     got = circuitc.run_study(root / "models/lung_resection.yaml", study="local", cycles=3)
     assert got.kind == "local"
     assert got.results["result"] == want

@@ -50,6 +50,35 @@ fn worst_of_peak(ours: &[f64], reference: &[f64]) -> f64 {
 /// Regazzoni et al. 2022's closed loop: cosine-activated chambers, ideal-diode valves, RLC
 /// arteries and veins, against tests/reference/regazzoni2022.py (DOP853 at 1e-12 with every
 /// valve switch located, 97 beats to a 1e-11 periodic state).
+/// Each waveform pair (ours, the reference's column) within 1e-4 of peak, and every metric the
+/// reference has (at least 30 of them) within 1e-5 relative.
+fn check_against_reference(
+    waves: &HashMap<String, Vec<f64>>,
+    reference: &Table,
+    pairs: &[(&str, &str)],
+    metrics: &circuitc_analysis::Metrics,
+    ref_metrics: &HashMap<String, serde_json::Value>,
+) {
+    let mut worst = (0.0, "");
+    for &(ours, theirs) in pairs {
+        let e = worst_of_peak(&waves[ours], &reference.column(theirs));
+        eprintln!("{ours:12} worst / peak {e:.2e}");
+        if e > worst.0 {
+            worst = (e, ours);
+        }
+    }
+    assert!(worst.0 < 1e-4, "worst waveform error {:.2e} of peak in {}", worst.0, worst.1);
+    let mut checked = 0;
+    for (name, value) in &metrics.0 {
+        let Some(expected) = ref_metrics.get(name.as_str()).and_then(|v| v.as_f64()) else { continue };
+        let rel = (value - expected).abs() / expected.abs();
+        eprintln!("{name:10} {value:12.6} reference {expected:12.6}  rel {rel:.1e}");
+        assert!(rel < 1e-5, "{name}: {value} against the reference's {expected}");
+        checked += 1;
+    }
+    assert!(checked >= 30, "only {checked} metrics compared");
+}
+
 #[test]
 fn regazzoni2022_matches_its_independent_reference() {
     // Its four ideal-diode valves are integrated one piece at a time, switching at dp = 0.
@@ -87,28 +116,9 @@ fn regazzoni2022_matches_its_independent_reference() {
         ("Q[TV]", "Q_TV"),
         ("Q[PV]", "Q_PV"),
     ];
-    let mut worst = (0.0, "");
-    for (ours, theirs) in pairs {
-        let e = worst_of_peak(&waves[ours], &reference.column(theirs));
-        eprintln!("{ours:12} worst / peak {e:.2e}");
-        if e > worst.0 {
-            worst = (e, ours);
-        }
-    }
-    // The library's bar is 1 % of peak; measured 3.3e-6 (the aortic valve's flow, next to a
-    // switch), so a regression shows long before that.
-    assert!(worst.0 < 1e-4, "worst waveform error {:.2e} of peak in {}", worst.0, worst.1);
-
-    let mut checked = 0;
-    for (name, value) in &metrics.0 {
-        let Some(expected) = ref_metrics.get(name.as_str()).and_then(|v| v.as_f64()) else { continue };
-        let rel = (value - expected).abs() / expected.abs();
-        eprintln!("{name:10} {value:12.6} reference {expected:12.6}  rel {rel:.1e}");
-        // Bar 0.5 %; measured at most 1.4e-7.
-        assert!(rel < 1e-5, "{name}: {value} against the reference's {expected}");
-        checked += 1;
-    }
-    assert!(checked >= 30, "only {checked} metrics compared");
+    // The library's bar is 1 % of peak and 0.5 % for metrics; the asserts are far tighter
+    // (Regazzoni measured 3.3e-6 of peak at the aortic valve's flow, metrics 1.4e-7).
+    check_against_reference(&waves, &reference, &pairs, &metrics, &ref_metrics);
 }
 
 /// svZeroDSolver's closed-loop heart (closedLoopHeart_singleVessel, volume-conserving form):
@@ -144,25 +154,9 @@ fn coronary_closed_loop_matches_its_independent_reference() {
         ("L_ao.q", "Q_ao"),
         ("systemic.Pc", "Pc"),
     ];
-    let mut worst = (0.0, "");
-    for (ours, theirs) in pairs {
-        let e = worst_of_peak(&waves[ours], &reference.column(theirs));
-        eprintln!("{ours:12} worst / peak {e:.2e}");
-        if e > worst.0 {
-            worst = (e, ours);
-        }
-    }
-    // The library's bar is 1 % of peak; the measured worst is far below it.
-    assert!(worst.0 < 1e-4, "worst waveform error {:.2e} of peak in {}", worst.0, worst.1);
-    let mut checked = 0;
-    for (name, value) in &metrics.0 {
-        let Some(expected) = ref_metrics.get(name.as_str()).and_then(|v| v.as_f64()) else { continue };
-        let rel = (value - expected).abs() / expected.abs();
-        eprintln!("{name:10} {value:12.6} reference {expected:12.6}  rel {rel:.1e}");
-        assert!(rel < 1e-5, "{name}: {value} against the reference's {expected}");
-        checked += 1;
-    }
-    assert!(checked >= 30, "only {checked} metrics compared");
+    // The library's bar is 1 % of peak and 0.5 % for metrics; the asserts are far tighter
+    // (Regazzoni measured 3.3e-6 of peak at the aortic valve's flow, metrics 1.4e-7).
+    check_against_reference(&waves, &reference, &pairs, &metrics, &ref_metrics);
     // A closed loop that conserves its blood: the volume of the initial state, 277.73 ml.
     let volume = ["RA.V", "RV.V", "LA.V", "LV.V"].iter().map(|c| waves[*c][0]).sum::<f64>()
         + 1.090989 * waves["C_pul.P"][0]

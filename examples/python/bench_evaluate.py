@@ -2,7 +2,8 @@
 
 The command line runs `models/lung_resection.yaml --study sobol --samples N` (N (5 + 2) rows)
 and reports its rate; the rows it ran are read back from its chunks (circuitc.read_batch) and
-run again through Model.evaluate with the study's solver settings, which must give the same
+run again through Model.evaluate with the study's solver settings and its warm starts (each
+AB_i row from its A row's orbit, `circuitc.saltelli_warm_from`), which must give the same
 outputs row for row. Both on the same thread count, interleaved, REPEAT times each; medians.
 
     python examples/python/bench_evaluate.py [N] [REPEAT] [THREADS]     # defaults 64 5 1
@@ -48,12 +49,13 @@ def main():
         rows = circuitc.read_batch(Path(out) / "sobol")
         X = np.column_stack([np.asarray(rows[k]) for k in names])
         want = np.column_stack([np.asarray(rows[m]) for m in METRICS])
-        Y, status = model.evaluate(names, X, metrics=METRICS, set=SOLVER, threads=threads)
+        warm = circuitc.saltelli_warm_from(len(X), len(names), second_order=False)
+        Y, status = model.evaluate(names, X, metrics=METRICS, set=SOLVER, threads=threads, warm_from=warm)
         same = np.array_equal(Y, want, equal_nan=True)
         print(f"{len(X)} rows; evaluate equal to the CLI's chunks row for row: {same}")
         for _ in range(repeat):
             t = time.perf_counter()
-            model.evaluate(names, X, metrics=METRICS, set=SOLVER, threads=threads)
+            model.evaluate(names, X, metrics=METRICS, set=SOLVER, threads=threads, warm_from=warm)
             py_s.append((time.perf_counter() - t) / len(X))
             cli_s.append(cli_run(bin, n, threads, out))
     c, p = statistics.median(cli_s), statistics.median(py_s)

@@ -24,7 +24,7 @@ import numpy as np
 from . import _native
 from ._native import CircuitError
 
-__all__ = ["CircuitError", "Model", "Result", "StudyResult", "load", "read_batch", "run_study", "__version__"]
+__all__ = ["CircuitError", "Model", "Result", "StudyResult", "load", "read_batch", "run_study", "saltelli_warm_from", "__version__"]
 __version__: str = _native.__version__
 
 try:  # pandas is optional: without it, tables are dicts of NumPy arrays.
@@ -130,6 +130,7 @@ class Model:
         cycles: Optional[int] = None,
         threads: Optional[int] = None,
         set: Optional[Mapping[str, Union[str, float]]] = None,
+        warm_from: Optional[Any] = None,
     ) -> Tuple[np.ndarray, np.ndarray]:
         """Run every row of `X` (n x len(names), values in each parameter's own unit) in
         parallel on all cores (or `threads`), with the GIL released. Returns `(Y, status)`:
@@ -139,7 +140,12 @@ class Model:
         steady state, or an unphysical orbit), as the batch studies count them. The reasons
         are in `self.last_messages`. `set` applies to every row, as in `run` (fixed parameters,
         or solver settings such as `{"simulation.rtol": 1e-4}`, as a study's `solver:`).
-        This is what SALib's `analyze` and scipy's optimisers are fed."""
+        This is what SALib's `analyze` and scipy's optimisers are fed.
+
+        `warm_from` (n integers) starts row i from the periodic orbit of row `warm_from[i]`
+        instead of the usual start (-1: a cold start), which saves cycles when the rows differ
+        in one parameter: `saltelli_warm_from` gives it for a SALib Saltelli design, as the
+        command line's sobol study does. Only rows that start cold can be started from."""
         names = list(names)
         sets = [f"{k}={_value_text(v)}" for k, v in (set or {}).items()]
         a = np.ascontiguousarray(np.asarray(X, dtype="<f8"))
@@ -147,7 +153,13 @@ class Model:
             a = a.reshape(-1, 1)
         if a.ndim != 2 or a.shape[1] != len(names):
             raise ValueError(f"X must be an (n, {len(names)}) array, one column per name; got shape {a.shape}")
-        data, outputs, messages = self._m.evaluate(names, a.tobytes(), None if metrics is None else list(metrics), cycles, threads, sets)
+        warm = None
+        if warm_from is not None:
+            w = np.asarray(warm_from)
+            if w.ndim != 1 or not np.issubdtype(w.dtype, np.integer):
+                raise ValueError(f"warm_from must be a 1-d integer array (one row index or -1 per row); got {w.dtype} of shape {w.shape}")
+            warm = [int(v) for v in w]
+        data, outputs, messages = self._m.evaluate(names, a.tobytes(), None if metrics is None else list(metrics), cycles, threads, sets, warm)
         Y = np.frombuffer(data, dtype="<f8").reshape(a.shape[0], len(outputs)).copy()
         status = np.array([0 if m is None else 1 for m in messages], dtype=np.int8)
         self.last_outputs: List[str] = list(outputs)
@@ -162,6 +174,20 @@ class Model:
 
     def __repr__(self) -> str:
         return f"<circuitc.Model {self.name!r} from {self._m.source}>"
+
+
+def saltelli_warm_from(rows: int, dims: int, second_order: bool = True) -> np.ndarray:
+    """`warm_from` for the rows of a Saltelli design in SALib's order (per base sample: A,
+    AB_1..AB_d, then BA_1..BA_d when `second_order`, then B): each AB_i row starts from its A
+    row and each BA_i from its B row, which differ from it in one parameter; A and B rows start
+    cold (-1). `rows` is the design's row count, `dims` its parameter count."""
+    per = 2 * dims + 2 if second_order else dims + 2
+    if rows % per != 0:
+        raise ValueError(f"{rows} rows is not a whole number of Saltelli blocks of {per} rows (dims={dims}, second_order={second_order})")
+    r = np.arange(rows)
+    k = r % per
+    first = r - k
+    return np.where(k == 0, -1, np.where(k <= dims, first, np.where(k == per - 1, -1, first + per - 1))).astype(np.int64)
 
 
 def load(path_or_text: Union[str, "os.PathLike[str]"], format: Optional[str] = None) -> Model:

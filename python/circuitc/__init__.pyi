@@ -45,6 +45,7 @@ class Model:
         cycles: Optional[int] = ...,
         threads: Optional[int] = ...,
         set: Optional[Mapping[str, Union[str, float]]] = ...,
+        warm_from: Optional[npt.ArrayLike] = ...,
     ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.int8]]: ...
     def metric_names(self, metrics: Optional[Sequence[str]] = ...) -> List[str]: ...
 
@@ -54,6 +55,7 @@ class StudyResult:
     tables: Dict[str, Any]
     out: Optional[str]
 
+def saltelli_warm_from(rows: int, dims: int, second_order: bool = ...) -> npt.NDArray[np.int64]: ...
 def load(path_or_text: Union[str, os.PathLike[str]], format: Optional[str] = ...) -> Model: ...
 def run_study(
     path: Union[str, os.PathLike[str]],

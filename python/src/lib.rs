@@ -211,7 +211,10 @@ impl Model {
     /// with the GIL released: (n x m values as bytes, the m metric names, one message per
     /// row, None where the row succeeded). Each row is what the batch engine runs for one
     /// sample (`CircuitEvaluator`): a failed, unconverged or unphysical run is a message.
-    #[pyo3(signature = (names, x, metrics=None, cycles=None, threads=None, sets=Vec::new()))]
+    /// `warm_from[i]` (one per row, or none at all) is the row whose end state row i starts
+    /// from, -1 for a cold start; as in the batch engine, only cold rows can be started from,
+    /// so every row's result depends on the rows' values alone, not on the thread count.
+    #[pyo3(signature = (names, x, metrics=None, cycles=None, threads=None, sets=Vec::new(), warm_from=None))]
     #[allow(clippy::too_many_arguments)]
     fn evaluate<'py>(
         &self,
@@ -222,6 +225,7 @@ impl Model {
         cycles: Option<u32>,
         threads: Option<usize>,
         sets: Vec<String>,
+        warm_from: Option<Vec<i64>>,
     ) -> PyResult<(Bound<'py, PyBytes>, Vec<String>, Vec<Option<String>>)> {
         let k = names.len();
         if k == 0 {
@@ -235,6 +239,8 @@ impl Model {
                     .label("expected an (n, k) array with one column per name"),
             ));
         }
+        let n = values.len() / k;
+        let anchors = warm_anchors(warm_from, n).map_err(|d| input_error(py, d))?;
         // `sets` apply to every row (solver settings, fixed parameters), as a study's do.
         let base = self.with_sets(&sets).map_err(|f| py_error(py, f))?;
         let params = params(&base, &names).map_err(|d| input_error(py, d))?;
@@ -244,9 +250,7 @@ impl Model {
         let model = Arc::new(CircuitModel::new(base, params, outputs.clone(), opts, SolverOverride::default(), None));
         let rows: Vec<Result<Vec<f64>, String>> = py
             .allow_threads(|| {
-                let work = || {
-                    values.par_chunks(k).map_init(|| CircuitEvaluator::new(model.clone()), |ev, row| ev.evaluate(row)).collect::<Vec<_>>()
-                };
+                let work = || run_rows(&model, &values, k, &anchors);
                 match threads {
                     Some(t) => rayon::ThreadPoolBuilder::new().num_threads(t.max(1)).build().map(|p| p.install(work)),
                     None => Ok(work()),
@@ -269,6 +273,70 @@ impl Model {
         }
         Ok((PyBytes::new(py, &out), outputs, messages))
     }
+}
+
+/// Checks `warm_from` (one entry per row: -1, or a row that itself starts cold) and turns
+/// it into anchors; `None` runs every row cold.
+fn warm_anchors(warm_from: Option<Vec<i64>>, n: usize) -> Result<Vec<Option<usize>>, Diagnostic> {
+    let Some(w) = warm_from else { return Ok(vec![None; n]) };
+    if w.len() != n {
+        return Err(
+            Diagnostic::new(format!("warm_from has {} entries for {n} rows", w.len())).label("expected one row index (or -1) per row of X")
+        );
+    }
+    let anchor = |v: i64| (v >= 0).then_some(v as usize);
+    for (i, &v) in w.iter().enumerate() {
+        match anchor(v) {
+            _ if v < -1 => return Err(Diagnostic::new(format!("warm_from[{i}] = {v}")).label("expected -1 (a cold start) or a row index")),
+            Some(a) if a >= n => {
+                return Err(
+                    Diagnostic::new(format!("warm_from[{i}] = {a}, but X has {n} rows")).label("expected a row index below the row count")
+                )
+            }
+            Some(a) if w[a] != -1 => {
+                return Err(Diagnostic::new(format!("warm_from[{i}] = {a}, a row that itself starts warm (from row {})", w[a]))
+                    .label("expected a row that starts cold (warm_from -1): starts are one level deep"))
+            }
+            _ => {}
+        }
+    }
+    Ok(w.into_iter().enumerate().map(|(i, v)| anchor(v).filter(|&a| a != i)).collect())
+}
+
+/// Every row of `values` (rows of `k`): first the cold rows, keeping the end states that
+/// warm rows start from, then the warm rows; both passes in parallel. A row whose anchor
+/// failed starts cold.
+fn run_rows(model: &Arc<CircuitModel>, values: &[f64], k: usize, anchors: &[Option<usize>]) -> Vec<Result<Vec<f64>, String>> {
+    let row = |i: usize| &values[i * k..(i + 1) * k];
+    let needed: std::collections::BTreeSet<usize> = anchors.iter().flatten().copied().collect();
+    let mut out: Vec<Option<Result<Vec<f64>, String>>> = vec![None; anchors.len()];
+    let mut states: std::collections::BTreeMap<usize, Vec<f64>> = Default::default();
+    let cold: Vec<usize> = (0..anchors.len()).filter(|&i| anchors[i].is_none()).collect();
+    let first: Vec<(usize, Result<(Vec<f64>, Vec<f64>), String>)> =
+        cold.par_iter().map_init(|| CircuitEvaluator::new(model.clone()), |ev, &i| (i, ev.evaluate_warm(row(i), None))).collect();
+    for (i, r) in first {
+        out[i] = Some(r.map(|(y, state)| {
+            if needed.contains(&i) {
+                states.insert(i, state);
+            }
+            y
+        }));
+    }
+    let warm: Vec<usize> = (0..anchors.len()).filter(|&i| anchors[i].is_some()).collect();
+    let second: Vec<(usize, Result<Vec<f64>, String>)> = warm
+        .par_iter()
+        .map_init(
+            || CircuitEvaluator::new(model.clone()),
+            |ev, &i| {
+                let from = anchors[i].and_then(|a| states.get(&a)).map(Vec::as_slice).filter(|s| !s.is_empty());
+                (i, ev.evaluate_warm(row(i), from).map(|(y, _)| y))
+            },
+        )
+        .collect();
+    for (i, r) in second {
+        out[i] = Some(r);
+    }
+    out.into_iter().map(|r| r.expect("every row runs in one of the passes")).collect()
 }
 
 /// `names` as batch parameters of `netlist`, each located in a one-line text of the names

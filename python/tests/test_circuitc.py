@@ -92,6 +92,44 @@ def test_evaluate_equals_run_row_by_row(root):
     assert m.last_outputs == list(m.run(cycles=11, waveforms=False).metrics)
 
 
+def test_saltelli_warm_starts_equal_the_cli_sobol_rows(root, tmp_path):
+    # The CLI's sobol study starts each AB_i row from its A row's orbit; evaluate with
+    # saltelli_warm_from must give the same rows bit for bit (and cold starts must not).
+    circuitc.run_study(root / "models/lung_resection.yaml", study="sobol", samples=4, out=tmp_path)
+    rows = circuitc.read_batch(tmp_path / "sobol")
+    names = ["pulmonary.C", "pulmonary.Za", "pulmonary.R", "RV.Emax", "RV.Emin"]
+    metrics = ["LVEF", "RVEF", "PASP", "LVEDV"]
+    X = np.column_stack([np.asarray(rows[k]) for k in names])
+    want = np.column_stack([np.asarray(rows[k]) for k in metrics])
+    solver = {"simulation.rtol": "1e-4", "simulation.atol": "1e-6", "simulation.steady_tol": "1e-4"}
+    warm = circuitc.saltelli_warm_from(len(X), len(names), second_order=False)
+    assert len(X) == 4 * 7 and list(warm[:7]) == [-1, 0, 0, 0, 0, 0, -1]
+    # Each warm row differs from its anchor in one column (SALib's and circuitc's row order).
+    for i, a in enumerate(warm):
+        if a >= 0:
+            assert (X[i] != X[a]).sum() == 1, i
+    m = circuitc.load(root / "models/lung_resection.yaml")
+    Y, status = m.evaluate(names, X, metrics=metrics, set=solver, warm_from=warm, threads=2)
+    assert list(status) == [0] * len(X)
+    np.testing.assert_array_equal(Y, want)
+    cold, _ = m.evaluate(names, X, metrics=metrics, set=solver)
+    assert not np.array_equal(cold, want)
+    np.testing.assert_allclose(cold, want, rtol=2e-3)
+
+
+def test_warm_from_is_checked():
+    m = circuitc.load(RC)
+    X = np.array([[2.0], [3.0], [4.0]])
+    for bad, says in [([-1, 0], "2 entries for 3 rows"), ([-1, 0, 1], "itself starts warm"), ([-1, 5, 0], "X has 3 rows"), ([-2, 0, 0], "expected -1")]:
+        with pytest.raises(circuitc.CircuitError, match=says):
+            m.evaluate(["R1.R"], X, warm_from=np.array(bad))
+    with pytest.raises(ValueError, match="integer"):
+        m.evaluate(["R1.R"], X, warm_from=np.array([0.5, 0, 0]))
+    with pytest.raises(ValueError, match="Saltelli blocks"):
+        circuitc.saltelli_warm_from(10, 3)
+    assert list(circuitc.saltelli_warm_from(8, 3)) == [-1, 0, 0, 0, 7, 7, 7, -1]
+
+
 def test_failed_rows_are_nan_with_a_status():
     m = circuitc.load(RC)
     # A negative resistance is refused by the model: that row fails, the others run.

@@ -27,6 +27,7 @@ use circuitc_syntax::circuit::{check_unique_keys, expect_list, expect_map, expec
 use circuitc_syntax::{circuit_from_tree, CirFile, Diagnostic, Diagnostics, SourceFile, Span, Spanned, Tree};
 use rayon::prelude::*;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -77,6 +78,10 @@ pub struct Study {
     pub transforms: Vec<Transform>,
     /// What the study runs.
     pub kind: StudyKind,
+    /// Points per line of a sweep or grid: consecutive points that differ only in the last
+    /// parameter (the grid's fastest axis), which start from each other's orbits
+    /// ([`warm_anchor`]). 1 for the other studies.
+    pub line: usize,
 }
 
 /// A read study file: the circuit every study starts from, and the studies.
@@ -226,6 +231,7 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
     let mut description = None;
     let mut kind = None;
     let mut results_kind = ResultsKind::Sweep;
+    let mut line = 1;
     let mut batch_tree: Option<(String, Spanned<Tree>)> = None;
     let mut parameters = Vec::new();
     for (key, value) in fields {
@@ -269,6 +275,7 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
                         .collect();
                 }
                 kind = Some(StudyKind::Points(points));
+                line = lists.last().map_or(1, |(_, values)| values.len().max(1));
                 results_kind = if key.value == "sweep" { ResultsKind::Sweep } else { ResultsKind::Grid };
             }
             "scenarios" => {
@@ -317,7 +324,21 @@ fn study_from_tree(netlist: &Netlist, name: &Spanned<String>, body: &Spanned<Tre
         return Err(Diagnostic::at(&name.span, format!("study `{}` says nothing to run", name.value))
             .label("expected `sweep`, `grid`, `scenarios`, `attribution`, `search`, `local`, `sobol` or `fit`"));
     };
-    Ok(Study { name: name.clone(), results_kind, description, parameters, transforms, kind })
+    Ok(Study { name: name.clone(), results_kind, description, parameters, transforms, kind, line })
+}
+
+/// The point a sweep or grid point starts from, by its index `i` in a study whose lines hold
+/// `line` points: each line in threes, the middle point from the baseline's orbit (`None`)
+/// and the two beside it from the middle one's, one step away, which takes fewer cycles
+/// than the baseline's when the sweep goes far from it. One level deep, so the points of
+/// each pass still run in parallel and a point's result depends only on the study.
+pub fn warm_anchor(line: usize, i: usize) -> Option<usize> {
+    let j = i % line;
+    match j % 3 {
+        0 if j + 1 < line => Some(i + 1),
+        2 => Some(i - 1),
+        _ => None,
+    }
 }
 
 /// The current value of a path, for relative ranges (`RV.Emax: {from: 100 %, ...}`);
@@ -607,6 +628,51 @@ fn simulate(slot: &mut Option<Simulator>, netlist: &Netlist, opts: &RunOptions, 
     Ok(out)
 }
 
+/// One point of a points study, started from `warm` (an orbit of the same circuit): its
+/// result and, when it ran, its end state.
+fn run_point(
+    slot: &mut Option<Simulator>,
+    sf: &StudyFile,
+    si: usize,
+    point: &Point,
+    opts: &RunOptions,
+    baseline: &Metrics,
+    warm: Option<&[f64]>,
+) -> (PointResult, Option<Vec<f64>>) {
+    let study = &sf.studies[si];
+    let one_d = study.parameters.len() == 1 && point.label.is_none();
+    let netlist = apply_point(&sf.netlist, &study.transforms, point).map_err(|d| d.to_string());
+    let outcome = netlist.and_then(|n| simulate(slot, &n, &RunOptions { waveforms: one_d, whole_run: false, ..opts.clone() }, warm));
+    let values = point.values.iter().map(|(k, v, _)| (k.clone(), v.clone())).collect();
+    match outcome {
+        // An unphysical orbit keeps its metrics, marked, with the reason.
+        Ok(o) => (
+            PointResult {
+                values,
+                label: point.label.clone(),
+                change_pct: change_pct(&o.metrics, baseline),
+                metrics: o.metrics,
+                status: if o.warnings.is_empty() { "ok" } else { "warning" }.into(),
+                message: (!o.warnings.is_empty()).then(|| o.warnings.join("; ")),
+                waveforms: o.waveforms,
+            },
+            Some(o.final_state),
+        ),
+        Err(e) => (
+            PointResult {
+                values,
+                label: point.label.clone(),
+                metrics: Metrics::default(),
+                change_pct: Metrics::default(),
+                status: "failed".into(),
+                message: Some(e),
+                waveforms: None,
+            },
+            None,
+        ),
+    }
+}
+
 /// Run every points study of a study file (batch studies are run by the caller).
 pub fn run_studies(sf: &StudyFile, opts: &RunOptions, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<StudyReport, String> {
     let base_netlist = &sf.netlist;
@@ -623,45 +689,34 @@ pub fn run_studies(sf: &StudyFile, opts: &RunOptions, progress: &(dyn Fn(usize, 
         .collect();
     let total = jobs.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<(usize, usize, PointResult)> = jobs
-        .par_iter()
-        .map_init(
-            || None,
-            |slot, &(si, pi, point)| {
-                let study = &sf.studies[si];
-                let one_d = study.parameters.len() == 1 && point.label.is_none();
-                let netlist = apply_point(base_netlist, &study.transforms, point).map_err(|d| d.to_string());
-                let outcome = netlist
-                    .and_then(|n| simulate(slot, &n, &RunOptions { waveforms: one_d, whole_run: false, ..opts.clone() }, warm.as_deref()));
-                let values = point.values.iter().map(|(k, v, _)| (k.clone(), v.clone())).collect();
-                let r = match outcome {
-                    // An unphysical orbit keeps its metrics, marked, with the reason.
-                    Ok(o) => PointResult {
-                        values,
-                        label: point.label.clone(),
-                        change_pct: change_pct(&o.metrics, &baseline.metrics),
-                        metrics: o.metrics,
-                        status: if o.warnings.is_empty() { "ok" } else { "warning" }.into(),
-                        message: (!o.warnings.is_empty()).then(|| o.warnings.join("; ")),
-                        waveforms: o.waveforms,
-                    },
-                    Err(e) => PointResult {
-                        values,
-                        label: point.label.clone(),
-                        metrics: Metrics::default(),
-                        change_pct: Metrics::default(),
-                        status: "failed".into(),
-                        message: Some(e),
-                        waveforms: None,
-                    },
-                };
-                progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
-                (si, pi, r)
-            },
-        )
-        .collect();
+    // Warm starts (a run to steady state, not a fixed number of cycles): first the points
+    // that start from the baseline's orbit, then those that start from a neighbour's.
+    let anchor = |si: usize, pi: usize| warm.as_ref().and_then(|_| warm_anchor(sf.studies[si].line, pi));
+    let needed: std::collections::BTreeSet<(usize, usize)> =
+        jobs.iter().filter_map(|&(si, pi, _)| anchor(si, pi).map(|a| (si, a))).collect();
+    let run_pass = |pass: &[&(usize, usize, &Point)],
+                    states: &BTreeMap<(usize, usize), Vec<f64>>|
+     -> Vec<(usize, usize, PointResult, Option<Vec<f64>>)> {
+        pass.par_iter()
+            .map_init(
+                || None,
+                |slot, &&(si, pi, point)| {
+                    let from = anchor(si, pi).and_then(|a| states.get(&(si, a))).or(warm.as_ref());
+                    let (r, end) = run_point(slot, sf, si, point, opts, &baseline.metrics, from.map(Vec::as_slice));
+                    progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
+                    (si, pi, r, end.filter(|_| needed.contains(&(si, pi))))
+                },
+            )
+            .collect()
+    };
+    let (first, second): (Vec<_>, Vec<_>) = jobs.iter().partition(|&&(si, pi, _)| anchor(si, pi).is_none());
+    let mut results = run_pass(&first, &BTreeMap::new());
+    let states: BTreeMap<(usize, usize), Vec<f64>> =
+        results.iter_mut().filter_map(|(si, pi, _, end)| end.take().map(|e| ((*si, *pi), e))).collect();
+    results.extend(run_pass(&second, &states));
+    results.sort_by_key(|&(si, pi, ..)| (si, pi));
     let mut by_study: Vec<Vec<PointResult>> = sf.studies.iter().map(|_| Vec::new()).collect();
-    for (si, _, r) in results {
+    for (si, _, r, _) in results {
         by_study[si].push(r);
     }
     let mut out = Vec::new();

@@ -501,6 +501,8 @@ pub struct PointResult {
     /// The final cycle's waveforms, kept when the study varies one parameter and the point is
     /// not a scenario (for figures).
     pub waveforms: Option<Waveforms>,
+    /// Cycles the point was integrated for (`None` when it failed).
+    pub cycles: Option<u32>,
 }
 
 impl PointResult {
@@ -513,6 +515,7 @@ impl PointResult {
             change_pct: Named(self.change_pct.0.clone()),
             status: self.status.clone(),
             message: self.message.clone(),
+            cycles: self.cycles,
         }
     }
 }
@@ -655,6 +658,7 @@ fn run_point(
                 status: if o.warnings.is_empty() { "ok" } else { "warning" }.into(),
                 message: (!o.warnings.is_empty()).then(|| o.warnings.join("; ")),
                 waveforms: o.waveforms,
+                cycles: Some(o.cycles),
             },
             Some(o.final_state),
         ),
@@ -667,6 +671,7 @@ fn run_point(
                 status: "failed".into(),
                 message: Some(e),
                 waveforms: None,
+                cycles: None,
             },
             None,
         ),

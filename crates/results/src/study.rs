@@ -134,6 +134,9 @@ pub struct PointResult {
     /// Why the point failed or is suspect.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub message: Option<String>,
+    /// Cycles the point was integrated for (absent when it failed before running).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<u32>,
 }
 
 impl PointResult {

@@ -55,11 +55,13 @@ def main():
     n = args.samples
     problem = {"num_vars": len(PARAMS), "names": list(PARAMS), "bounds": list(PARAMS.values())}
 
-    # SALib: Saltelli's scheme, N (D + 2) rows, run by circuitc in parallel.
+    # SALib: Saltelli's scheme, N (D + 2) rows, run by circuitc in parallel; each AB_i row
+    # starts from its A row's orbit (one parameter away), as circuitc's own study does.
     X = sobol_sample.sample(problem, n, calc_second_order=False, seed=1)
     model = circuitc.load(STUDY)
     t = time.perf_counter()
-    Y, status = model.evaluate(problem["names"], X, metrics=METRICS, set=SOLVER)
+    warm = circuitc.saltelli_warm_from(len(X), len(PARAMS), second_order=False)
+    Y, status = model.evaluate(problem["names"], X, metrics=METRICS, set=SOLVER, warm_from=warm)
     print(f"SALib design: {len(X)} runs in {time.perf_counter() - t:.1f} s, {int(status.sum())} failed")
     if status.any():
         # SALib's estimators need every row; a failed row (none in these ranges) would be

@@ -126,15 +126,22 @@ fn load_reference(stem: &str, waves: &HashMap<String, Vec<f64>>) -> (Table, Hash
     (table, metrics)
 }
 
-/// svZeroDSolver's closed-loop heart (closedLoopHeart_singleVessel, volume-conserving form):
-/// exponential atria with the wrapping cosine, Fourier-elastance ventricles, inertial valves held
-/// shut while closed, against tests/reference/svzerod_closed_loop_heart.py --conserve-volume
-/// (DOP853 at 1e-11, every valve opening and closing located, 18 beats to a 1e-10 periodic state).
+/// svZeroDSolver's closed-loop heart with coronaries (closedLoopHeart_withCoronaries,
+/// volume-conserving form): exponential atria with the wrapping cosine, Fourier-elastance
+/// ventricles, inertial valves held shut while closed, four R-L vessels into two systemic RCRs and
+/// the left and right coronary trees (intramyocardial compliance against iml P_LV and imr P_RV),
+/// against tests/reference/svzerod_coronary_heart.py --conserve-volume (DOP853 at 1e-11, every
+/// valve opening and closing located, 17 beats to a 1e-10 periodic state).
 #[test]
 fn coronary_closed_loop_matches_its_independent_reference() {
     let rel = "models/library/coronary_closed_loop/coronary_closed_loop.yaml";
-    let (metrics, waves) = run(rel);
+    let (metrics, mut waves) = run(rel);
     let (reference, ref_metrics) = load_reference("coronary_closed_loop_reference", &waves);
+    // The intramyocardial volumes V_im = Cim (P_im,node - P_im), the block's own variables.
+    for (tree, cim) in [("LCA", 0.003737025), ("RCA", 0.003463134)] {
+        let v = waves[&format!("{tree}_Cim.dP")].iter().map(|x| cim * x).collect();
+        waves.insert(format!("{tree}.Vim"), v);
+    }
     let pairs = [
         ("RA.V", "V_RA"),
         ("RV.V", "V_RV"),
@@ -146,22 +153,39 @@ fn coronary_closed_loop_matches_its_independent_reference() {
         ("P[lv]", "P_LV"),
         ("P[pul]", "P_pul"),
         ("P[ao]", "P_ao"),
-        ("P[sys]", "P_sys"),
         ("TV.q", "Q_TV"),
         ("PV.q", "Q_PV"),
         ("MV.q", "Q_MV"),
         ("AV.q", "Q_AV"),
-        ("L_ao.q", "Q_ao"),
-        ("systemic.Pc", "Pc"),
+        ("L_ao.q", "Q_branch0_seg0"),
+        ("L_br.q", "Q_branch1_seg0"),
+        ("L_lca.q", "Q_branch2_seg0"),
+        ("L_rca.q", "Q_branch3_seg0"),
+        ("P[sys]", "P_RCR_aorta"),
+        ("P[br]", "P_RCR_aorta_br"),
+        ("P[lca]", "P_LCA"),
+        ("P[rca]", "P_RCA"),
+        ("systemic.Pc", "Pc_RCR_aorta"),
+        ("systemic_br.Pc", "Pc_RCR_aorta_br"),
+        ("LCA_Ca.P", "Pa_LCA"),
+        ("LCA.Vim", "Vim_LCA"),
+        ("P[lca_pim]", "Pim_LCA"),
+        ("Q[LCA_Rv]", "Qv_LCA"),
+        ("RCA_Ca.P", "Pa_RCA"),
+        ("RCA.Vim", "Vim_RCA"),
+        ("P[rca_pim]", "Pim_RCA"),
+        ("Q[RCA_Rv]", "Qv_RCA"),
     ];
-    // The library's bar is 1 % of peak and 0.5 % for metrics; the asserts are far tighter
-    // (Regazzoni measured 3.3e-6 of peak at the aortic valve's flow, metrics 1.4e-7).
+    // The library's bar is 1 % of peak and 0.5 % for metrics; the asserts are far tighter.
     check_against_reference(&waves, &reference, &pairs, &metrics, &ref_metrics);
     // A closed loop that conserves its blood: the volume of the initial state, 277.73 ml.
-    let volume = ["RA.V", "RV.V", "LA.V", "LV.V"].iter().map(|c| waves[*c][0]).sum::<f64>()
+    let volume = ["RA.V", "RV.V", "LA.V", "LV.V", "LCA.Vim", "RCA.Vim"].iter().map(|c| waves[*c][0]).sum::<f64>()
         + 1.090989 * waves["C_pul.P"][0]
         + 0.556854 * waves["C_ao.P"][0]
-        + 0.238401833 * waves["systemic.Pc"][0];
+        + 0.238401833 * waves["systemic.Pc"][0]
+        + 0.054096527 * waves["systemic_br.Pc"][0]
+        + 0.000552427 * waves["LCA_Ca.P"][0]
+        + 0.001055957 * waves["RCA_Ca.P"][0];
     let initial = ref_metrics["volume_start_ml"].as_f64().unwrap();
     assert!((volume - initial).abs() < 1e-6 * initial, "volume {volume} ml, initially {initial}");
 }

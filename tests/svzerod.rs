@@ -458,3 +458,63 @@ fn decomposed_heart_matches_its_independent_reference() {
     eprintln!("closedLoopHeart_singleVessel_decomposed against its reference: worst {:.2e} in {}", worst.0, worst.1);
     assert!(worst.0 < 1e-5, "worst {:.3e} of peak in {}", worst.0, worst.1);
 }
+
+/// closedLoopHeart_withCoronaries (the closed-loop heart with two ClosedLoopRCR outlets and the
+/// ClosedLoopCoronaryLeft / Right trees, their intramyocardial pressures iml P_LV and imr P_RV),
+/// the file as written (one cycle of 10000 points from its initial state), against the exact
+/// solution of svZeroDSolver's block equations for it (tests/reference/svzerod_coronary_heart.py:
+/// scipy DOP853 at 1e-11, every valve switch located, sharing no code with circuitc): the four
+/// vessels' columns and both coronaries' volume_im at t = k T / 99, within 1e-5 of peak
+/// (measured 1.1e-7, the left coronary's flow).
+#[test]
+fn closed_loop_coronaries_match_their_independent_reference() {
+    let path = common::repo_path("tests/svzerod/cases/closedLoopHeart_withCoronaries.json");
+    let file = circuitc_syntax::read_source(&path).unwrap();
+    let mut case = circuitc_svzerod::import(&file, Units::Mmhg).unwrap();
+    let out = circuitc_svzerod::run(&mut case).unwrap();
+    assert_eq!(out.table.times.len(), 10000);
+    let (header, rows) = reference_table("tests/reference/svzerod_coronary_heart_reference.csv");
+    assert_eq!(rows.len(), 100);
+    let mut worst = (0.0, String::new());
+    for (c, name) in header.iter().enumerate().skip(1) {
+        let ours = ours(&case, &out.table, name).unwrap_or_else(|| panic!("no {name}"));
+        let reference: Vec<f64> = rows.iter().map(|r| r[c]).collect();
+        let peak = reference.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        // The reference's times are every 101st of the file's 10000 (T / 99 = 101 T / 9999).
+        let e = reference.iter().enumerate().fold(0.0f64, |m, (k, b)| m.max((ours[101 * k] - b).abs())) / peak;
+        if e > worst.0 {
+            worst = (e, name.clone());
+        }
+    }
+    eprintln!("closedLoopHeart_withCoronaries against its reference: worst {:.2e} in {}", worst.0, worst.1);
+    assert!(worst.0 < 1e-5, "worst {:.3e} of peak in {}", worst.0, worst.1);
+}
+
+/// svZeroDSolver's own check of closedLoopHeart_withCoronaries (its tests/test_solver.py,
+/// test_closed_loop_heart_with_coronaries): mean and peak aortic pressure, mean and peak aortic
+/// flow (branch0_seg0's pressure_in and flow_in over the file's one cycle). circuitc measures
+/// 8.7e-6, 5.0e-6, 3.4e-6 and 2.6e-4 from those figures while it is 1.1e-7 from the exact solution
+/// (test above): the differences are svZeroDSolver's generalized-alpha error at its 0.1 ms step,
+/// largest in the peak flow just after the aortic valve opens (a switch placed to a step).
+#[test]
+fn closed_loop_coronaries_reproduce_svzerodsolvers_own_figures() {
+    let path = common::repo_path("tests/svzerod/cases/closedLoopHeart_withCoronaries.json");
+    let file = circuitc_syntax::read_source(&path).unwrap();
+    let mut case = circuitc_svzerod::import(&file, Units::Mmhg).unwrap();
+    let out = circuitc_svzerod::run(&mut case).unwrap();
+    let p = ours(&case, &out.table, "branch0_seg0|pressure_in").unwrap();
+    let q = ours(&case, &out.table, "branch0_seg0|flow_in").unwrap();
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    let max = |x: &[f64]| x.iter().fold(f64::MIN, |m, v| m.max(*v));
+    let figures = [
+        ("mean aortic pressure", mean(p), 50.162313086833805, 2e-5),
+        ("peak aortic pressure", max(p), 69.01524513715958, 2e-5),
+        ("mean aortic flow", mean(q), 38.05442038841015, 2e-5),
+        ("peak aortic flow", max(q), 171.35198346122127, 5e-4),
+    ];
+    for (what, got, theirs, tol) in figures {
+        let rel = (got - theirs).abs() / theirs;
+        eprintln!("{what}: circuitc {got:.6}, svZeroDSolver {theirs:.6}, rel {rel:.1e}");
+        assert!(rel < tol, "{what}: {got} against svZeroDSolver's {theirs} (rel {rel:.2e})");
+    }
+}

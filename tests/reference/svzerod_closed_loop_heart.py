@@ -38,15 +38,11 @@ pressure_out as svZeroDSolver's vessel-based output names them, and the heart's 
 variables (V_RA:CLH, ...); and svzerod_closed_loop_heart_reference.json: the blood volume at the
 start and the end of each cycle (not conserved by these equations) and the cycle count.
 
-With --conserve-volume: the volume-conserving form (the left atrium fills with the pulmonary
-venous flow (P_pul - P_LA)/Rpd), the library's models/library/coronary_closed_loop, run beat after
-beat to its periodic state (the state at a beat's start changing by less than 1e-10 relative);
-writes coronary_closed_loop_reference.csv (the final beat at t = k T / 1000: chamber volumes and
-pressures, P_pul, the aortic root's and the systemic inlet's pressures, the four valve flows, the
-aortic flow, the RCR's Pc) and coronary_closed_loop_reference.json (its metrics, as circuitc names
-them: XEDV = max V, XSP = max P, mean pressures by the trapezoidal rule, CO = LV SV 60 / T / 1000).
+The library model models/library/coronary_closed_loop (this heart with coronaries, in the
+volume-conserving form) has its reference in svzerod_coronary_heart.py, which imports this file's
+chamber laws, activation and event-located integration (integrate_piece).
 
-Usage: python3 tests/reference/svzerod_closed_loop_heart.py [--conserve-volume] [--out DIR]   (numpy and scipy)
+Usage: python3 tests/reference/svzerod_closed_loop_heart.py [--out DIR]   (numpy and scipy)
 """
 
 import argparse
@@ -127,9 +123,6 @@ def drops(t, y):
     return [p[up] - p[down] for _, up, down, _, _ in VALVES]
 
 
-CONSERVE = False  # --conserve-volume: the left atrium fills with (P_pul - P_LA) / Rpd instead
-
-
 def rhs(t, y, open_):
     p = pressures(t, y)
     q = {v[0]: (y[IX[v[0]]] if o else 0.0) for v, o in zip(VALVES, open_)}
@@ -140,8 +133,7 @@ def rhs(t, y, open_):
     dy = np.zeros(len(NAMES))
     dy[IX["V_RA"]] = q_ret - q["Q_RA"]
     dy[IX["V_RV"]] = q["Q_RA"] - q["Q_RV"]
-    q_pv = (p["P_pul"] - p["P_LA"]) / H["Rpd"]
-    dy[IX["V_LA"]] = (q_pv if CONSERVE else q["Q_RV"]) - q["Q_LA"]
+    dy[IX["V_LA"]] = q["Q_RV"] - q["Q_LA"]  # sic, equation 9
     dy[IX["V_LV"]] = q["Q_LA"] - q["Q_LV"]
     dy[IX["P_pul"]] = (q["Q_RV"] - (p["P_pul"] - p["P_LA"]) / H["Rpd"]) / H["Cp"]
     dy[IX["P_out"]] = (q["Q_LV"] - qv) / H["Cpa"]
@@ -152,12 +144,13 @@ def rhs(t, y, open_):
     return dy
 
 
-def make_events(open_):
+def make_events(open_, drops=drops, flows=None):
+    flows = flows or [IX[v[0]] for v in VALVES]
     events = []
     for k, o in enumerate(open_):
         if o:  # an open valve closes where its flow falls to 0
             def ev(t, y, _o, k=k):
-                return y[IX[VALVES[k][0]]]
+                return y[flows[k]]
             ev.direction = -1
         else:  # a closed one opens where its drop rises through 0
             def ev(t, y, _o, k=k):
@@ -168,10 +161,14 @@ def make_events(open_):
     return events
 
 
-def integrate_piece(t0, t1, y, open_, grid, out):
+def integrate_piece(t0, t1, y, open_, grid, out, rhs=rhs, drops=drops, flows=None):
+    """From t0 to t1 with the valves `open_` (switched in place at each located event); the
+    dense solution at the grid times appended to `out`. rhs, drops and the valve flows' state
+    indices default to this file's circuit (svzerod_coronary_heart.py passes its own)."""
+    flows = flows or [IX[v[0]] for v in VALVES]
     while t1 - t0 > 1e-15:
         sol = solve_ivp(rhs, (t0, t1), y, method="DOP853", rtol=1e-11, atol=1e-10,
-                        args=(tuple(open_),), events=make_events(open_), dense_output=True)
+                        args=(tuple(open_),), events=make_events(open_, drops, flows), dense_output=True)
         if sol.status < 0:
             raise RuntimeError(sol.message)
         tend = sol.t[-1]
@@ -187,7 +184,7 @@ def integrate_piece(t0, t1, y, open_, grid, out):
                         # Closes only with a non-positive drop (it then stays at Q = 0).
                         if drops(tend, y)[k] <= 0.0:
                             open_[k] = False
-                            y[IX[VALVES[k][0]]] = 0.0
+                            y[flows[k]] = 0.0
                     else:
                         open_[k] = True
             # Step just past the switch so the new piece's event functions start off zero.
@@ -212,73 +209,11 @@ def trapezoid_mean(t, x):
     return float(np.sum(0.5 * (x[1:] + x[:-1]) * np.diff(t)) / (t[-1] - t[0]))
 
 
-def library_model(out_dir, started):
-    """The volume-conserving form (models/library/coronary_closed_loop) to its periodic state:
-    beats until the state at the beat's start changes by less than 1e-10 (relative to its
-    scale), then the final beat on circuitc's default grid (T / 1000) and its metrics."""
-    global CONSERVE
-    CONSERVE = True
-    y = np.zeros(len(NAMES))
-    for n in ("V_RA", "V_RV", "V_LA", "V_LV", "P_pul"):
-        y[IX[n]] = IC.get(n + ":CLH", 0.0)
-    open_ = [d > 0.0 for d in drops(0.0, y)]
-    v0 = volume(y)
-    for n in range(2000):
-        y_start = y.copy()
-        for a, b in zip(breakpoints()[:-1], breakpoints()[1:]):
-            y = integrate_piece(n * T + a, n * T + b, y, open_, [], None)
-        if np.max(np.abs(y - y_start) / (np.abs(y_start) + 1.0)) < 1e-10:
-            break
-    beats = n + 1
-    start = beats * T
-    grid = [start + k * T / 1000 for k in range(1001)]
-    out = []
-    for a, b in zip(breakpoints()[:-1], breakpoints()[1:]):
-        y = integrate_piece(start + a, start + b, y, open_, grid, out)
-    cols = ["phase", "V_RA", "V_RV", "V_LA", "V_LV", "P_RA", "P_RV", "P_LA", "P_LV", "P_pul", "P_ao", "P_sys",
-            "Q_TV", "Q_PV", "Q_MV", "Q_AV", "Q_ao", "Pc"]
-    rows = []
-    for tg, yg, o in out:
-        p = pressures(tg, yg)
-        q = [yg[IX[v[0]]] if oo else 0.0 for v, oo in zip(VALVES, o)]
-        qv = yg[IX["Q_v"]]
-        rows.append([tg - start, yg[IX["V_RA"]], yg[IX["V_RV"]], yg[IX["V_LA"]], yg[IX["V_LV"]], p["P_RA"], p["P_RV"],
-                     p["P_LA"], p["P_LV"], p["P_pul"], p["P_out"], yg[IX["Pc"]] + RCR["Rp"] * qv, *q, qv, yg[IX["Pc"]]])
-    rows = np.array(rows)
-    c = {name: rows[:, i] for i, name in enumerate(cols)}
-    m = {}
-    for ch in ("LV", "RV", "LA", "RA"):
-        V, pr = c["V_" + ch], c["P_" + ch]
-        m[ch + "EDV"], m[ch + "ESV"] = float(V.max()), float(V.min())
-        m[ch + "SV"] = m[ch + "EDV"] - m[ch + "ESV"]
-        m[ch + "EF"] = 100.0 * m[ch + "SV"] / m[ch + "EDV"]
-        m[ch + "SP"], m[ch + "DP"] = float(pr.max()), float(pr.min())
-    for node, key in (("AO", "P_ao"), ("PA", "P_pul"), ("SYS", "P_sys")):
-        m[node + "SP"], m[node + "DP"] = float(c[key].max()), float(c[key].min())
-        m["m" + node + "P"] = trapezoid_mean(c["phase"], c[key])
-    m["CO"] = m["LVSV"] * 60.0 / T / 1000.0
-    m["beats"] = beats
-    m["volume_start_ml"], m["volume_end_ml"] = v0, volume(y)
-    m["seconds"] = time.time() - started
-    with open(os.path.join(out_dir, "coronary_closed_loop_reference.csv"), "w") as f:
-        f.write(",".join(cols) + "\n")
-        for r in rows:
-            f.write(",".join("%.12g" % x for x in r) + "\n")
-    with open(os.path.join(out_dir, "coronary_closed_loop_reference.json"), "w") as f:
-        json.dump(m, f, indent=1, sort_keys=True)
-    json.dump(m, sys.stdout, indent=1, sort_keys=True)
-    print()
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=HERE)
-    ap.add_argument("--conserve-volume", action="store_true",
-                    help="the volume-conserving form to its periodic state (the library model)")
     args = ap.parse_args()
     started = time.time()
-    if args.conserve_volume:
-        return library_model(args.out, started)
     y = np.zeros(len(NAMES))
     for n in ("V_RA", "V_RV", "V_LA", "V_LV", "P_pul"):
         y[IX[n]] = IC.get(n + ":CLH", 0.0)

@@ -644,6 +644,60 @@ pub fn blood_vessel_rc(b: &mut Builder, o: &Obj, name: &str) -> Result<(), Diagn
     Ok(())
 }
 
+/// `ClosedLoopCoronaryLeft` / `ClosedLoopCoronaryRight` (ClosedLoopCoronaryBC.h and its Left and
+/// Right variants), between a vessel outlet and the closed-loop heart's inlet: Ra, then Ca to
+/// ground at node `{name}_a`, then Ram to node `{name}_im`, then Rv into the right atrium; the
+/// intramyocardial compliance Cim from `{name}_im` to node `{name}_pim`, held at P_im = iml P_LV
+/// (left) or imr P_RV (right) by a pressure-controlled pressure source sensing the heart's
+/// ventricle (the block's equations 0-2: V_im = Cim (P_im-node - P_im), the flow through Ram
+/// splits into dV_im/dt and the Rv outflow). Its volume_im is Cim times that pressure difference,
+/// from zero as svZeroDSolver's starts.
+pub fn closed_loop_coronary_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str, left: bool, heart: Option<&Obj>) -> Result<(), Diagnostic> {
+    v.allow(&["Ra", "Ram", "Rv", "Ca", "Cim"])?;
+    let kind = if left { "ClosedLoopCoronaryLeft" } else { "ClosedLoopCoronaryRight" };
+    let Some(heart) = heart else {
+        return Err(o
+            .err("bc_type", format!("{kind} `{name}` takes its intramyocardial pressure from the closed-loop heart, and there is none"))
+            .label("expected a `closed_loop_blocks` entry (ClosedLoopHeartAndPulmonary)"));
+    };
+    let (a, z) = match b.ends(name) {
+        (i, z) if i.len() == 1 && z.len() == 1 => (i[0], z[0]),
+        (i, z) => {
+            return Err(o
+                .err("bc_name", format!("{kind} `{name}` has {} inlet and {} outlet connections", i.len(), z.len()))
+                .label("expected one vessel outlet and the closed-loop heart's inlet"))
+        }
+    };
+    let (ra, ram, rv) = (positive(v, "Ra", name)?, positive(v, "Ram", name)?, positive(v, "Rv", name)?);
+    let (ca, cim) = (positive(v, "Ca", name)?, positive(v, "Cim", name)?);
+    let (gain_key, ventricle) = if left { ("iml", "CLH_LV") } else { ("imr", "CLH_RV") };
+    let gain = heart.num(gain_key)?.ok_or_else(|| {
+        heart
+            .err("", format!("`ClosedLoopHeartAndPulmonary` has no `{gain_key}`"))
+            .label(format!("expected a `\"{gain_key}\"` value for {kind} `{name}`"))
+    })?;
+    let (n_in, n_out) = (b.node_of(a), b.node_of(z));
+    let na = b.circuit.node(&format!("{name}_a"));
+    let nim = b.circuit.node(&format!("{name}_im"));
+    let npim = b.circuit.node(&format!("{name}_pim"));
+    let lv = b.circuit.node(ventricle);
+    let res = |x: f64| vec![("R", Val::Num(x, Dim::Resistance))];
+    b.circuit.add(&format!("{name}_Ra"), "resistor", &[("from", &n_in), ("to", &na)], res(ra));
+    b.circuit.add(&format!("{name}_Ca"), "compliance", &[("node", &na)], vec![("C", Val::Num(ca, Dim::Compliance))]);
+    b.circuit.add(&format!("{name}_Ram"), "resistor", &[("from", &na), ("to", &nim)], res(ram));
+    let cimv = vec![("C", Val::Num(cim, Dim::Compliance))];
+    b.circuit.add(&format!("{name}_Cim"), "two_terminal_compliance", &[("from", &nim), ("to", &npim)], cimv);
+    let ports = [("from", npim.as_str()), ("to", "ground"), ("sense_from", lv.as_str()), ("sense_to", "ground")];
+    b.circuit.add(&format!("{name}_Pim"), "pressure_controlled_pressure", &ports, vec![("gain", Val::Num(gain, Dim::Plain))]);
+    b.circuit.add(&format!("{name}_Rv"), "resistor", &[("from", &nim), ("to", &n_out)], res(rv));
+    b.set_flow(a, Probe::Flow { label: format!("{name}_Ra"), minus_c: None });
+    b.set_flow(z, Probe::Flow { label: format!("{name}_Rv"), minus_c: None });
+    let factor = b.units.to_internal(Dim::Compliance, cim);
+    let probe = Probe::State { name: format!("{name}_Cim.dP"), factor, relative: false };
+    b.internal.push(Variable { name: format!("volume_im:{name}"), probe, dim: Dim::Volume });
+    Ok(())
+}
+
 /// `ClosedLoopRCR` (ClosedLoopRCRBC.h): Rp, then C to ground, then Rd, between the block's
 /// inlet and outlet connections (circuitc's `rcr`).
 pub fn closed_loop_rcr_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str) -> Result<(), Diagnostic> {
@@ -803,7 +857,7 @@ pub fn closed_loop_heart(b: &mut Builder, o: &Obj, p: &Obj, faithful: bool) -> R
         );
     }
     b.circuit.notes.extend(notes.into_iter().map(String::from));
-    let _ = (num("iml")?, num("imr")?); // the coronaries' intramyocardial scalings: no equation of this block uses them
+    let _ = (num("iml")?, num("imr")?); // the coronaries' intramyocardial scalings (closed_loop_coronary_bc reads them)
                                         // Its variables, in svZeroDSolver's order (setup_dofs), and what sets them initially.
     let vars: [(&str, Probe, Dim); 12] = [
         ("V_RA", Probe::State { name: "CLH_RA.V".into(), factor: 1.0, relative: false }, Dim::Volume),

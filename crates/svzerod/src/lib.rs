@@ -235,7 +235,10 @@ fn connect(b: &mut Builder, top: &Obj) -> Result<Vec<(i64, String)>, Diagnostic>
         for bc in top.list("boundary_conditions")? {
             let v = bc.get("bc_values");
             let outlet = v.and_then(|v| v.get("closed_loop_outlet")).and_then(|x| x.as_bool()) == Some(true);
-            if bc.get("bc_type").and_then(|x| x.as_str()) == Some("ClosedLoopRCR") && outlet {
+            // ClosedLoopRCR with closed_loop_outlet, and every closed-loop coronary, drain into the heart.
+            let kind = bc.get("bc_type").and_then(|x| x.as_str());
+            let coronary = matches!(kind, Some("ClosedLoopCoronaryLeft" | "ClosedLoopCoronaryRight"));
+            if (kind == Some("ClosedLoopRCR") && outlet) || coronary {
                 if let Some(name) = bc.get("bc_name").and_then(|x| x.as_str()) {
                     add(b, name, "J_heart_inlet");
                 }
@@ -436,6 +439,11 @@ fn map_blocks(b: &mut Builder, top: &Obj, vessels: &[(i64, String)], options: Op
             }
         }
     }
+    // The closed-loop heart's parameters: the closed-loop coronaries read iml and imr there.
+    let heart = match top.list("closed_loop_blocks")?.first() {
+        Some(c) => Obj::new(b.doc, c, "", "the closed-loop heart")?.obj("parameters", "`parameters` of the closed-loop heart")?,
+        None => None,
+    };
     for bc in top.list("boundary_conditions")? {
         let o = Obj::new(b.doc, bc, "", "a boundary condition")?;
         let name = o.str("bc_name")?.to_string();
@@ -451,7 +459,22 @@ fn map_blocks(b: &mut Builder, top: &Obj, vessels: &[(i64, String)], options: Op
             "RCR" => blocks::rcr_bc(b, &o, &v, &name)?,
             "CORONARY" => blocks::coronary_bc(b, &o, &v, &name)?,
             "ClosedLoopRCR" => blocks::closed_loop_rcr_bc(b, &o, &v, &name)?,
-            other => return Err(unknown(&o, "bc_type", other, &["FLOW", "PRESSURE", "RESISTANCE", "RCR", "CORONARY", "ClosedLoopRCR"])),
+            kind @ ("ClosedLoopCoronaryLeft" | "ClosedLoopCoronaryRight") => {
+                blocks::closed_loop_coronary_bc(b, &o, &v, &name, kind == "ClosedLoopCoronaryLeft", heart.as_ref())?
+            }
+            other => {
+                let known = [
+                    "FLOW",
+                    "PRESSURE",
+                    "RESISTANCE",
+                    "RCR",
+                    "CORONARY",
+                    "ClosedLoopRCR",
+                    "ClosedLoopCoronaryLeft",
+                    "ClosedLoopCoronaryRight",
+                ];
+                return Err(unknown(&o, "bc_type", other, &known));
+            }
         }
     }
     for c in top.list("closed_loop_blocks")? {

@@ -188,6 +188,24 @@ fn coronary_closed_loop_matches_its_independent_reference() {
         + 0.001055957 * waves["RCA_Ca.P"][0];
     let initial = ref_metrics["volume_start_ml"].as_f64().unwrap();
     assert!((volume - initial).abs() < 1e-6 * initial, "volume {volume} ml, initially {initial}");
+    // The flow split: over a periodic beat no compliance takes net flow and no inertance holds a
+    // mean drop, so each outlet's mean flow is (mean P_ao - mean P_RA) / its total resistance
+    // (Pim drives Cim only), and the four split as their conductances: 77.64 % aorta, 17.44 %
+    // branch, 1.87 % LCA, 3.06 % RCA.
+    let totals = [
+        ("L_ao", 0.003348073 + 0.134156617 + 1.356472458),
+        ("L_br", 0.083363604 + 0.591224815 + 5.977939798),
+        ("L_lca", 4.391852671 + 9.307638231 + 15.124912126 + 33.270958757),
+        ("L_rca", 2.260479672 + 5.757416349 + 9.355801566 + 20.580381989),
+    ];
+    let mean = |el: &str| metrics.get(&format!("Qmean_{el}")).unwrap();
+    let flow: f64 = totals.iter().map(|(el, _)| mean(el)).sum();
+    let conductance: f64 = totals.iter().map(|(_, r)| 1.0 / r).sum();
+    for (el, r) in totals {
+        let (share, expected) = (mean(el) / flow, (1.0 / r) / conductance);
+        eprintln!("{el}: {:.3} % of the aortic root's outflow, conductance share {:.3} %", 100.0 * share, 100.0 * expected);
+        assert!((share - expected).abs() < 1e-6, "{el}: {share} of the flow, conductance share {expected}");
+    }
 }
 
 /// The Fontan circulation (a 0D reduction of Aramburu et al. 2024): one ventricle and its atrium

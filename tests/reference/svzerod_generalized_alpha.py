@@ -69,52 +69,27 @@ def activations(t):
     return aa, e
 
 
-def valves(y):
+def valves(y, ix=I, p_in="P3", p_out="P4"):
+    """The four valves' states (1 open, 0 closed) from the iterate, as get_valve_positions."""
     v = {}
-    for q, up, down in (("Q_RA", "P3", "P_RV"), ("Q_RV", "P_RV", "P_pul"), ("Q_LA", "P_LA", "P_LV"), ("Q_LV", "P_LV", "P4")):
-        v[q] = 0.0 if (y[I[up]] <= y[I[down]] and y[I[q]] <= 0.0) else 1.0
+    for q, up, down in (("Q_RA", p_in, "P_RV"), ("Q_RV", "P_RV", "P_pul"), ("Q_LA", "P_LA", "P_LV"), ("Q_LV", "P_LV", p_out)):
+        v[q] = 0.0 if (y[ix[up]] <= y[ix[down]] and y[ix[q]] <= 0.0) else 1.0
     return v
 
 
-def system(y, t):
-    """E, F, c and dc/dy at (y, t): residual E ydot + F y + c."""
-    E, F, c, dc = np.zeros((N, N)), np.zeros((N, N)), np.zeros(N), np.zeros((N, N))
-    aa, el = activations(t)
-    v = valves(y)
-    row = [0]
-
-    def eq(f=(), e=(), const=0.0, d=()):
-        r = row[0]
-        for n, x in f:
-            F[r, I[n]] += x
-        for n, x in e:
-            E[r, I[n]] += x
-        c[r] = const
-        for n, x in d:
-            dc[r, I[n]] += x
-        row[0] += 1
-
-    # Junctions J_heart_inlet (2 -> 3) and J_heart_outlet (4 -> 5).
-    eq([("P2", 1), ("P3", -1)]); eq([("Q2", 1), ("Q3", -1)])
-    eq([("P4", 1), ("P5", -1)]); eq([("Q4", 1), ("Q5", -1)])
-    # BloodVessel branch0_seg0 (5 -> 1), C = 0.
-    eq([("P5", 1), ("P1", -1), ("Q5", -VES["R_poiseuille"])], [("Q1", -VES["L"])])
-    eq([("Q5", 1), ("Q1", -1)])
-    # ClosedLoopRCR (1 -> 2).
-    eq([("Q2", 1), ("Q1", -1)], [("Pc", RCR["C"])])
-    eq([("P1", 1), ("Pc", -1), ("Q1", -RCR["Rp"])])
-    eq([("Pc", 1), ("P2", -1), ("Q2", -RCR["Rd"])])
-    # ClosedLoopHeartAndPulmonary (3 -> 4), equations 0-13.
-    for side, p, vol in (("ra", "P3", "V_RA"), ("la", "P_LA", "V_LA")):
-        ex = math.exp((y[I[vol]] - H["Vaso_" + side]) * H["Kxv_" + side])
+def heart_equations(eq, y, ix, aa, el, v, p_in="P3", q_in="Q3", p_out="P4", q_out="Q4"):
+    """ClosedLoopHeartAndPulmonary's equations 0-13 between its inlet (p_in, q_in) and outlet
+    (p_out, q_out) connections, through `eq(f, e, const, d)` (one row each)."""
+    for side, p, vol in (("ra", p_in, "V_RA"), ("la", "P_LA", "V_LA")):
+        ex = math.exp((y[ix[vol]] - H["Vaso_" + side]) * H["Kxv_" + side])
         psi, dpsi = H["Kxp_" + side] * (ex - 1.0), H["Kxp_" + side] * ex * H["Kxv_" + side]
         const = aa * H["Emax_" + side] * H["Vaso_" + side] + psi * (aa - 1.0)
         rows = [(p, 1), (vol, -aa * H["Emax_" + side])]
         if side == "ra":
             eq(rows, const=const, d=[(vol, dpsi * (aa - 1.0))])
-            eq([("Q_LV", -v["Q_LV"]), ("Q4", 1)], [("P4", H["Cpa"])])
-            eq([("Q_RA", v["Q_RA"]), ("Q3", -1)], [("V_RA", 1)])
-            eq([("Q_RA", H["Rra_v"] * v["Q_RA"]), ("P3", -1), ("P_RV", 1)], [("Q_RA", H["Lra_v"])])
+            eq([("Q_LV", -v["Q_LV"]), (q_out, 1)], [(p_out, H["Cpa"])])
+            eq([("Q_RA", v["Q_RA"]), (q_in, -1)], [("V_RA", 1)])
+            eq([("Q_RA", H["Rra_v"] * v["Q_RA"]), (p_in, -1), ("P_RV", 1)], [("Q_RA", H["Lra_v"])])
             erv = el * H["Erv_s"]
             eq([("P_RV", 1), ("V_RV", -erv)], const=erv * H["Vrv_u"])
             eq([("Q_RA", -v["Q_RA"]), ("Q_RV", v["Q_RV"])], [("V_RV", 1)])
@@ -127,12 +102,53 @@ def system(y, t):
             elv = el * H["Elv_s"]
             eq([("P_LV", 1), ("V_LV", -elv)], const=elv * H["Vlv_u"])
             eq([("Q_LA", -v["Q_LA"]), ("Q_LV", v["Q_LV"])], [("V_LV", 1)])
-            eq([("P4", 1), ("P_LV", -1), ("Q_LV", H["Rlv_ao"] * v["Q_LV"])], [("Q_LV", H["Llv_a"])])
+            eq([(p_out, 1), ("P_LV", -1), ("Q_LV", H["Rlv_ao"] * v["Q_LV"])], [("Q_LV", H["Llv_a"])])
+
+
+def rows_builder(n, ix):
+    """Empty E, F, c, dc of n rows and the `eq` that fills them one row at a time."""
+    E, F, c, dc = np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros((n, n))
+    row = [0]
+
+    def eq(f=(), e=(), const=0.0, d=()):
+        r = row[0]
+        for name, x in f:
+            F[r, ix[name]] += x
+        for name, x in e:
+            E[r, ix[name]] += x
+        c[r] = const
+        for name, x in d:
+            dc[r, ix[name]] += x
+        row[0] += 1
+
+    return E, F, c, dc, eq, row
+
+
+def system(y, t):
+    """E, F, c and dc/dy at (y, t): residual E ydot + F y + c."""
+    aa, el = activations(t)
+    v = valves(y)
+    E, F, c, dc, eq, row = rows_builder(N, I)
+    # Junctions J_heart_inlet (2 -> 3) and J_heart_outlet (4 -> 5).
+    eq([("P2", 1), ("P3", -1)]); eq([("Q2", 1), ("Q3", -1)])
+    eq([("P4", 1), ("P5", -1)]); eq([("Q4", 1), ("Q5", -1)])
+    # BloodVessel branch0_seg0 (5 -> 1), C = 0.
+    eq([("P5", 1), ("P1", -1), ("Q5", -VES["R_poiseuille"])], [("Q1", -VES["L"])])
+    eq([("Q5", 1), ("Q1", -1)])
+    # ClosedLoopRCR (1 -> 2).
+    eq([("Q2", 1), ("Q1", -1)], [("Pc", RCR["C"])])
+    eq([("P1", 1), ("Pc", -1), ("Q1", -RCR["Rp"])])
+    eq([("Pc", 1), ("P2", -1), ("Q2", -RCR["Rd"])])
+    # ClosedLoopHeartAndPulmonary (3 -> 4), equations 0-13.
+    heart_equations(eq, y, I, aa, el, v)
     assert row[0] == N
     return E, F, c, dc, v
 
 
-def step(y0, yd0, t, dt, rho=0.5, atol=1e-8, max_iter=30):
+def step(y0, yd0, t, dt, rho=0.5, atol=1e-8, max_iter=30, system=system, index=I):
+    """One generalized-alpha step of E ydot + F y + c = 0 from (y0, yd0) at t; `system` and the
+    variables' `index` default to this file's circuit (svzerod_coronary_generalized_alpha.py
+    passes its own)."""
     am, af = 0.5 * (3.0 - rho) / (1.0 + rho), 1.0 / (1.0 + rho)
     g = 0.5 + am - af
     y, yd = y0.copy(), yd0 * (1.0 - 1.0 / g)
@@ -147,7 +163,7 @@ def step(y0, yd0, t, dt, rho=0.5, atol=1e-8, max_iter=30):
         d = np.linalg.solve(J, -res)
         for q, open_ in v.items():  # post_solve: a closed valve's flow is zeroed
             if open_ < 0.5:
-                y[I[q]] = 0.0
+                y[index[q]] = 0.0
         yd += d
         y += d * g * dt
     else:

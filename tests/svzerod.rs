@@ -518,3 +518,27 @@ fn closed_loop_coronaries_reproduce_svzerodsolvers_own_figures() {
         assert!(rel < tol, "{what}: {got} against svZeroDSolver's {theirs} (rel {rel:.2e})");
     }
 }
+
+/// A closed-loop coronary's bad field, or a heart without the intramyocardial scaling it reads, is
+/// an error at its line naming it.
+#[test]
+fn closed_loop_coronary_errors_are_located() {
+    let dir = scratch("coronary-errors");
+    let case = std::fs::read_to_string(common::repo_path("tests/svzerod/cases/closedLoopHeart_withCoronaries.json")).unwrap();
+    let cases = [
+        ("\"Ram\": 15.124912126", "\"Rm\": 15.124912126", "\"Rm\"", "unknown field `Rm`"),
+        ("\"imr\": 0.806369,", "\"imx\": 0.806369,", "\"bc_type\": \"ClosedLoopCoronaryRight\"", "has no `imr`"),
+        ("\"Cim\": 0.003737025", "\"Cim\": -0.003737025", "\"Cim\": -", "`Cim` = -0.003737025 of `LCA` cannot be mapped"),
+    ];
+    for (from, to, at, message) in cases {
+        let bad = case.replacen(from, to, 1);
+        let line = bad[..bad.find(at).unwrap()].matches('\n').count() + 1;
+        let path = dir.join("bad.json");
+        std::fs::write(&path, &bad).unwrap();
+        let r = common::circuitc(&["run", path.to_str().unwrap()]);
+        assert_eq!(r.code, 2, "{}", r.stderr);
+        assert!(r.stderr.contains(message), "expected `{message}`:\n{}", r.stderr);
+        assert!(r.stderr.contains("bad.json:"), "no location:\n{}", r.stderr);
+        eprintln!("{message}: line {line}\n{}", r.stderr.lines().take(3).collect::<Vec<_>>().join("\n"));
+    }
+}

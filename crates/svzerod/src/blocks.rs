@@ -672,9 +672,8 @@ pub fn closed_loop_coronary_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str, le
     let (ca, cim) = (positive(v, "Ca", name)?, positive(v, "Cim", name)?);
     let (gain_key, ventricle) = if left { ("iml", "CLH_LV") } else { ("imr", "CLH_RV") };
     let gain = heart.num(gain_key)?.ok_or_else(|| {
-        heart
-            .err("", format!("`ClosedLoopHeartAndPulmonary` has no `{gain_key}`"))
-            .label(format!("expected a `\"{gain_key}\"` value for {kind} `{name}`"))
+        o.err("bc_type", format!("{kind} `{name}` needs `{gain_key}`, and `ClosedLoopHeartAndPulmonary` has no `{gain_key}`"))
+            .label(format!("expected a `\"{gain_key}\"` value in the closed-loop heart's `parameters`"))
     })?;
     let (n_in, n_out) = (b.node_of(a), b.node_of(z));
     let na = b.circuit.node(&format!("{name}_a"));

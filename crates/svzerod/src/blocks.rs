@@ -670,6 +670,7 @@ pub fn closed_loop_coronary_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str, le
     };
     let (ra, ram, rv) = (positive(v, "Ra", name)?, positive(v, "Ram", name)?, positive(v, "Rv", name)?);
     let (ca, cim) = (positive(v, "Ca", name)?, positive(v, "Cim", name)?);
+    // The ventricle's node as closed_loop_heart names it (`CLH_LV`, `CLH_RV`).
     let (gain_key, ventricle) = if left { ("iml", "CLH_LV") } else { ("imr", "CLH_RV") };
     let gain = heart.num(gain_key)?.ok_or_else(|| {
         o.err("bc_type", format!("{kind} `{name}` needs `{gain_key}`, and `ClosedLoopHeartAndPulmonary` has no `{gain_key}`"))
@@ -679,14 +680,14 @@ pub fn closed_loop_coronary_bc(b: &mut Builder, o: &Obj, v: &Obj, name: &str, le
     let na = b.circuit.node(&format!("{name}_a"));
     let nim = b.circuit.node(&format!("{name}_im"));
     let npim = b.circuit.node(&format!("{name}_pim"));
-    let lv = b.circuit.node(ventricle);
+    let sensed = b.circuit.node(ventricle);
     let res = |x: f64| vec![("R", Val::Num(x, Dim::Resistance))];
     b.circuit.add(&format!("{name}_Ra"), "resistor", &[("from", &n_in), ("to", &na)], res(ra));
     b.circuit.add(&format!("{name}_Ca"), "compliance", &[("node", &na)], vec![("C", Val::Num(ca, Dim::Compliance))]);
     b.circuit.add(&format!("{name}_Ram"), "resistor", &[("from", &na), ("to", &nim)], res(ram));
     let cimv = vec![("C", Val::Num(cim, Dim::Compliance))];
     b.circuit.add(&format!("{name}_Cim"), "two_terminal_compliance", &[("from", &nim), ("to", &npim)], cimv);
-    let ports = [("from", npim.as_str()), ("to", "ground"), ("sense_from", lv.as_str()), ("sense_to", "ground")];
+    let ports = [("from", npim.as_str()), ("to", "ground"), ("sense_from", sensed.as_str()), ("sense_to", "ground")];
     b.circuit.add(&format!("{name}_Pim"), "pressure_controlled_pressure", &ports, vec![("gain", Val::Num(gain, Dim::Plain))]);
     b.circuit.add(&format!("{name}_Rv"), "resistor", &[("from", &nim), ("to", &n_out)], res(rv));
     b.set_flow(a, Probe::Flow { label: format!("{name}_Ra"), minus_c: None });

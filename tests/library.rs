@@ -126,15 +126,22 @@ fn load_reference(stem: &str, waves: &HashMap<String, Vec<f64>>) -> (Table, Hash
     (table, metrics)
 }
 
-/// svZeroDSolver's closed-loop heart (closedLoopHeart_singleVessel, volume-conserving form):
-/// exponential atria with the wrapping cosine, Fourier-elastance ventricles, inertial valves held
-/// shut while closed, against tests/reference/svzerod_closed_loop_heart.py --conserve-volume
-/// (DOP853 at 1e-11, every valve opening and closing located, 18 beats to a 1e-10 periodic state).
+/// svZeroDSolver's closed-loop heart with coronaries (closedLoopHeart_withCoronaries,
+/// volume-conserving form): exponential atria with the wrapping cosine, Fourier-elastance
+/// ventricles, inertial valves held shut while closed, four R-L vessels into two systemic RCRs and
+/// the left and right coronary trees (intramyocardial compliance against iml P_LV and imr P_RV),
+/// against tests/reference/svzerod_coronary_heart.py --conserve-volume (DOP853 at 1e-11, every
+/// valve opening and closing located, 17 beats to a 1e-10 periodic state).
 #[test]
 fn coronary_closed_loop_matches_its_independent_reference() {
     let rel = "models/library/coronary_closed_loop/coronary_closed_loop.yaml";
-    let (metrics, waves) = run(rel);
+    let (metrics, mut waves) = run(rel);
     let (reference, ref_metrics) = load_reference("coronary_closed_loop_reference", &waves);
+    // The intramyocardial volumes V_im = Cim (P_im,node - P_im), the block's own variables.
+    for (tree, cim) in [("LCA", 0.003737025), ("RCA", 0.003463134)] {
+        let v = waves[&format!("{tree}_Cim.dP")].iter().map(|x| cim * x).collect();
+        waves.insert(format!("{tree}.Vim"), v);
+    }
     let pairs = [
         ("RA.V", "V_RA"),
         ("RV.V", "V_RV"),
@@ -146,24 +153,59 @@ fn coronary_closed_loop_matches_its_independent_reference() {
         ("P[lv]", "P_LV"),
         ("P[pul]", "P_pul"),
         ("P[ao]", "P_ao"),
-        ("P[sys]", "P_sys"),
         ("TV.q", "Q_TV"),
         ("PV.q", "Q_PV"),
         ("MV.q", "Q_MV"),
         ("AV.q", "Q_AV"),
-        ("L_ao.q", "Q_ao"),
-        ("systemic.Pc", "Pc"),
+        ("L_ao.q", "Q_branch0_seg0"),
+        ("L_br.q", "Q_branch1_seg0"),
+        ("L_lca.q", "Q_branch2_seg0"),
+        ("L_rca.q", "Q_branch3_seg0"),
+        ("P[sys]", "P_RCR_aorta"),
+        ("P[br]", "P_RCR_aorta_br"),
+        ("P[lca]", "P_LCA"),
+        ("P[rca]", "P_RCA"),
+        ("systemic.Pc", "Pc_RCR_aorta"),
+        ("systemic_br.Pc", "Pc_RCR_aorta_br"),
+        ("LCA_Ca.P", "Pa_LCA"),
+        ("LCA.Vim", "Vim_LCA"),
+        ("P[lca_pim]", "Pim_LCA"),
+        ("Q[LCA_Rv]", "Qv_LCA"),
+        ("RCA_Ca.P", "Pa_RCA"),
+        ("RCA.Vim", "Vim_RCA"),
+        ("P[rca_pim]", "Pim_RCA"),
+        ("Q[RCA_Rv]", "Qv_RCA"),
     ];
-    // The library's bar is 1 % of peak and 0.5 % for metrics; the asserts are far tighter
-    // (Regazzoni measured 3.3e-6 of peak at the aortic valve's flow, metrics 1.4e-7).
+    // The library's bar is 1 % of peak and 0.5 % for metrics; the asserts are far tighter.
     check_against_reference(&waves, &reference, &pairs, &metrics, &ref_metrics);
     // A closed loop that conserves its blood: the volume of the initial state, 277.73 ml.
-    let volume = ["RA.V", "RV.V", "LA.V", "LV.V"].iter().map(|c| waves[*c][0]).sum::<f64>()
+    let volume = ["RA.V", "RV.V", "LA.V", "LV.V", "LCA.Vim", "RCA.Vim"].iter().map(|c| waves[*c][0]).sum::<f64>()
         + 1.090989 * waves["C_pul.P"][0]
         + 0.556854 * waves["C_ao.P"][0]
-        + 0.238401833 * waves["systemic.Pc"][0];
+        + 0.238401833 * waves["systemic.Pc"][0]
+        + 0.054096527 * waves["systemic_br.Pc"][0]
+        + 0.000552427 * waves["LCA_Ca.P"][0]
+        + 0.001055957 * waves["RCA_Ca.P"][0];
     let initial = ref_metrics["volume_start_ml"].as_f64().unwrap();
     assert!((volume - initial).abs() < 1e-6 * initial, "volume {volume} ml, initially {initial}");
+    // The flow split: over a periodic beat no compliance takes net flow and no inertance holds a
+    // mean drop, so each outlet's mean flow is (mean P_ao - mean P_RA) / its total resistance
+    // (Pim drives Cim only), and the four split as their conductances: 77.64 % aorta, 17.44 %
+    // branch, 1.87 % LCA, 3.06 % RCA.
+    let totals = [
+        ("L_ao", 0.003348073 + 0.134156617 + 1.356472458),
+        ("L_br", 0.083363604 + 0.591224815 + 5.977939798),
+        ("L_lca", 4.391852671 + 9.307638231 + 15.124912126 + 33.270958757),
+        ("L_rca", 2.260479672 + 5.757416349 + 9.355801566 + 20.580381989),
+    ];
+    let mean = |el: &str| metrics.get(&format!("Qmean_{el}")).unwrap();
+    let flow: f64 = totals.iter().map(|(el, _)| mean(el)).sum();
+    let conductance: f64 = totals.iter().map(|(_, r)| 1.0 / r).sum();
+    for (el, r) in totals {
+        let (share, expected) = (mean(el) / flow, (1.0 / r) / conductance);
+        eprintln!("{el}: {:.3} % of the aortic root's outflow, conductance share {:.3} %", 100.0 * share, 100.0 * expected);
+        assert!((share - expected).abs() < 1e-6, "{el}: {share} of the flow, conductance share {expected}");
+    }
 }
 
 /// The Fontan circulation (a 0D reduction of Aramburu et al. 2024): one ventricle and its atrium

@@ -48,6 +48,10 @@ pub struct Global {
     pub name: Spanned<String>,
     /// Its value.
     pub setting: Setting,
+    /// The dimension of the value the circuit file gives it (`None`: a bare number there, or a
+    /// value that does not evaluate). A bare number set later (`--set E_ao=0.7`, a sweep, a
+    /// study's sample) is taken in this dimension's internal unit, as an element parameter's is.
+    pub dim: Option<Dim>,
 }
 
 /// An element as the circuit file declares it, its values still expressions.
@@ -281,7 +285,7 @@ impl Netlist {
                 continue;
             }
             match Setting::from_text(text) {
-                Ok(setting) => globals.push(Global { name: name.clone(), setting }),
+                Ok(setting) => globals.push(Global { name: name.clone(), setting, dim: None }),
                 Err(d) => errors.push(d),
             }
         }
@@ -387,6 +391,11 @@ impl Netlist {
             transforms,
             merge_parallel: true,
         };
+        if let Ok(values) = netlist.eval_globals() {
+            for g in &mut netlist.globals {
+                g.dim = values[&g.name.value].dim;
+            }
+        }
         netlist.roles = declared_roles.unwrap_or_else(|| netlist.infer_roles());
         netlist.check_metric_names()?;
         if netlist.cardiac_output.is_none() {
@@ -726,7 +735,14 @@ impl Netlist {
                     stack.push(j);
                     continue;
                 }
-                let q = eval_quantity(&g.setting, &|n| done.get(n).copied(), &format!("parameter `{}`", g.name.value))?;
+                let what = format!("parameter `{}`", g.name.value);
+                let mut q = eval_quantity(&g.setting, &|n| done.get(n).copied(), &what)?;
+                // A value set later keeps the declared dimension: a bare number takes it,
+                // another unit is refused (as for element parameters).
+                if let Some(declared) = g.dim {
+                    check_dim(&g.setting, q.dim, declared, &what)?;
+                    q.dim = Some(declared);
+                }
                 done.insert(g.name.value.clone(), q);
                 stack.pop();
             }

@@ -1,0 +1,74 @@
+//! Leftovers of issue 10: a global parameter keeps its declared dimension when set to a bare
+//! number.
+
+mod common;
+
+use common::{circuitc, json, Cli};
+use std::path::PathBuf;
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("circuitc-topology-leftovers-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let path = dir().join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn run_file(name: &str, text: &str, extra: &[&str]) -> Cli {
+    let path = write(name, text);
+    let mut args = vec!["run", path.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    circuitc(&args)
+}
+
+fn close(got: f64, want: f64, rel: f64, what: &str) {
+    assert!((got - want).abs() <= rel * want.abs(), "{what}: got {got}, expected {want} (relative {rel})");
+}
+
+/// Node a is held at E_ao * 133.3 ml, so its mean pressure is that product.
+const ELASTANCE_GLOBAL: &str = "parameters:
+  E_ao: 0.6913 mmHg/ml
+nodes: [a, b]
+elements:
+  P: {kind: pressure_source, node: a, P: E_ao*133.3 ml}
+  R: {kind: resistor, from: a, to: b, R: 1}
+  C: {kind: compliance, node: b, C: 1}
+simulation: {duration: 0.5 s}
+metrics: {pressures: [a]}
+";
+
+#[test]
+fn a_bare_number_set_on_a_global_takes_its_declared_unit() {
+    let map = |o: &Cli| json(o)["metrics"]["mAP"].as_f64().unwrap_or_else(|| panic!("no mAP in {}", o.stdout));
+    close(map(&run_file("eao.yaml", ELASTANCE_GLOBAL, &["--json"])), 0.6913 * 133.3, 1e-12, "as declared");
+    close(map(&run_file("eao.yaml", ELASTANCE_GLOBAL, &["--json", "--set", "E_ao=0.7"])), 0.7 * 133.3, 1e-12, "bare --set");
+    // The same value in another unit: 0.7 mmHg/ml = 93.3257... Pa/ml.
+    let pa = format!("E_ao={} Pa/ml", 0.7 * circuitc_expr::MMHG_IN_PA);
+    close(map(&run_file("eao.yaml", ELASTANCE_GLOBAL, &["--json", "--set", &pa])), 0.7 * 133.3, 1e-12, "--set with a unit");
+    // A value of another dimension is refused at the value, naming the parameter.
+    let r = run_file("eao.yaml", ELASTANCE_GLOBAL, &["--set", "E_ao=0.7 ml"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("wrong unit for parameter `E_ao`"), "{}", r.stderr);
+    assert!(r.stderr.contains("<--set>:1:6"), "{}", r.stderr);
+}
+
+#[test]
+fn a_study_sweep_of_a_global_with_units_takes_its_declared_unit() {
+    let circuit = write("eao_circuit.yaml", ELASTANCE_GLOBAL);
+    let study = format!(
+        "circuit: {}\nstudies:\n  e: {{sweep: {{E_ao: {{values: [0.6, 0.7]}}}}}}\n  rel: {{sweep: {{E_ao: {{values: [2], relative: true}}}}}}\n",
+        circuit.display()
+    );
+    let v = json(&run_file("eao_study.yaml", &study, &["--json"]));
+    let points = v["studies"]["e"]["points"].as_array().unwrap_or_else(|| panic!("{v}"));
+    let got: Vec<f64> = points.iter().map(|p| p["metrics"]["mAP"].as_f64().unwrap_or_else(|| panic!("{p}"))).collect();
+    assert_eq!(got.len(), 2, "{v}");
+    close(got[0], 0.6 * 133.3, 1e-12, "E_ao = 0.6");
+    close(got[1], 0.7 * 133.3, 1e-12, "E_ao = 0.7");
+    let rel = v["studies"]["rel"]["points"][0]["metrics"]["mAP"].as_f64().unwrap_or_else(|| panic!("{v}"));
+    close(rel, 2.0 * 0.6913 * 133.3, 1e-12, "twice the declared value");
+}

@@ -1,5 +1,5 @@
 //! Leftovers of issue 10: a global parameter keeps its declared dimension when set to a bare
-//! number.
+//! number; a table file is read once however often the circuit is resolved.
 
 mod common;
 
@@ -71,4 +71,46 @@ fn a_study_sweep_of_a_global_with_units_takes_its_declared_unit() {
     close(got[1], 0.7 * 133.3, 1e-12, "E_ao = 0.7");
     let rel = v["studies"]["rel"]["points"][0]["metrics"]["mAP"].as_f64().unwrap_or_else(|| panic!("{v}"));
     close(rel, 2.0 * 0.6913 * 133.3, 1e-12, "twice the declared value");
+}
+
+/// A table file is read and parsed once however often its circuit is resolved (a study
+/// resolves once per sample), gives the same waveform every time, and is read again when it
+/// changes.
+#[test]
+fn a_table_file_is_read_once_per_process_until_it_changes() {
+    let d = dir().join("table_once");
+    std::fs::create_dir_all(&d).unwrap();
+    let csv = d.join("inflow.csv");
+    std::fs::write(&csv, "time [ms], Q [ml/s]\n0, 10\n250, 80\n500, 20\n1000, 10\n").unwrap();
+    let circuit = d.join("c.yaml");
+    let text = "parameters: {T: 1 s}
+nodes: [a]
+elements:
+  Q: {kind: flow_source, from: ground, to: a, Q: 'table(\"inflow.csv\", period = T)'}
+  R: {kind: resistor, from: a, to: ground, R: 1}
+  C: {kind: compliance, node: a, C: 1}
+";
+    let netlist = circuitc_model::Netlist::from_yaml_str(circuit.to_str().unwrap(), text).unwrap_or_else(|d| panic!("{d}"));
+    let inflow = |n: &circuitc_model::Netlist| -> Vec<f64> {
+        let r = n.resolve().unwrap_or_else(|d| panic!("{d}"));
+        let q = r
+            .primitives
+            .iter()
+            .find_map(|p| match &p.kind {
+                circuitc_model::PrimitiveKind::FlowSource { q, .. } => Some(q.clone()),
+                _ => None,
+            })
+            .expect("the flow source");
+        [0.0, 0.125, 0.25, 0.5, 0.75, 1.25].iter().map(|&t| q.eval(t)).collect()
+    };
+    // The table's points, linear between them, periodic.
+    let want = [10.0, 45.0, 80.0, 20.0, 15.0, 80.0];
+    for _ in 0..200 {
+        assert_eq!(inflow(&netlist), want);
+    }
+    assert_eq!(circuitc_expr::table_file_reads(&csv), 1, "read once for 200 resolves");
+    // Changed on disk (another length): read again, and the new values are used.
+    std::fs::write(&csv, "time [ms], Q [ml/s]\n0, 10\n250, 100\n500, 20\n1000, 10\n").unwrap();
+    assert_eq!(inflow(&netlist), [10.0, 55.0, 100.0, 20.0, 15.0, 100.0]);
+    assert_eq!(circuitc_expr::table_file_reads(&csv), 2);
 }

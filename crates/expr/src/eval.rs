@@ -13,7 +13,7 @@ use std::sync::Arc;
 use crate::ast::{BinOp, Func, List, Node, NodeKind, TableCall, TableSource};
 use crate::dim::{describe, Dim};
 use crate::error::{ErrorKind, ExprError, Span};
-use crate::table::{parse_csv, Table, TableError};
+use crate::table::{read_csv, CsvError, Table, TableError};
 use crate::Quantity;
 
 /// Compiled expression tree. Subtrees without `t` are folded into `Const`, so in practice these
@@ -381,13 +381,15 @@ impl Lowering<'_, '_> {
             Some(dir) => dir.join(path),
             None => Path::new(path).to_path_buf(),
         };
-        let text = std::fs::read_to_string(&full).map_err(|e| {
-            ExprError::new(ErrorKind::UnknownName, span.clone(), format!("cannot read the table `{path}` ({}): {e}", full.display()))
-        })?;
         let at = |line: usize, col: usize, message: String| {
             ExprError::new(ErrorKind::Syntax, span.clone(), format!("{path}:{line}:{col}: {message}"))
         };
-        let csv = parse_csv(&text).map_err(|(line, col, m)| at(line, col, m))?;
+        let csv = read_csv(&full).map_err(|e| match e {
+            CsvError::Io(e) => {
+                ExprError::new(ErrorKind::UnknownName, span.clone(), format!("cannot read the table `{path}` ({}): {e}", full.display()))
+            }
+            CsvError::Parse(line, col, m) => at(line, col, m),
+        })?;
         let Some((_, first)) = csv.rows.first() else {
             return Err(at(1, 1, "the file holds no rows of numbers".to_string()));
         };

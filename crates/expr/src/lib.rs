@@ -127,6 +127,7 @@ pub use error::{ErrorKind, ExprError, Span};
 pub use eval::TimeFn;
 pub use function::{Function, FunctionBuilder, MAX_LOCALS, MAX_VARIABLES};
 pub use parser::{MAX_NESTING, MAX_SOURCE_LEN};
+pub use table::table_file_reads;
 pub use units::{find_unit, known_units, UnitDef, MMHG_IN_DYN_PER_CM2, MMHG_IN_PA};
 
 use ast::{Node, NodeKind};

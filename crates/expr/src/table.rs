@@ -1,7 +1,10 @@
 //! Tabulated waveforms: (t, value) points with linear or cubic-spline interpolation, periodic
 //! or held constant beyond the ends, and the CSV reader for measured curves.
 
+use std::collections::HashMap;
 use std::fmt;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Interp {
@@ -280,6 +283,50 @@ pub(crate) fn parse_csv(text: &str) -> Result<CsvTable, (usize, usize, String)> 
         }
     }
     Ok(CsvTable { units, rows })
+}
+
+/// CSV files read so far, by path, with the modification time and length they had. A study
+/// resolves its circuit once per sample (thousands of times): each file is read and parsed
+/// once per process and re-read only when it changes on disk (a new time or length).
+struct CachedCsv {
+    stamp: (Option<std::time::SystemTime>, u64),
+    csv: Arc<CsvTable>,
+    reads: usize,
+}
+
+fn csv_cache() -> &'static Mutex<HashMap<PathBuf, CachedCsv>> {
+    static CACHE: OnceLock<Mutex<HashMap<PathBuf, CachedCsv>>> = OnceLock::new();
+    CACHE.get_or_init(Default::default)
+}
+
+/// Why a CSV file could not be had: unreadable (the I/O error's text) or malformed (line,
+/// column, message).
+pub(crate) enum CsvError {
+    Io(String),
+    Parse(usize, usize, String),
+}
+
+/// The parsed CSV file at `path`, from the cache when the file has not changed since it was
+/// read. Errors are not cached: a file fixed on disk is read again.
+pub(crate) fn read_csv(path: &Path) -> Result<Arc<CsvTable>, CsvError> {
+    let meta = std::fs::metadata(path).map_err(|e| CsvError::Io(e.to_string()))?;
+    let stamp = (meta.modified().ok(), meta.len());
+    let mut cache = csv_cache().lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(c) = cache.get(path).filter(|c| c.stamp == stamp) {
+        return Ok(c.csv.clone());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| CsvError::Io(e.to_string()))?;
+    let csv = Arc::new(parse_csv(&text).map_err(|(l, c, m)| CsvError::Parse(l, c, m))?);
+    let reads = cache.get(path).map_or(0, |c| c.reads) + 1;
+    cache.insert(path.to_path_buf(), CachedCsv { stamp, csv: csv.clone(), reads });
+    Ok(csv)
+}
+
+/// How many times the table file at `path` (as the circuit names it, joined to the circuit's
+/// directory) has been read from disk in this process: 1 after any number of resolves of an
+/// unchanged file.
+pub fn table_file_reads(path: &Path) -> usize {
+    csv_cache().lock().unwrap_or_else(|e| e.into_inner()).get(path).map_or(0, |c| c.reads)
 }
 
 /// Cells with their 1-based columns (in characters).

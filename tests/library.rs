@@ -288,10 +288,10 @@ fn smith2004_matches_its_independent_reference() {
     let rel = "models/library/smith2004/smith2004.yaml";
     // Closed although a source holds the thorax: it only sets the pulmonary vessels' outside
     // pressure, so warm starts keep the blood volume. A leak from pa to the thorax would not.
-    assert!(compile(&load(rel)).closed);
+    assert!(compile(&load(rel)).closed());
     let text = std::fs::read_to_string(repo_path(rel)).unwrap();
     let leaky = text.replace("  R_sys:", "  leak: {kind: resistor, from: pa, to: thorax, R: 100}\n  R_sys:");
-    assert!(!compile(&circuitc_model::Netlist::from_yaml_str("leaky.yaml", &leaky).unwrap()).closed);
+    assert!(!compile(&circuitc_model::Netlist::from_yaml_str("leaky.yaml", &leaky).unwrap()).closed());
     let (metrics, waves) = run(rel);
     let (reference, ref_metrics) = load_reference("smith2004_reference", &waves);
     let t = &waves["t"];

@@ -1,5 +1,6 @@
 //! Leftovers of issue 10: a global parameter keeps its declared dimension when set to a bare
-//! number; a table file is read once however often the circuit is resolved.
+//! number; closed-loop volume is conserved per piece of a circuit joined through ground; a
+//! table file is read once however often the circuit is resolved.
 
 mod common;
 
@@ -71,6 +72,55 @@ fn a_study_sweep_of_a_global_with_units_takes_its_declared_unit() {
     close(got[1], 0.7 * 133.3, 1e-12, "E_ao = 0.7");
     let rel = v["studies"]["rel"]["points"][0]["metrics"]["mAP"].as_f64().unwrap_or_else(|| panic!("{v}"));
     close(rel, 2.0 * 0.6913 * 133.3, 1e-12, "twice the declared value");
+}
+
+/// Two pieces joined only through ground: a closed loop of two compliances (its blood volume
+/// C1 P1(0) + C2 P2(0) is conserved, and the pressures settle at that volume over C1 + C2)
+/// and an open RCR fed by a pulsatile flow source (its mean pressure is the mean flow times
+/// Za + R).
+const TWO_PIECES: &str = "parameters: {T: 1 s}
+nodes: [a, b, c]
+elements:
+  C1: {kind: compliance, node: a, C: 1, init: {P: 10}}
+  R1: {kind: resistor, from: a, to: b, R: 1}
+  R2: {kind: resistor, from: b, to: a, R: 1}
+  C2: {kind: compliance, node: b, C: 1, init: {P: 0}}
+  Q: {kind: flow_source, from: ground, to: c, Q: 5 + 3*sin(2*pi*t/T)}
+  W: {kind: rcr, from: c, to: ground, Za: 0.1, R: 1, C: 0.5}
+simulation: {period: T, rtol: 1e-9, atol: 1e-10, steady_tol: 1e-9}
+metrics: {pressures: [a, b, c]}
+";
+
+#[test]
+fn closed_loop_volume_is_decided_per_piece_joined_through_ground() {
+    let netlist = circuitc_model::Netlist::from_yaml_str("pieces.yaml", TWO_PIECES).unwrap_or_else(|d| panic!("{d}"));
+    let system = common::compile(&netlist);
+    let pieces = &system.closed_pieces;
+    assert_eq!(pieces.len(), 1, "one closed piece: {pieces:?}");
+    let mut states: Vec<&str> = pieces[0].storage.iter().map(|&(i, _)| system.state_names[i].as_str()).collect();
+    states.sort();
+    assert_eq!(states, ["C1.P", "C2.P"]);
+    assert_eq!(pieces[0].volume(&system.y0), 10.0);
+}
+
+/// A sweep warm-starts every point from another point's orbit; the closed piece must be
+/// rescaled to the point's own volume (C1 * 10 ml) although the circuit as a whole is open.
+#[test]
+fn a_sweep_over_a_closed_piece_finds_each_points_own_orbit() {
+    let circuit = write("pieces.yaml", TWO_PIECES);
+    let study = format!("circuit: {}\nstudies:\n  c1: {{sweep: {{C1.C: {{values: [1, 2, 4, 0.5]}}}}}}\n", circuit.display());
+    let v = json(&run_file("pieces_study.yaml", &study, &["--json"]));
+    let base = &v["baseline"]["metrics"];
+    close(base["mAP"].as_f64().unwrap(), 5.0, 1e-6, "baseline P_a");
+    let points = v["studies"]["c1"]["points"].as_array().unwrap_or_else(|| panic!("{v}"));
+    for (p, c1) in points.iter().zip([1.0, 2.0, 4.0, 0.5]) {
+        let m = &p["metrics"];
+        let want = 10.0 * c1 / (c1 + 1.0);
+        close(m["mAP"].as_f64().unwrap(), want, 1e-6, &format!("P_a at C1 = {c1}"));
+        close(m["mBP"].as_f64().unwrap(), want, 1e-6, &format!("P_b at C1 = {c1}"));
+        // The open piece: mean inflow 5 ml/s through Za + R = 1.1.
+        close(m["mCP"].as_f64().unwrap(), 5.5, 1e-6, &format!("P_c at C1 = {c1}"));
+    }
 }
 
 /// A table file is read and parsed once however often its circuit is resolved (a study

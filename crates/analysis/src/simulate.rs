@@ -301,16 +301,16 @@ impl Simulator {
     /// cycle boundary of another parameter set's run (a nearby periodic orbit).
     ///
     /// A warm start never changes the answer: a fixed cycle count (the paper's protocol)
-    /// always runs from the initial state, and in a closed loop the warm state is rescaled
-    /// to the blood volume this parameter set's own initial state holds, because that volume
+    /// always runs from the initial state, and in a closed loop (each closed piece of a circuit
+    /// joined through ground) the warm state is rescaled to the blood volume this parameter
+    /// set's own initial state holds there, because that volume
     /// selects the periodic orbit (a smaller compliance at the same pressure holds less).
     pub fn run(&mut self, opts: &RunOptions, y0: Option<&[f64]>) -> Result<Outcome, RunFailure> {
         let fixed = opts.cycles.or(self.settings.cycles).is_some();
         let cv = self.cvode.as_mut().expect("simulator holds a solver");
         let warm = y0.filter(|w| !fixed && self.settings.duration.is_none() && w.len() == cv.system().len());
         let start = match warm {
-            Some(w) if cv.system().closed => cv.system().with_stored_volume(w, cv.system().stored_volume(&cv.system().y0)),
-            Some(w) => w.to_vec(),
+            Some(w) => cv.system().with_piece_volumes(w, &cv.system().y0),
             None => cv.system().y0.clone(),
         };
         let before = cv.stats();

@@ -7,4 +7,4 @@ pub mod graph;
 pub mod system;
 
 pub use graph::{to_dot, CircuitGraph};
-pub use system::{compile_netlist, System};
+pub use system::{compile_netlist, ClosedPiece, System};

@@ -24,6 +24,7 @@ use circuitc_expr::TimeFn;
 use circuitc_model::{ChamberLaw, CoupledLaw, FlowLaw, Netlist, PrimitiveKind, ResistiveLaw, Resolved};
 use circuitc_syntax::{Diagnostic, Diagnostics, Span};
 use nalgebra::DMatrix;
+use std::collections::HashMap;
 use std::sync::Arc;
 
 #[derive(Clone, Debug)]
@@ -119,9 +120,11 @@ pub struct System {
     pub flow_labels: Vec<String>,
     /// Initial state from the circuit's `init:` values (and the kinds' defaults), internal units.
     pub y0: Vec<f64>,
-    /// No branch or source reaches ground: the blood volume in storage is conserved, so it
-    /// (set by the initial state) selects which periodic orbit the circuit settles on.
-    pub closed: bool,
+    /// The pieces of the circuit joined only through ground (or the whole circuit, if it is
+    /// one) whose stored blood volume is conserved: no branch or source of the piece reaches
+    /// ground. Each piece's volume (set by the initial state) selects which periodic orbit it
+    /// settles on; a piece fed by a flow source or draining to ground is not among them.
+    pub closed_pieces: Vec<ClosedPiece>,
     storages: Vec<Storage>,
     /// Groups of coupled chambers (empty for most circuits: they pay nothing).
     groups: Vec<Group>,
@@ -634,19 +637,36 @@ fn curve_sources(storages: &[Storage]) -> Vec<usize> {
     (0..storages.len()).map(|i| keys[i].as_ref().and_then(|k| keys.iter().position(|o| o.as_ref() == Some(k))).unwrap_or(i)).collect()
 }
 
-/// No branch or source reaches ground: the stored blood volume is conserved. A pressure source
-/// that only sets the outside pressure of two-terminal compliances (a thoracic pressure: every
-/// other element at its node is a compliance's `to` end) moves no blood out of storage, so it
-/// keeps a circuit closed.
-fn is_closed(resolved: &Resolved) -> bool {
+/// A piece of the circuit whose stored blood volume is conserved: its storage states, each
+/// with the volume per unit of state (1 for a chamber's volume, C for a compliance pressure).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosedPiece {
+    /// (state index, ml per unit of the state).
+    pub storage: Vec<(usize, f64)>,
+}
+
+impl ClosedPiece {
+    /// The blood volume the piece holds in state `y`, ml.
+    pub fn volume(&self, y: &[f64]) -> f64 {
+        self.storage.iter().map(|&(i, w)| w * y[i]).sum()
+    }
+}
+
+/// The pieces joined only through ground whose stored volume is conserved: no primitive of
+/// the piece moves blood to or from ground. A pressure source that only sets the outside
+/// pressure of two-terminal compliances (a thoracic pressure: every other element at its node
+/// is a compliance's `to` end) moves no blood out of storage, so it keeps a piece closed.
+/// Pieces without storage are left out.
+fn closed_pieces(resolved: &Resolved, state_names: &[String]) -> Vec<ClosedPiece> {
+    let prims = &resolved.primitives;
     let only_outside_of_compliances = |node: &str| {
-        resolved.primitives.iter().all(|q| match &q.kind {
+        prims.iter().all(|q| match &q.kind {
             PrimitiveKind::PressureSource { node: n, .. } => n.as_str() == node,
             PrimitiveKind::Capacitor { to, .. } => !q.kind.nodes().contains(&node) || to.as_str() == node,
             other => !other.nodes().contains(&node),
         })
     };
-    resolved.primitives.iter().all(|p| match &p.kind {
+    let keeps_volume = |p: &PrimitiveKind| match p {
         PrimitiveKind::Compliance { .. }
         | PrimitiveKind::Chamber { .. }
         | PrimitiveKind::CoupledChamber { .. }
@@ -654,7 +674,49 @@ fn is_closed(resolved: &Resolved) -> bool {
         PrimitiveKind::PressureSource { node, .. } => only_outside_of_compliances(node),
         PrimitiveKind::FlowSource { .. } => false,
         other => !other.nodes().contains(&circuitc_model::GROUND),
-    })
+    };
+    // Pieces: the nodes other than ground, joined by every primitive (union-find).
+    let mut index: HashMap<&str, usize> = HashMap::new();
+    for p in prims {
+        for n in p.kind.nodes() {
+            if n != circuitc_model::GROUND {
+                let k = index.len();
+                index.entry(n).or_insert(k);
+            }
+        }
+    }
+    let mut parent: Vec<usize> = (0..index.len()).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for p in prims {
+        let nodes: Vec<usize> = p.kind.nodes().into_iter().filter_map(|n| index.get(n).copied()).collect();
+        for w in nodes.windows(2) {
+            let (a, b) = (root(&mut parent, w[0]), root(&mut parent, w[1]));
+            parent[a] = b;
+        }
+    }
+    let piece_of =
+        |p: &PrimitiveKind, parent: &mut [usize]| p.nodes().into_iter().find_map(|n| index.get(n).copied()).map(|i| root(parent, i));
+    let mut open = vec![false; index.len()];
+    let mut storage: Vec<Vec<(usize, f64)>> = vec![Vec::new(); index.len()];
+    for p in prims {
+        let Some(piece) = piece_of(&p.kind, &mut parent) else { continue };
+        open[piece] |= !keeps_volume(&p.kind);
+        let (state, weight) = match &p.kind {
+            PrimitiveKind::Compliance { state, c, .. } | PrimitiveKind::Capacitor { state, c, .. } => (state, *c),
+            PrimitiveKind::Chamber { state, .. } | PrimitiveKind::CoupledChamber { state, .. } => (state, 1.0),
+            _ => continue,
+        };
+        if let Some(i) = state_names.iter().position(|n| n == state) {
+            storage[piece].push((i, weight));
+        }
+    }
+    storage.into_iter().zip(open).filter(|(s, open)| !open && !s.is_empty()).map(|(storage, _)| ClosedPiece { storage }).collect()
 }
 
 /// Newton iterations allowed for the nonlinear corrections at one (t, y).
@@ -681,7 +743,7 @@ impl System {
         let pieces: Vec<usize> = (0..states.nonlinear.len()).filter(|&i| states.nonlinear[i].law.has_pieces()).collect();
         let states_nonlinear = states.nonlinear.len();
         Ok(System {
-            closed: is_closed(resolved),
+            closed_pieces: closed_pieces(resolved, &states.names),
             u_state: states.u_state(&layout),
             state_names: states.names,
             node_names: graph.names[1..].to_vec(),
@@ -1167,14 +1229,24 @@ impl System {
         storages + self.capacitors.iter().map(|c| c.c * y[c.state]).sum::<f64>()
     }
 
-    /// Scale a state's storage states so it holds `volume` in storage (chamber volumes and
-    /// C P of compliances scale together).
-    pub fn with_stored_volume(&self, y: &[f64], volume: f64) -> Vec<f64> {
-        let k = volume / self.stored_volume(y);
+    /// Whether the whole circuit conserves its stored blood volume: every storage state is in
+    /// a closed piece.
+    pub fn closed(&self) -> bool {
+        let closed: usize = self.closed_pieces.iter().map(|p| p.storage.len()).sum();
+        closed == self.storage_states().len()
+    }
+
+    /// State `y` with each closed piece's storage states scaled so that the piece holds the
+    /// volume it holds in `reference` (chamber volumes and C P of compliances scale
+    /// together); the states of open pieces, flows and openings are kept.
+    pub fn with_piece_volumes(&self, y: &[f64], reference: &[f64]) -> Vec<f64> {
         let mut out = y.to_vec();
-        if k.is_finite() && k > 0.0 {
-            for s in self.storage_states() {
-                out[s] *= k;
+        for piece in &self.closed_pieces {
+            let k = piece.volume(reference) / piece.volume(y);
+            if k.is_finite() && k > 0.0 {
+                for &(s, _) in &piece.storage {
+                    out[s] *= k;
+                }
             }
         }
         out

@@ -164,7 +164,12 @@ fn bad_definitions_are_located() {
         ("    parameters: {R: mmHg*s/ml}\n    flow: dP - R\n", "cannot subtract", "dP - R"),
         ("    parameters: {R: mmHg*s/ml}\n    flow: dP/R*2 ml\n", "wrong unit", "dP/R*2 ml"),
         ("    parameters: {R: mmHg*s/ml}\n    flow: dP/Q\n", "unknown name `Q`", "Q"),
-        ("    parameters: {R: mmHg*s/ml}\n    flow: dP/R*sin(t)\n", "time `t`", "t"),
+        ("    parameters: {R: mmHg*s/ml}\n    flow: dP/R*sin(t)\n", "must be dimensionless", "t"),
+        (
+            "    parameters: {R: mmHg*s/ml, T: s}\n    flow: dP/R\n    conductance: (2 + sin(t/T))/R\n",
+            "depends on `dP` or `t`",
+            "(2 + sin(t/T))/R",
+        ),
         ("    parameters: {R: mmHg*s/ml}\n    flow: P_from/R\n", "`P_from` alone", "P_from"),
         ("    parameters: {R: mmHg*s/ml}\n    flow: R/R*1 ml/s\n", "does not depend on the pressure drop", "R/R*1 ml/s"),
         ("    parameters: {R: mmHg*s/ml}\n    states: {V: ml}\n    flow: dP/R\n    derivatives: {V: 0}\n", "not one of its states", "dP/R"),
@@ -203,4 +208,106 @@ fn equal_definitions_share_one_kind() {
     assert!(std::ptr::eq(a.elements[0].kind, b.elements[0].kind));
     let c = Netlist::from_yaml_str("c.yaml", &text.replace("4*K", "4.0*K")).unwrap();
     assert!(!std::ptr::eq(a.elements[0].kind, c.elements[0].kind));
+}
+
+/// Laws of time: a resistance R(t) = R0 (1 + a sin(2 pi t/T)) (a stateless kind) and a branch
+/// whose state's derivative is a function of t.
+const TIME_KINDS: &str = "
+parameters: {T: 0.8 s}
+nodes: [a, b, d]
+kinds:
+  pulsing_resistor:
+    terminals: [from, to]
+    parameters:
+      R0: {unit: mmHg*s/ml, above: 0}
+      a: {default: 0.5, min: 0, below: 1}
+      T: {unit: s, default: T, above: 0}
+    flow: dP/(R0*(1 + a*sin(2*pi*t/T)))
+  swinging_inertance:
+    terminals: [from, to]
+    parameters: {Lz: mmHg*s^2/ml, T: {unit: s, default: T}}
+    states: {q: ml/s}
+    flow: q
+    derivatives: {q: dP/Lz*cos(2*pi*t/T)}
+elements:
+  Pa: {kind: pressure_source, node: a, P: 100}
+  Pd: {kind: pressure_source, node: d, P: 20}
+  X: {kind: pulsing_resistor, from: a, to: b, R0: 2, a: 0.6}
+  C: {kind: compliance, node: b, C: 0.5, init: {P: 20}}
+  Y: {kind: pulsing_resistor, from: a, to: d, R0: 1.5}
+  Z: {kind: swinging_inertance, from: a, to: d, Lz: 0.01, init: {q: 5}}
+simulation: {duration: 2 s, rtol: 1e-10, atol: 1e-10, output_step: 1 ms}
+";
+
+/// The exact waveforms. Between the fixed pressures 100 and 20 mmHg: Q_Y = 80/R_Y(t), and
+/// q_Z = 5 + (80/L) (T/(2 pi)) sin(2 pi t/T). The compliance charged through R_X(t):
+/// C dP_b/dt = (100 - P_b)/R_X(t), so 100 - P_b = 80 exp(-F(t)/(C R0)) with
+/// F(t) = int_0^t ds/(1 + a sin(2 pi s/T)), integrated here by Simpson's rule (50 panels per
+/// 1 ms output step: error far below 1e-12).
+#[test]
+fn laws_of_time_match_their_closed_forms() {
+    let netlist = Netlist::from_yaml_str("time.yaml", TIME_KINDS).unwrap_or_else(|d| panic!("{d}"));
+    let (mut sim, _) = Simulator::from_netlist(&netlist).unwrap_or_else(|_| panic!("setup failed"));
+    let out = sim.run(&RunOptions { waveforms: true, whole_run: true, ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
+    let w = out.waveforms.expect("waveforms");
+    let col = |name: &str| w.columns.iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name} in {:?}", w.columns));
+    let (pb, qy, qx, qz) = (col("P[b]"), col("Q[Y]"), col("Q[X]"), col("Z.q"));
+    let period = 0.8;
+    let w_t = 2.0 * std::f64::consts::PI / period;
+    let g = |s: f64| 1.0 / (1.0 + 0.6 * (w_t * s).sin());
+    let (mut f, mut t_prev) = (0.0, 0.0);
+    let (mut worst_p, mut worst_qx, mut worst_qy, mut worst_qz): (f64, f64, f64, f64) = (0.0, 0.0, 0.0, 0.0);
+    assert!(w.rows.len() > 1900, "{} rows", w.rows.len());
+    for row in &w.rows {
+        let t = row[0];
+        let panels = 50;
+        let h = (t - t_prev) / panels as f64;
+        for k in 0..panels {
+            let (s0, s1) = (t_prev + k as f64 * h, t_prev + (k + 1) as f64 * h);
+            f += h / 6.0 * (g(s0) + 4.0 * g(0.5 * (s0 + s1)) + g(s1));
+        }
+        t_prev = t;
+        let p_exact = 100.0 - 80.0 * (-f / (0.5 * 2.0)).exp();
+        worst_p = worst_p.max((row[pb] - p_exact).abs());
+        worst_qx = worst_qx.max((row[qx] - (100.0 - p_exact) / (2.0 * (1.0 + 0.6 * (w_t * t).sin()))).abs());
+        worst_qy = worst_qy.max((row[qy] - 80.0 / (1.5 * (1.0 + 0.5 * (w_t * t).sin()))).abs());
+        worst_qz = worst_qz.max((row[qz] - (5.0 + 80.0 / 0.01 / w_t * (w_t * t).sin())).abs());
+    }
+    eprintln!("laws of t: |P_b| {worst_p:e} mmHg, |Q_X| {worst_qx:e}, |Q_Y| {worst_qy:e}, |q_Z| {worst_qz:e} ml/s");
+    // Q_Y is the law evaluated at the fixed drop (rounding only); P_b, Q_X and q_Z are
+    // integrated at rtol = atol = 1e-10 over 2.5 periods, and their global error is measured
+    // at 1.4e-9 of P_b (~100 mmHg) and 1.7e-8 of q_Z's amplitude (1019 ml/s): the bounds
+    // are ten times that, far below what a law read at the wrong time would give (a shift
+    // of one 1 ms output step moves q_Z by up to 8 ml/s).
+    assert!(worst_qy <= 1e-10, "Q_Y off by {worst_qy:e}");
+    assert!(worst_p <= 2e-6, "P_b off by {worst_p:e}");
+    assert!(worst_qx <= 2e-6, "Q_X off by {worst_qx:e}");
+    assert!(worst_qz <= 2e-4, "q_Z off by {worst_qz:e}");
+}
+
+/// The compiled right-hand side and Jacobian at a time t read the law at that t: for the
+/// compliance charged through R_X(t), d(dP_b/dt)/dP_b = -1/(C R_X(t)), and dq_Z/dt =
+/// (80/L) cos(2 pi t/T).
+#[test]
+fn laws_of_time_enter_the_rhs_and_the_exact_jacobian_at_their_time() {
+    let netlist = Netlist::from_yaml_str("time.yaml", TIME_KINDS).unwrap_or_else(|d| panic!("{d}"));
+    let mut system = circuitc_compile::compile_netlist(&netlist).unwrap_or_else(|d| panic!("{d}")).1;
+    let n = system.len();
+    let (ib, iz) = (system.state_index("C.P").expect("C.P"), system.state_index("Z.q").expect("Z.q"));
+    let w_t = 2.0 * std::f64::consts::PI / 0.8;
+    for t in [0.0, 0.13, 0.3, 0.61, 1.7] {
+        let mut y = vec![0.0; n];
+        y[ib] = 40.0;
+        y[iz] = 7.0;
+        let mut f = vec![0.0; n];
+        system.rhs(t, &y, &mut f).unwrap();
+        let r_x = 2.0 * (1.0 + 0.6 * (w_t * t).sin());
+        let close = |got: f64, want: f64, what: &str| assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0), "t = {t}: {what} {got} vs {want}");
+        close(f[ib], (100.0 - 40.0) / (0.5 * r_x), "dP_b/dt");
+        close(f[iz], 80.0 / 0.01 * (w_t * t).cos(), "dq_Z/dt");
+        let mut jac = vec![0.0; n * n];
+        system.jacobian(t, &y, &mut jac).unwrap();
+        close(jac[ib + ib * n], -1.0 / (0.5 * r_x), "d(dP_b/dt)/dP_b");
+        close(jac[iz + iz * n], 0.0, "d(dq_Z/dt)/dq_Z");
+    }
 }

@@ -973,22 +973,22 @@ impl System {
             self.u[l.pressure_source(i)] = p.eval(t);
         }
         if l.nh > 0 {
-            self.solve_corrections()?;
+            self.solve_corrections(t)?;
         }
         Ok(())
     }
 
     /// Residual h_i - (g_i(d_i) - G0_i d_i) of each correction at the current u, with the
     /// slopes g_i' - G0_i; returns the largest residual relative to the branch's flow.
-    fn correction_residual(&mut self, r: &mut [f64]) -> f64 {
+    fn correction_residual(&mut self, t: f64, r: &mut [f64]) -> f64 {
         let (nu, l) = (self.nu, self.layout);
         let mut worst: f64 = 0.0;
         for (i, nl) in self.nonlinear.iter().enumerate() {
             let d = dot(&self.nonlinear_dp[i * nu..(i + 1) * nu], &self.u);
             let piece = if self.whole_laws { None } else { self.piece_forward[i] };
             let (q, dq) = match piece {
-                Some(forward) => nl.law.piece_flow(forward, d),
-                None => nl.law.flow(d),
+                Some(forward) => nl.law.piece_flow(t, forward, d),
+                None => nl.law.flow(t, d),
             };
             let h = self.u[l.correction(i)];
             r[i] = h - (q - nl.g0 * d);
@@ -1004,24 +1004,24 @@ impl System {
     /// Solve h = g(D u) - G0 D u for the corrections by Newton's method, starting from the
     /// last solution (a neighbouring time point). Where no drop depends on a correction one
     /// evaluation is exact.
-    fn solve_corrections(&mut self) -> Result<(), NonlinearSolveFailed> {
+    fn solve_corrections(&mut self, t: f64) -> Result<(), NonlinearSolveFailed> {
         let mut r = std::mem::take(&mut self.residual);
-        let result = self.newton_corrections(&mut r);
+        let result = self.newton_corrections(t, &mut r);
         self.residual = r;
         result
     }
 
-    fn newton_corrections(&mut self, r: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
+    fn newton_corrections(&mut self, t: f64, r: &mut [f64]) -> Result<(), NonlinearSolveFailed> {
         let (l, nh) = (self.layout, self.layout.nh);
         if !self.coupled {
-            self.correction_residual(r);
+            self.correction_residual(t, r);
             for i in 0..nh {
                 self.u[l.correction(i)] -= r[i];
             }
             return Ok(());
         }
         for _ in 0..NEWTON_MAX {
-            let worst = self.correction_residual(r);
+            let worst = self.correction_residual(t, r);
             if worst <= 1e-13 {
                 return Ok(());
             }
@@ -1039,14 +1039,14 @@ impl System {
                 if lambda < 1e-8 {
                     break;
                 }
-                self.correction_residual(r);
+                self.correction_residual(t, r);
                 if norm(r) < base {
                     break;
                 }
                 lambda *= 0.5;
             }
         }
-        let worst = self.correction_residual(r);
+        let worst = self.correction_residual(t, r);
         if worst <= 1e-9 {
             Ok(())
         } else {
@@ -1072,7 +1072,7 @@ impl System {
             let k = b.law.len();
             let dp = dot(&self.branch_dp[i * nu..(i + 1) * nu], &self.u);
             match self.frozen[i] {
-                0 => b.law.rhs(dp, &y[b.state..b.state + k], &mut dy[b.state..b.state + k]),
+                0 => b.law.rhs(t, dp, &y[b.state..b.state + k], &mut dy[b.state..b.state + k]),
                 mode => b.law.held_rhs(mode, dp, &y[b.state..b.state + k], &mut dy[b.state..b.state + k]),
             }
         }
@@ -1148,7 +1148,7 @@ impl System {
             d_dy.fill(0.0);
             d_ddp.fill(0.0);
             match self.frozen[i] {
-                0 => b.law.jacobian(dp, &y[b.state..b.state + k], d_dy, d_ddp),
+                0 => b.law.jacobian(t, dp, &y[b.state..b.state + k], d_dy, d_ddp),
                 mode => b.law.held_jacobian(mode, dp, &y[b.state..b.state + k], d_dy, d_ddp),
             }
             for r in 0..k {

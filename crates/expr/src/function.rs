@@ -560,7 +560,11 @@ impl Compiler<'_> {
         Ok(match &n.kind {
             NodeKind::Number(num) => (Code::Const(num.value), num.dim),
             NodeKind::Pi => (Code::Const(std::f64::consts::PI), None),
-            NodeKind::Time => return Err(self.unknown("t", &n.span)),
+            // Time is an input like any other when the builder declares one named `t`.
+            NodeKind::Time => match self.inputs.iter().find(|i| i.name == "t") {
+                Some(i) => (Code::Load(i.slot), i.dim),
+                None => return Err(self.unknown("t", &n.span)),
+            },
             NodeKind::Name(name) => match self.inputs.iter().find(|i| i.name == *name) {
                 Some(i) => (Code::Load(i.slot), i.dim),
                 None => return Err(self.unknown(name, &n.span)),

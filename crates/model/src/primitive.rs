@@ -209,11 +209,12 @@ pub trait CoupledLaw: Send + Sync + fmt::Debug {
     fn pressures(&self, t: f64, v: &[f64], p: &mut [f64], dp_dv: &mut [f64]) -> bool;
 }
 
-/// The flow law of a stateless nonlinear branch: q = flow(dp) with dp = P_from - P_to.
-/// Laws must be continuous and nondecreasing in dp, so the network's pressures are unique.
+/// The flow law of a stateless nonlinear branch: q = flow(t, dp) with dp = P_from - P_to.
+/// Laws must be continuous and nondecreasing in dp, so the network's pressures are unique;
+/// they may change with time t (a user kind's resistance R(t)), the built-in ones do not.
 pub trait ResistiveLaw: Send + Sync + fmt::Debug {
-    /// Flow (ml/s) and dq/d(dp) at pressure drop dp (mmHg).
-    fn flow(&self, dp: f64) -> (f64, f64);
+    /// Flow (ml/s) and dq/d(dp) at time t (s) and pressure drop dp (mmHg).
+    fn flow(&self, t: f64, dp: f64) -> (f64, f64);
     /// Whether the law is two smooth pieces meeting at dp = 0 (an ideal-diode valve): the
     /// compiler then integrates one piece at a time and switches where dp crosses 0 (root
     /// finding), so the integrator never steps across the kink. Default: no.
@@ -221,8 +222,8 @@ pub trait ResistiveLaw: Send + Sync + fmt::Debug {
         false
     }
     /// Flow and slope of the forward (dp > 0) or backward piece, continued past dp = 0.
-    fn piece_flow(&self, _forward: bool, dp: f64) -> (f64, f64) {
-        self.flow(dp)
+    fn piece_flow(&self, t: f64, _forward: bool, dp: f64) -> (f64, f64) {
+        self.flow(t, dp)
     }
     /// A conductance (ml/(s mmHg)) representative of the law, > 0: the compiler folds it
     /// into the linear network and solves only the remainder by Newton's method.
@@ -230,15 +231,15 @@ pub trait ResistiveLaw: Send + Sync + fmt::Debug {
 }
 
 /// Dynamics of a branch whose flow is a state. States are `[q, extra...]`; the law sees
-/// only its own states and the pressure drop dp = P_from - P_to across it.
+/// only time t, its own states and the pressure drop dp = P_from - P_to across it.
 pub trait FlowLaw: Send + Sync + fmt::Debug {
     /// Number of states (q first).
     fn len(&self) -> usize;
-    /// The states' derivatives `dy` at pressure drop `dp` (mmHg) and states `y`.
-    fn rhs(&self, dp: f64, y: &[f64], dy: &mut [f64]);
+    /// The states' derivatives `dy` at time `t` (s), pressure drop `dp` (mmHg) and states `y`.
+    fn rhs(&self, t: f64, dp: f64, y: &[f64], dy: &mut [f64]);
     /// `d_dy[i * len + j]` = d dy_i / d y_j (row-major) and `d_ddp[i]` = d dy_i / d dp.
     /// Both arrays are zeroed by the caller.
-    fn jacobian(&self, dp: f64, y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]);
+    fn jacobian(&self, t: f64, dp: f64, y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]);
     /// Scale of state `i` for the integrator's absolute tolerance (rtol times this), when the
     /// circuit sets none: 1000 ml/s for the flow (state 0; a heart valve peaks near 500-900),
     /// 10 for other states.

@@ -37,10 +37,12 @@
 //!   unless given) and `doc`; elements set initial values with `init: {q: 5 ml/s}`.
 //! - `let`: local definitions, each usable by later ones and by the laws.
 //! - `flow`: the branch's flow from the first terminal to the second; `derivatives`: d/dt of
-//!   every state. Laws see the parameters, the states, the definitions and `dP`, the pressure
-//!   of the first terminal minus that of the second (of ground for one terminal).
+//!   every state. Laws see the parameters, the states, the definitions, time `t` (in s: a
+//!   time-varying resistance `R0*(1 + a*sin(2*pi*t/T))`, a prescribed valve opening) and `dP`,
+//!   the pressure of the first terminal minus that of the second (of ground for one terminal).
 //! - `conductance` (stateless kinds only): a representative conductance dq/ddP > 0 over the
-//!   parameters, which the compiler folds into the linear network (default: dq/ddP at dP = 0).
+//!   parameters, which the compiler folds into the linear network (default: dq/ddP at dP = 0
+//!   and t = 0).
 //!
 //! Every expression is dimension-checked against the declared units (a flow in ml/s, d/dt of a
 //! state in its unit per second). The laws compile into a [`Function`] whose derivatives are
@@ -49,13 +51,13 @@
 //! What the compiler's branches support decides what a kind may be, and the rest is refused
 //! with an error at the offending text rather than guessed:
 //! - a kind with states must have one of them as its flow (`flow: q`): it becomes a branch
-//!   whose flow is a state ([`PrimitiveKind::Flow`]), its laws functions of dP and its states;
+//!   whose flow is a state ([`PrimitiveKind::Flow`]), its laws functions of dP, its states and t;
 //! - a kind without states must have a flow that depends on dP: a nonlinear resistor
 //!   ([`PrimitiveKind::NonlinearResistor`]), whose law must be continuous and nondecreasing
 //!   in dP;
 //! - not yet supported: a flow that is a function of states, a prescribed flow (no dP), laws
-//!   that depend on time `t` or on one terminal's pressure alone (`P_from`), more than two
-//!   terminals, algebraic unknowns.
+//!   that depend on one terminal's pressure alone (`P_from`), more than two terminals,
+//!   algebraic unknowns.
 //!
 //! Kinds are interned: the first definition of a given text (name and body, wherever it is
 //! written) is leaked once as a `&'static ElementKind` and every later netlist with the same
@@ -79,7 +81,11 @@ const KEYS: &[&str] = &["description", "terminals", "parameters", "states", "let
 #[derive(Debug)]
 pub struct UserKind {
     shape: Shape,
-    /// Inputs: variables `[dP, states in law order]`, parameters in declaration order.
+    /// Whether a law reads time `t`: then `t` is the last variable (its derivative unused), so
+    /// kinds without it pay nothing for it.
+    time: bool,
+    /// Inputs: variables `[dP, states in law order]` (and `t` last if `time`), parameters in
+    /// declaration order.
     /// Outputs: for a flow branch, d/dt of the states in law order; for a resistor, the flow
     /// and then, if given, the conductance.
     function: Function,
@@ -121,8 +127,10 @@ impl UserKind {
     fn reference_conductance(&self, values: &[f64]) -> f64 {
         let Shape::Resistive { conductance } = self.shape else { return f64::NAN };
         let n = self.function.outputs();
-        let (mut out, mut jac) = ([0.0; 2], [0.0; 2]);
-        self.function.eval_gradient(values, &[0.0], &mut out[..n], &mut jac[..n]);
+        let v = self.function.variables();
+        let (mut out, mut jac) = ([0.0; 2], [0.0; 4]);
+        // At dP = 0 and, for a law of time, t = 0.
+        self.function.eval_gradient(values, &[0.0, 0.0][..v], &mut out[..n], &mut jac[..n * v]);
         if conductance {
             out[1]
         } else {
@@ -162,25 +170,33 @@ impl FlowLaw for UserFlow {
         self.len
     }
 
-    fn rhs(&self, dp: f64, y: &[f64], dy: &mut [f64]) {
+    fn rhs(&self, t: f64, dp: f64, y: &[f64], dy: &mut [f64]) {
         let mut vars = [0.0; MAX_VARIABLES];
         vars[0] = dp;
         vars[1..=self.len].copy_from_slice(y);
-        self.kind.function.eval(&self.params, &vars[..=self.len], dy);
+        if self.kind.time {
+            vars[self.len + 1] = t;
+        }
+        let v = self.kind.function.variables();
+        self.kind.function.eval(&self.params, &vars[..v], dy);
     }
 
-    fn jacobian(&self, dp: f64, y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]) {
+    fn jacobian(&self, t: f64, dp: f64, y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]) {
         let n = self.len;
         let mut vars = [0.0; MAX_VARIABLES];
         vars[0] = dp;
         vars[1..=n].copy_from_slice(y);
+        if self.kind.time {
+            vars[n + 1] = t;
+        }
+        let v = self.kind.function.variables();
         let mut out = [0.0; MAX_VARIABLES];
         let mut jac = [0.0; MAX_VARIABLES * MAX_VARIABLES];
-        self.kind.function.eval_gradient(&self.params, &vars[..=n], &mut out[..n], &mut jac[..n * (n + 1)]);
+        self.kind.function.eval_gradient(&self.params, &vars[..v], &mut out[..n], &mut jac[..n * v]);
         for i in 0..n {
-            let row = &jac[i * (n + 1)..(i + 1) * (n + 1)];
+            let row = &jac[i * v..(i + 1) * v];
             d_ddp[i] = row[0];
-            d_dy[i * n..(i + 1) * n].copy_from_slice(&row[1..]);
+            d_dy[i * n..(i + 1) * n].copy_from_slice(&row[1..=n]);
         }
     }
 }
@@ -194,10 +210,11 @@ struct UserResistor {
 }
 
 impl ResistiveLaw for UserResistor {
-    fn flow(&self, dp: f64) -> (f64, f64) {
+    fn flow(&self, t: f64, dp: f64) -> (f64, f64) {
         let n = self.kind.function.outputs();
-        let (mut out, mut jac) = ([0.0; 2], [0.0; 2]);
-        self.kind.function.eval_gradient(&self.params, &[dp], &mut out[..n], &mut jac[..n]);
+        let v = self.kind.function.variables();
+        let (mut out, mut jac) = ([0.0; 2], [0.0; 4]);
+        self.kind.function.eval_gradient(&self.params, &[dp, t][..v], &mut out[..n], &mut jac[..n * v]);
         (out[0], jac[0])
     }
     fn reference_conductance(&self) -> f64 {
@@ -350,11 +367,13 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
             );
         }
     }
-    if states.len() + 1 > MAX_VARIABLES {
-        errors.push(
-            Diagnostic::at(&name.span, format!("kind `{}` has {} states", name.value, states.len()))
-                .label(format!("at most {} states are supported", MAX_VARIABLES - 1)),
-        );
+    let time = uses_time(entries);
+    if states.len() + 1 + usize::from(time) > MAX_VARIABLES {
+        errors.push(Diagnostic::at(&name.span, format!("kind `{}` has {} states", name.value, states.len())).label(format!(
+            "at most {} states are supported ({} with laws of time `t`)",
+            MAX_VARIABLES - 1,
+            MAX_VARIABLES - 2
+        )));
     }
     if !errors.is_empty() {
         return Err(errors);
@@ -387,6 +406,7 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
     for &i in &order {
         b.variable(&states[i].name.value, Some(states[i].dim)).expect("names were checked");
     }
+    let t_var = time.then(|| b.variable("t", Some(Dim::TIME)).expect("`t` is reserved and the count was checked"));
     for p in &params {
         b.parameter(&p.name.value, Some(p.dim)).expect("names were checked");
     }
@@ -427,8 +447,8 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
                     let e = parse_law(&text, &terminals).map_err(one)?;
                     let d = b.output(&e).map_err(|err| one(expr_diagnostic(&text.span, &err)))?;
                     expect_dim(&text, d, Dim::FLOW.checked_div(Dim::PRESSURE).expect("small"), "the conductance").map_err(one)?;
-                    if b.depends_on(1, 0) {
-                        return Err(one(Diagnostic::at(&text.span, "the conductance depends on `dP`")
+                    if b.depends_on(1, 0) || t_var.is_some_and(|v| b.depends_on(1, v)) {
+                        return Err(one(Diagnostic::at(&text.span, "the conductance depends on `dP` or `t`")
                             .label("expected an expression over the parameters only")));
                     }
                     true
@@ -495,7 +515,8 @@ fn kind_from_tree(name: &Spanned<String>, body: &Spanned<Tree>) -> Result<&'stat
         return Ok(k);
     }
     let shape = if order.is_empty() { Shape::Resistive { conductance } } else { Shape::Flow { order: order.clone() } };
-    let user: &'static UserKind = Box::leak(Box::new(UserKind { shape, function, bounds: params.iter().map(|p| p.bounds).collect() }));
+    let user: &'static UserKind =
+        Box::leak(Box::new(UserKind { shape, time, function, bounds: params.iter().map(|p| p.bounds).collect() }));
     let mut equations =
         vec![format!("q = {flow_expr}   (dP = P_{} - P_{})", terminals[0].value, terminals.get(1).map_or("ground", |t| &t.value))];
     for (k, v) in &locals {
@@ -569,19 +590,18 @@ fn parse_law(text: &Spanned<String>, terminals: &[Spanned<String>]) -> Result<Ex
                 .label("terminal pressures enter a law only through the drop `dP` (the compiler's branches see only the drop)"));
         }
     }
-    if e.uses_time() {
-        let pos = find_time(&text.value);
-        return Err(Diagnostic::at(&text.span.sub(pos, pos + 1), "laws cannot depend on time `t` yet")
-            .label("a branch law sees only the pressure drop `dP`, its states and its parameters"));
-    }
     Ok(e)
 }
 
-/// Byte offset of the time variable `t` as a whole word (the expression is known to use it).
-fn find_time(src: &str) -> usize {
-    let b = src.as_bytes();
-    let word = |c: u8| c.is_ascii_alphanumeric() || c == b'_' || c == b'.';
-    (0..b.len()).find(|&i| b[i] == b't' && (i == 0 || !word(b[i - 1])) && (i + 1 == b.len() || !word(b[i + 1]))).unwrap_or(0)
+/// Whether any law of a definition (`let`, `flow`, `derivatives`, `conductance`) reads time
+/// `t`. Texts that do not parse are reported where they are compiled.
+fn uses_time(entries: &[(Spanned<String>, Spanned<Tree>)]) -> bool {
+    let uses = |t: &Tree| matches!(t, Tree::Scalar(s) if circuitc_expr::parse(s).is_ok_and(|e| e.uses_time()));
+    entries.iter().any(|(k, v)| match (k.value.as_str(), &v.value) {
+        ("flow" | "conductance", t) => uses(t),
+        ("let" | "derivatives", Tree::Map(m)) => m.iter().any(|(_, x)| uses(&x.value)),
+        _ => false,
+    })
 }
 
 fn expect_dim(text: &Spanned<String>, found: Option<Dim>, expected: Dim, what: &str) -> Result<(), Diagnostic> {

@@ -47,10 +47,10 @@ impl FlowLaw for Inertance {
     fn len(&self) -> usize {
         1
     }
-    fn rhs(&self, dp: f64, _y: &[f64], dy: &mut [f64]) {
+    fn rhs(&self, _t: f64, dp: f64, _y: &[f64], dy: &mut [f64]) {
         dy[0] = dp * self.inv_l;
     }
-    fn jacobian(&self, _dp: f64, _y: &[f64], _d_dy: &mut [f64], d_ddp: &mut [f64]) {
+    fn jacobian(&self, _t: f64, _dp: f64, _y: &[f64], _d_dy: &mut [f64], d_ddp: &mut [f64]) {
         d_ddp[0] = self.inv_l;
     }
 }

@@ -45,10 +45,10 @@ impl FlowLaw for InertialValve {
     fn len(&self) -> usize {
         1
     }
-    fn rhs(&self, dp: f64, y: &[f64], dy: &mut [f64]) {
+    fn rhs(&self, _t: f64, dp: f64, y: &[f64], dy: &mut [f64]) {
         dy[0] = (dp - self.r * y[0]) / self.l;
     }
-    fn jacobian(&self, _dp: f64, _y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]) {
+    fn jacobian(&self, _t: f64, _dp: f64, _y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]) {
         d_dy[0] = -self.r / self.l;
         d_ddp[0] = 1.0 / self.l;
     }
@@ -81,7 +81,7 @@ mod tests {
     fn open_law_and_closing_function() {
         let v = InertialValve { l: 0.5, r: 2.0 };
         let mut dy = [0.0];
-        v.rhs(3.0, &[1.0], &mut dy);
+        v.rhs(0.0, 3.0, &[1.0], &mut dy);
         assert_eq!(dy[0], (3.0 - 2.0) / 0.5);
         // Closing is where q falls through (just below) zero; a closed valve holds q = 0.
         assert!(v.freeze_when(&[0.0]) > 0.0 && v.freeze_when(&[-1e-6]) < 0.0);

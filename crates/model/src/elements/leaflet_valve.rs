@@ -124,13 +124,13 @@ impl FlowLaw for LeafletValve {
         3
     }
 
-    fn rhs(&self, dp: f64, y: &[f64], dy: &mut [f64]) {
+    fn rhs(&self, _t: f64, dp: f64, y: &[f64], dy: &mut [f64]) {
         dy[0] = self.flow_rate(dp, y[0], y[1]).0;
         dy[1] = y[2];
         dy[2] = self.moment(dp, y[0], y[1], y[2]).0;
     }
 
-    fn jacobian(&self, dp: f64, y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]) {
+    fn jacobian(&self, _t: f64, dp: f64, y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]) {
         let (_, [dq_q, dq_theta, dq_dp]) = self.flow_rate(dp, y[0], y[1]);
         let (_, [df_dp, df_q, df_theta, df_omega]) = self.moment(dp, y[0], y[1], y[2]);
         d_dy[0] = dq_q;
@@ -238,9 +238,9 @@ mod tests {
         let v = valve();
         let q = 350.0 * 4.0f64.sqrt();
         let mut dy = [0.0; 3];
-        v.rhs(4.0, &[q, v.theta_max, 0.0], &mut dy);
+        v.rhs(0.0, 4.0, &[q, v.theta_max, 0.0], &mut dy);
         assert!(dy[0].abs() < 1e-9, "{}", dy[0]);
-        v.rhs(-4.0, &[-q, v.theta_max, 0.0], &mut dy);
+        v.rhs(0.0, -4.0, &[-q, v.theta_max, 0.0], &mut dy);
         assert!(dy[0].abs() < 1e-9, "{}", dy[0]);
     }
 
@@ -249,10 +249,10 @@ mod tests {
         let v = valve();
         for (dp, y) in [(3.0, [200.0, 0.6, 40.0]), (-20.0, [-5.0, 0.2, -100.0]), (1.0, [400.0, 1.2, 0.0])] {
             let (mut jy, mut jp) = ([0.0; 9], [0.0; 3]);
-            v.jacobian(dp, &y, &mut jy, &mut jp);
+            v.jacobian(0.0, dp, &y, &mut jy, &mut jp);
             let f = |dp: f64, y: [f64; 3]| {
                 let mut d = [0.0; 3];
-                v.rhs(dp, &y, &mut d);
+                v.rhs(0.0, dp, &y, &mut d);
                 d
             };
             for j in 0..4 {

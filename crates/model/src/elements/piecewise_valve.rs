@@ -34,8 +34,8 @@ pub struct PiecewiseValve {
 }
 
 impl ResistiveLaw for PiecewiseValve {
-    fn flow(&self, dp: f64) -> (f64, f64) {
-        self.piece_flow(dp > 0.0, dp)
+    fn flow(&self, t: f64, dp: f64) -> (f64, f64) {
+        self.piece_flow(t, dp > 0.0, dp)
     }
     fn reference_conductance(&self) -> f64 {
         1.0 / self.r_min
@@ -43,7 +43,7 @@ impl ResistiveLaw for PiecewiseValve {
     fn has_pieces(&self) -> bool {
         true
     }
-    fn piece_flow(&self, forward: bool, dp: f64) -> (f64, f64) {
+    fn piece_flow(&self, _t: f64, forward: bool, dp: f64) -> (f64, f64) {
         let g = if forward { 1.0 / self.r_min } else { 1.0 / self.r_max };
         (g * dp, g)
     }
@@ -61,8 +61,8 @@ mod tests {
     #[test]
     fn open_and_closed_resistances() {
         let v = PiecewiseValve { r_min: 0.01, r_max: 100.0 };
-        assert_eq!(v.flow(2.0), (200.0, 100.0));
-        assert_eq!(v.flow(-2.0), (-0.02, 0.01));
-        assert_eq!(v.flow(0.0).0, 0.0);
+        assert_eq!(v.flow(0.0, 2.0), (200.0, 100.0));
+        assert_eq!(v.flow(0.0, -2.0), (-0.02, 0.01));
+        assert_eq!(v.flow(0.0, 0.0).0, 0.0);
     }
 }

@@ -37,7 +37,7 @@ pub struct Stenosis {
 }
 
 impl ResistiveLaw for Stenosis {
-    fn flow(&self, dp: f64) -> (f64, f64) {
+    fn flow(&self, _t: f64, dp: f64) -> (f64, f64) {
         // The root of K|q|q + R q - dP written without cancellation (K = 0 gives dP / R).
         let q = 2.0 * dp / (self.r + (self.r * self.r + 4.0 * self.k * dp.abs()).sqrt());
         (q, 1.0 / (self.r + 2.0 * self.k * q.abs()))
@@ -61,10 +61,10 @@ mod tests {
         let s = Stenosis { r: 0.05, k: 0.002 };
         for q in [-300.0, -1.0, 0.0, 0.5, 80.0, 450.0] {
             let dp = s.r * q + s.k * q * f64::abs(q) * 1.0;
-            let (back, slope) = s.flow(dp);
+            let (back, slope) = s.flow(0.0, dp);
             assert!((back - q).abs() < 1e-10 * q.abs().max(1.0), "q {q}: {back}");
             assert!((slope - 1.0 / (s.r + 2.0 * s.k * q.abs())).abs() < 1e-12);
         }
-        assert_eq!(Stenosis { r: 2.0, k: 0.0 }.flow(3.0).0, 1.5);
+        assert_eq!(Stenosis { r: 2.0, k: 0.0 }.flow(0.0, 3.0).0, 1.5);
     }
 }

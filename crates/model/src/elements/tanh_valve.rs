@@ -41,7 +41,7 @@ pub struct TanhValve {
 }
 
 impl ResistiveLaw for TanhValve {
-    fn flow(&self, dp: f64) -> (f64, f64) {
+    fn flow(&self, _t: f64, dp: f64) -> (f64, f64) {
         let th = (-self.k * dp).tanh();
         let half = 0.5 * (self.r_max - self.r_min);
         let r = self.r_min + half * (1.0 + th);
@@ -67,13 +67,13 @@ mod tests {
     fn limits_and_slope() {
         let v = TanhValve { r_min: 0.01, r_max: 100.0, k: 5.0 };
         // Far forward: R -> Rmin; far backward: R -> Rmax; at zero, the mean resistance.
-        assert!((v.flow(10.0).0 - 10.0 / 0.01).abs() < 1e-6);
-        assert!((v.flow(-10.0).0 + 10.0 / 100.0).abs() < 1e-12);
-        assert!((v.flow(0.0).1 - 1.0 / 50.005).abs() < 1e-12);
+        assert!((v.flow(0.0, 10.0).0 - 10.0 / 0.01).abs() < 1e-6);
+        assert!((v.flow(0.0, -10.0).0 + 10.0 / 100.0).abs() < 1e-12);
+        assert!((v.flow(0.0, 0.0).1 - 1.0 / 50.005).abs() < 1e-12);
         for dp in [-1.0, -0.1, 0.05, 0.3, 2.0] {
             let h = 1e-6;
-            let fd = (v.flow(dp + h).0 - v.flow(dp - h).0) / (2.0 * h);
-            assert!((v.flow(dp).1 - fd).abs() < 1e-6 * fd.abs().max(1.0), "dp {dp}");
+            let fd = (v.flow(0.0, dp + h).0 - v.flow(0.0, dp - h).0) / (2.0 * h);
+            assert!((v.flow(0.0, dp).1 - fd).abs() < 1e-6 * fd.abs().max(1.0), "dp {dp}");
         }
     }
 }

@@ -141,14 +141,14 @@ impl FlowLaw for MynardValve {
         y[1] = 0.0;
     }
 
-    fn rhs(&self, dp: f64, y: &[f64], dy: &mut [f64]) {
+    fn rhs(&self, _t: f64, dp: f64, y: &[f64], dy: &mut [f64]) {
         let (q, xi) = (y[0], y[1]);
         let (a, _) = self.area(xi);
         dy[0] = a * dp / (self.rho * self.leff) - q * q.abs() / (2.0 * self.leff * a);
         dy[1] = if dp >= 0.0 { (1.0 - xi) * self.kvo * dp } else { xi * self.kvc * dp };
     }
 
-    fn jacobian(&self, dp: f64, y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]) {
+    fn jacobian(&self, _t: f64, dp: f64, y: &[f64], d_dy: &mut [f64], d_ddp: &mut [f64]) {
         let (q, xi) = (y[0], y[1]);
         let (a, da) = self.area(xi);
         d_dy[0] = -q.abs() / (self.leff * a);

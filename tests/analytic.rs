@@ -77,3 +77,28 @@ fn rl_step_response() {
         assert!((row[pb] - (p0 - r * row[q])).abs() <= 1e-9 * p0);
     }
 }
+
+#[test]
+fn a_circuit_without_states_follows_its_sources() {
+    // Resistors and sources only: nothing to integrate, the network gives P(t) directly. A
+    // flow source into a, R1 from a to b, R2 from b to ground: P[a] = Q (R1 + R2), P[b] = Q R2.
+    let (r1, r2) = (2.0, 3.0);
+    let yaml = format!(
+        "parameters: {{T: 0.8 s}}\nnodes: [a, b]\nelements:\n  Q: {{kind: flow_source, from: ground, to: a, Q: \"10 + 5*sin(2*pi*t/T)\"}}\n\
+         \x20 R1: {{kind: resistor, from: a, to: b, R: {r1}}}\n  R2: {{kind: resistor, from: b, to: ground, R: {r2}}}\n\
+         simulation: {{period: T, output_step: 0.01 s}}\n"
+    );
+    let netlist = Netlist::from_yaml_str("test.yaml", &yaml).unwrap_or_else(|d| panic!("{d}"));
+    let (mut sim, _) = Simulator::from_netlist(&netlist).unwrap_or_else(|_| panic!("setup failed"));
+    let out = sim.run(&RunOptions { waveforms: true, ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(out.cycles, 1, "a circuit without states is periodic from its first cycle");
+    assert!(!out.unconverged());
+    let w = out.waveforms.expect("waveforms");
+    let (t, a, b) = (column(&w.columns, "t"), column(&w.columns, "P[a]"), column(&w.columns, "P[b]"));
+    assert_eq!(w.rows.len(), 81);
+    for row in &w.rows {
+        let q = 10.0 + 5.0 * (2.0 * std::f64::consts::PI * row[t] / 0.8).sin();
+        assert!((row[a] - q * (r1 + r2)).abs() < 1e-9 * q * (r1 + r2), "t = {}: P[a] {} against {}", row[t], row[a], q * (r1 + r2));
+        assert!((row[b] - q * r2).abs() < 1e-9 * q * r2, "t = {}: P[b] {}", row[t], row[b]);
+    }
+}

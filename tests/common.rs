@@ -29,6 +29,28 @@ pub fn circuitc(args: &[&str]) -> Cli {
     r
 }
 
+/// A per-process scratch directory for one test file's inputs (`tag` names the file).
+pub fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("circuitc-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `text` written to `name` in `tag`'s scratch directory.
+pub fn write_temp(tag: &str, name: &str, text: &str) -> PathBuf {
+    let path = temp_dir(tag).join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// `circuitc run` on `text`, written to `name` in `tag`'s scratch directory, with `extra` args.
+pub fn run_temp(tag: &str, name: &str, text: &str, extra: &[&str]) -> Cli {
+    let path = write_temp(tag, name, text);
+    let mut args = vec!["run", path.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    circuitc(&args)
+}
+
 /// The JSON document a successful run printed.
 pub fn json(o: &Cli) -> serde_json::Value {
     assert_eq!(o.code, 0, "stderr:\n{}", o.stderr);

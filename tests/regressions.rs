@@ -7,18 +7,11 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
 fn write(name: &str, text: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("circuitc-regressions-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    let path = d.join(name);
-    std::fs::write(&path, text).unwrap();
-    path
+    common::write_temp("regressions", name, text)
 }
 
 fn run_file(name: &str, text: &str, extra: &[&str]) -> Cli {
-    let path = write(name, text);
-    let mut args = vec!["run", path.to_str().unwrap()];
-    args.extend_from_slice(extra);
-    circuitc(&args)
+    common::run_temp("regressions", name, text, extra)
 }
 
 fn seed() -> String {

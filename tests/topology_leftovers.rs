@@ -4,26 +4,21 @@
 
 mod common;
 
-use common::{circuitc, json, Cli};
+use common::{json, Cli};
 use std::path::PathBuf;
 
+const TAG: &str = "topology-leftovers";
+
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("circuitc-topology-leftovers-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir(TAG)
 }
 
 fn write(name: &str, text: &str) -> PathBuf {
-    let path = dir().join(name);
-    std::fs::write(&path, text).unwrap();
-    path
+    common::write_temp(TAG, name, text)
 }
 
 fn run_file(name: &str, text: &str, extra: &[&str]) -> Cli {
-    let path = write(name, text);
-    let mut args = vec!["run", path.to_str().unwrap()];
-    args.extend_from_slice(extra);
-    circuitc(&args)
+    common::run_temp(TAG, name, text, extra)
 }
 
 fn close(got: f64, want: f64, rel: f64, what: &str) {

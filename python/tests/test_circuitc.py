@@ -267,11 +267,13 @@ def test_numpy_tables_without_pandas(monkeypatch):
     assert circuitc.load(RC).parameters()["R1.R"] == (2.0, "mmHg*s/ml")
 
 
-def test_svzerod_files_load(root):
-    # svZeroDSolver's steadyFlow_RC_R case (CGS): Q = 5 ml/s through a vessel (R = 100, C = 1e-4)
-    # into R = 100 and Pd = 100 dyn/cm^2; once the capacitor is charged the outlet is at 600 and
-    # the inlet at 1100 dyn/cm^2 (the case's own analytical solution).
-    r = circuitc.load(root / "tests/svzerod/cases/steadyFlow_RC_R.json").run()
+@pytest.mark.parametrize("case", ["steadyFlow_RC_R", "steadyFlow_R_R"])
+def test_svzerod_files_load(root, case):
+    # svZeroDSolver's steadyFlow_RC_R and steadyFlow_R_R cases (CGS): Q = 5 ml/s through a
+    # vessel (R = 100, with C = 1e-4 in the first) into R = 100 and Pd = 100 dyn/cm^2; once the
+    # capacitor is charged the outlet is at 600 and the inlet at 1100 dyn/cm^2 (the cases' own
+    # analytical solution). The second has no states at all.
+    r = circuitc.load(root / f"tests/svzerod/cases/{case}.json").run()
     w = r.waveforms
     columns = list(w.columns) if hasattr(w, "columns") else list(w)
     final = {c: float(np.asarray(w[c])[-1]) for c in columns if c.startswith("P[")}

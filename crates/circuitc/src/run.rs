@@ -57,15 +57,24 @@ fn sim_tol(netlist: &circuitc_model::Netlist) -> f64 {
     netlist.resolve().map(|r| r.simulation.steady_tol).unwrap_or(f64::NAN)
 }
 
+/// "1 cycle", "7 cycles".
+fn cycles(n: u32) -> String {
+    if n == 1 {
+        "1 cycle".to_string()
+    } else {
+        format!("{n} cycles")
+    }
+}
+
 fn print_metrics(name: &str, o: &Outcome, duration: f64, elapsed: std::time::Duration) {
     let mut out = std::io::stdout().lock();
     let _ = match (o.mode, o.converged) {
         (RunMode::Transient, _) => writeln!(out, "{name}: transient from t = 0 to {duration} s (a one-off run, no steady state)"),
         (RunMode::FixedCycles, _) => {
-            writeln!(out, "{name}: {} cycles (fixed count, change over the last cycle {:.1e})", o.cycles, o.residual)
+            writeln!(out, "{name}: {} (fixed count, change over the last cycle {:.1e})", cycles(o.cycles), o.residual)
         }
-        (RunMode::Periodic, Some(true)) => writeln!(out, "{name}: {} cycles (periodic steady state)", o.cycles),
-        (RunMode::Periodic, _) => writeln!(out, "{name}: {} cycles (NOT converged)", o.cycles),
+        (RunMode::Periodic, Some(true)) => writeln!(out, "{name}: {} (periodic steady state)", cycles(o.cycles)),
+        (RunMode::Periodic, _) => writeln!(out, "{name}: {} (NOT converged)", cycles(o.cycles)),
     };
     for (k, v) in &o.metrics.0 {
         let _ = writeln!(out, "  {k:<8} {v:>10.3} {}", unit_of(k));

@@ -195,6 +195,10 @@ pub struct Cvode<S: OdeSystem> {
     callbacks: NonNull<Callbacks<S>>,
     errors: NonNull<ErrorSink>,
     n: usize,
+    /// CVODE's vector length: `n`, or 1 for a system without states (resistors and sources
+    /// only), whose one placeholder entry stays 0 so that CVODE still drives time, output
+    /// and switches.
+    len: usize,
     t: f64,
     /// CVODE's integrator counters summed over all runs before the last reinit.
     base: SolverStats,
@@ -220,9 +224,10 @@ impl<S: OdeSystem> Cvode<S> {
     pub fn new(system: S, t0: f64, y0: &[f64], options: &SolverOptions) -> Result<Self, SolveError> {
         let n = system.len();
         let switches = system.switches();
-        if n == 0 || y0.len() != n {
-            return Err(ill_input(t0, format!("initial state has {} values, system has {} states (must be equal and > 0)", y0.len(), n)));
+        if y0.len() != n {
+            return Err(ill_input(t0, format!("initial state has {} values, system has {} states (must be equal)", y0.len(), n)));
         }
+        let len = n.max(1);
         let errors = into_raw(Box::<ErrorSink>::default());
         let callbacks = into_raw(Box::new(Callbacks { system, n, switches, sink: errors, rhs_calls: 0, jac_calls: 0 }));
         let mut cv = Cvode {
@@ -235,6 +240,7 @@ impl<S: OdeSystem> Cvode<S> {
             callbacks,
             errors,
             n,
+            len,
             t: t0,
             base: SolverStats::default(),
             fired: vec![0; switches],
@@ -242,10 +248,10 @@ impl<S: OdeSystem> Cvode<S> {
             switch_restarts: 0,
         };
         // From here on, an early return drops `cv`, which frees whatever was created so far.
-        let len = n as sys::sunindextype;
+        let len = len as sys::sunindextype;
         // SAFETY: plain SUNDIALS construction calls; every returned pointer is checked before
         // use, `cv.errors`/`cv.callbacks` stay valid until after the context/memory are freed
-        // (see Drop), and `y` has length `n` so the copy stays in bounds.
+        // (see Drop), and `y` has length `len` >= `n` so the copy stays in bounds.
         unsafe {
             if sys::SUNContext_Create(sys::comm_no_mpi(), &mut cv.ctx) != 0 || cv.ctx.is_null() {
                 cv.ctx = ptr::null_mut();
@@ -265,6 +271,7 @@ impl<S: OdeSystem> Cvode<S> {
             if cv.y.is_null() || cv.dky.is_null() {
                 return Err(mem_fail(t0, "N_VNew_Serial failed"));
             }
+            sys::N_VConst(0.0, cv.y);
             ptr::copy_nonoverlapping(y0.as_ptr(), sys::N_VGetArrayPointer(cv.y), n);
 
             cv.mem = sys::CVodeCreate(sys::CV_BDF, cv.ctx);
@@ -282,7 +289,7 @@ impl<S: OdeSystem> Cvode<S> {
             }
             // Both factor the same dense matrix that CVODE forms as I - gamma J from our
             // Jacobian; only who factors it differs.
-            match small_lu::new_small_lu(n).filter(|_| options.small_lu) {
+            match small_lu::new_small_lu(cv.len).filter(|_| options.small_lu) {
                 Some(lu) => {
                     cv.ls = new_small_lu_solver(cv.ctx, lu);
                     if cv.ls.is_null() {
@@ -338,8 +345,9 @@ impl<S: OdeSystem> Cvode<S> {
     fn restart(&mut self, t0: f64, y0: &[f64]) -> Result<(), SolveError> {
         // CVodeReInit zeroes CVODE's integrator counters: bank them first.
         self.base = self.base + self.integrator_counters();
-        // SAFETY: `y` has length `n` (checked above) and is not borrowed (we hold `&mut self`).
+        // SAFETY: `y` has length `len` >= `n` = `y0.len()` (checked above) and is not borrowed (we hold `&mut self`).
         unsafe {
+            sys::N_VConst(0.0, self.y);
             ptr::copy_nonoverlapping(y0.as_ptr(), sys::N_VGetArrayPointer(self.y), self.n);
             self.check(sys::CVodeReInit(self.mem, t0, self.y), Flags::Cvode)?;
         }
@@ -356,10 +364,12 @@ impl<S: OdeSystem> Cvode<S> {
         // SAFETY: `ctx` is valid; the vector has `n` entries (checked) and is destroyed after
         // CVODE has copied it (CVodeSVtolerances keeps its own clone).
         unsafe {
-            let v = sys::N_VNew_Serial(self.n as _, self.ctx);
+            let v = sys::N_VNew_Serial(self.len as _, self.ctx);
             if v.is_null() {
                 return Err(mem_fail(self.t, "N_VNew_Serial failed"));
             }
+            // The placeholder of a system without states (see `len`) takes any atol.
+            sys::N_VConst(1.0, v);
             ptr::copy_nonoverlapping(atol.as_ptr(), sys::N_VGetArrayPointer(v), self.n);
             let ret = sys::CVodeSVtolerances(self.mem, rtol, v);
             sys::N_VDestroy(v);
@@ -374,8 +384,8 @@ impl<S: OdeSystem> Cvode<S> {
         // SAFETY: `ctx` and `mem` are valid; both vectors have `n` entries and are destroyed
         // before returning.
         unsafe {
-            let err = sys::N_VNew_Serial(self.n as _, self.ctx);
-            let w = sys::N_VNew_Serial(self.n as _, self.ctx);
+            let err = sys::N_VNew_Serial(self.len as _, self.ctx);
+            let w = sys::N_VNew_Serial(self.len as _, self.ctx);
             if err.is_null() || w.is_null() {
                 return Err(mem_fail(self.t, "N_VNew_Serial failed"));
             }
@@ -645,6 +655,10 @@ unsafe extern "C" fn rhs_trampoline<S: OdeSystem>(
     let cb = unsafe { &mut *user_data.cast::<Callbacks<S>>() };
     cb.rhs_calls += 1;
     let n = cb.n;
+    if n == 0 {
+        // SAFETY: a system without states runs on one placeholder entry (`Cvode::len`).
+        unsafe { *sys::N_VGetArrayPointer(ydot) = 0.0 };
+    }
     let (y, ydot) = unsafe {
         (std::slice::from_raw_parts(sys::N_VGetArrayPointer(y), n), std::slice::from_raw_parts_mut(sys::N_VGetArrayPointer(ydot), n))
     };
@@ -705,6 +719,10 @@ unsafe extern "C" fn jac_trampoline<S: OdeSystem>(
     let cb = unsafe { &mut *user_data.cast::<Callbacks<S>>() };
     cb.jac_calls += 1;
     let n = cb.n;
+    if n == 0 {
+        // SAFETY: the placeholder's 1 x 1 matrix (`Cvode::len`).
+        unsafe { *sys::SUNDenseMatrix_Data(jac) = 0.0 };
+    }
     let (y, jac) = unsafe {
         (std::slice::from_raw_parts(sys::N_VGetArrayPointer(y), n), std::slice::from_raw_parts_mut(sys::SUNDenseMatrix_Data(jac), n * n))
     };

@@ -10,7 +10,7 @@
 use circuitc_analysis::batch::{self as study_batch, BatchOutcome, CircuitEvaluator, CircuitModel, Failure, SolverOverride};
 use circuitc_analysis::study::{run_studies, StudyFile, StudyKind};
 use circuitc_analysis::{RunOptions, SetupError, Simulator};
-use circuitc_batch::{Evaluator, RunConfig};
+use circuitc_batch::{BatchPlan, Evaluator, RunConfig, WarmFrom};
 use circuitc_compile::System;
 use circuitc_input::Input;
 use circuitc_model::Netlist;
@@ -18,7 +18,6 @@ use circuitc_syntax::{Diagnostic, Diagnostics, SourceFile, Span, Spanned};
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
@@ -248,15 +247,32 @@ impl Model {
         let m = outputs.len();
         let opts = RunOptions { cycles, waveforms: false, whole_run: false };
         let model = Arc::new(CircuitModel::new(base, params, outputs.clone(), opts, SolverOverride::default(), None));
+        // The batch engine's rows, in memory: its warm starts, evaluator reuse and panic guard.
+        let values = Arc::new(values);
+        let warm_from: Option<WarmFrom> =
+            anchors.iter().any(Option::is_some).then(|| Arc::new(move |r: u64| anchors[r as usize].map(|a| a as u64)) as WarmFrom);
+        let plan = BatchPlan {
+            study: "evaluate".into(),
+            fingerprint: String::new(),
+            input_names: names.clone(),
+            rows: n as u64,
+            inputs: Arc::new(move |r, x| x.copy_from_slice(&values[r as usize * k..(r as usize + 1) * k])),
+            warm_from,
+        };
+        let make = || Box::new(CircuitEvaluator::new(model.clone())) as Box<dyn Evaluator>;
         let rows: Vec<Result<Vec<f64>, String>> = py
             .allow_threads(|| {
-                let work = || run_rows(&model, &values, k, &anchors);
+                let work = || circuitc_batch::evaluate_rows(&plan, &make).map_err(|e| e.to_string());
                 match threads {
-                    Some(t) => rayon::ThreadPoolBuilder::new().num_threads(t.max(1)).build().map(|p| p.install(work)),
-                    None => Ok(work()),
+                    Some(t) => rayon::ThreadPoolBuilder::new()
+                        .num_threads(t.max(1))
+                        .build()
+                        .map_err(|e| format!("cannot start {t} threads: {e}"))
+                        .and_then(|p| p.install(work)),
+                    None => work(),
                 }
             })
-            .map_err(|e| CircuitError::new_err(format!("error: cannot start {threads:?} threads: {e}")))?;
+            .map_err(|e| CircuitError::new_err(format!("error: {e}")))?;
         let mut out: Vec<u8> = Vec::with_capacity(rows.len() * m * 8);
         let mut messages = Vec::with_capacity(rows.len());
         for r in rows {
@@ -301,42 +317,6 @@ fn warm_anchors(warm_from: Option<Vec<i64>>, n: usize) -> Result<Vec<Option<usiz
         }
     }
     Ok(w.into_iter().enumerate().map(|(i, v)| anchor(v).filter(|&a| a != i)).collect())
-}
-
-/// Every row of `values` (rows of `k`): first the cold rows, keeping the end states that
-/// warm rows start from, then the warm rows; both passes in parallel. A row whose anchor
-/// failed starts cold.
-fn run_rows(model: &Arc<CircuitModel>, values: &[f64], k: usize, anchors: &[Option<usize>]) -> Vec<Result<Vec<f64>, String>> {
-    let row = |i: usize| &values[i * k..(i + 1) * k];
-    let needed: std::collections::BTreeSet<usize> = anchors.iter().flatten().copied().collect();
-    let mut out: Vec<Option<Result<Vec<f64>, String>>> = vec![None; anchors.len()];
-    let mut states: std::collections::BTreeMap<usize, Vec<f64>> = Default::default();
-    let cold: Vec<usize> = (0..anchors.len()).filter(|&i| anchors[i].is_none()).collect();
-    let first: Vec<(usize, Result<(Vec<f64>, Vec<f64>), String>)> =
-        cold.par_iter().map_init(|| CircuitEvaluator::new(model.clone()), |ev, &i| (i, ev.evaluate_warm(row(i), None))).collect();
-    for (i, r) in first {
-        out[i] = Some(r.map(|(y, state)| {
-            if needed.contains(&i) {
-                states.insert(i, state);
-            }
-            y
-        }));
-    }
-    let warm: Vec<usize> = (0..anchors.len()).filter(|&i| anchors[i].is_some()).collect();
-    let second: Vec<(usize, Result<Vec<f64>, String>)> = warm
-        .par_iter()
-        .map_init(
-            || CircuitEvaluator::new(model.clone()),
-            |ev, &i| {
-                let from = anchors[i].and_then(|a| states.get(&a)).map(Vec::as_slice).filter(|s| !s.is_empty());
-                (i, ev.evaluate_warm(row(i), from).map(|(y, _)| y))
-            },
-        )
-        .collect();
-    for (i, r) in second {
-        out[i] = Some(r);
-    }
-    out.into_iter().map(|r| r.expect("every row runs in one of the passes")).collect()
 }
 
 /// `names` as batch parameters of `netlist`, each located in a one-line text of the names

@@ -425,27 +425,14 @@ fn compute_chunk(
 ) -> ChunkData {
     let (start, end) = m.chunk_rows_range(c);
     let n = (end - start) as usize;
-    let (d, k) = (m.input_names.len(), m.output_names.len());
-    let mut inputs = vec![0.0; n * d];
-    inputs.par_chunks_mut(d).enumerate().for_each(|(i, x)| (plan.inputs)(start + i as u64, x));
+    let k = m.output_names.len();
     let diagnostics = &m.diagnostic_names;
-    let lease = || Lease { ev: evaluators.lock().unwrap_or_else(|e| e.into_inner()).pop(), pool: evaluators, make, diagnostics };
     let tick = || {
         if let Some(b) = bar {
             b.inc(1);
         }
     };
-    let results: Vec<(Result<Vec<f64>, String>, Vec<f64>)> = match &plan.warm_from {
-        None => inputs
-            .par_chunks(d)
-            .map_init(lease, |lease, x| {
-                let (r, diag) = lease.evaluate(x, None, k);
-                tick();
-                (r.map(|(out, _)| out), diag)
-            })
-            .collect(),
-        Some(warm_from) => warm_chunk(plan, warm_from, start, &inputs, d, k, &lease, &tick),
-    };
+    let (inputs, results) = evaluate_range(plan, start, end, k, diagnostics, evaluators, make, &tick);
     let mut outputs = Vec::with_capacity(n * k);
     let mut errors = Vec::with_capacity(n);
     let mut diags = Vec::with_capacity(n * diagnostics.len());
@@ -463,6 +450,52 @@ fn compute_chunk(
         }
     }
     ChunkData { first_row: start, n, inputs, outputs, errors, diagnostics: diags }
+}
+
+/// Rows `start..end` of `plan` (their inputs, then per row the outputs or the failure message,
+/// and the diagnostics named by `diagnostics`), with the plan's warm starts, on the current
+/// rayon pool, borrowing evaluators from `evaluators`.
+#[allow(clippy::too_many_arguments)]
+fn evaluate_range(
+    plan: &BatchPlan,
+    start: u64,
+    end: u64,
+    k: usize,
+    diagnostics: &[String],
+    evaluators: &Mutex<Vec<Box<dyn Evaluator>>>,
+    make: EvaluatorFactory<'_>,
+    tick: &(dyn Fn() + Sync),
+) -> (Vec<f64>, Vec<(Result<Vec<f64>, String>, Vec<f64>)>) {
+    let n = (end - start) as usize;
+    let d = plan.input_names.len();
+    let mut inputs = vec![0.0; n * d];
+    inputs.par_chunks_mut(d).enumerate().for_each(|(i, x)| (plan.inputs)(start + i as u64, x));
+    let lease = || Lease { ev: evaluators.lock().unwrap_or_else(|e| e.into_inner()).pop(), pool: evaluators, make, diagnostics };
+    let results = match &plan.warm_from {
+        None => inputs
+            .par_chunks(d)
+            .map_init(lease, |lease, x| {
+                let (r, diag) = lease.evaluate(x, None, k);
+                tick();
+                (r.map(|(out, _)| out), diag)
+            })
+            .collect(),
+        Some(warm_from) => warm_chunk(plan, warm_from, start, &inputs, d, k, &lease, tick),
+    };
+    (inputs, results)
+}
+
+/// Every row of `plan` in memory, in row order, on the current rayon pool: what a batch
+/// directory's chunks would hold for it (each row's outputs, or why it failed), computed the
+/// same way (warm starts, evaluators reused across rows, a panicking row recorded as a
+/// failure), with nothing written. For callers that want the numbers, not a directory (the
+/// Python package's `Model.evaluate`).
+pub fn evaluate_rows(plan: &BatchPlan, make: EvaluatorFactory<'_>) -> Result<Vec<Result<Vec<f64>, String>>, BatchError> {
+    let first = new_evaluator(make)?;
+    let k = first.output_names().len();
+    let evaluators = Mutex::new(vec![first]);
+    let (_, results) = evaluate_range(plan, 0, plan.rows, k, &[], &evaluators, make, &|| {});
+    Ok(results.into_iter().map(|(r, _)| r).collect())
 }
 
 /// A chunk whose plan warm-starts rows: first the rows that start cold (and the anchors

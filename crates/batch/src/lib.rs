@@ -139,7 +139,7 @@ mod store;
 mod study;
 
 pub use designs::{uniform_row, Sampler};
-pub use engine::{run_batch, run_batch_with, BatchSummary};
+pub use engine::{evaluate_rows, run_batch, run_batch_with, BatchSummary};
 pub use error::BatchError;
 pub use local::{local_analyze, local_plan, local_study, LocalEntry, LocalOptions, LocalResult, LocalStudy};
 pub use merge::merge;

@@ -5,7 +5,7 @@ mod common;
 
 use std::sync::Arc;
 
-use circuitc_batch::{chunk_path, fingerprint, merge, read_column, run_batch, BatchPlan, Evaluator, RunConfig};
+use circuitc_batch::{chunk_path, evaluate_rows, fingerprint, merge, read_column, run_batch, BatchPlan, Evaluator, RunConfig};
 use common::*;
 
 /// Groups of 6 rows: row `6g` starts cold, rows `6g+1..6g+5` from row `6g`'s end state; in
@@ -129,5 +129,18 @@ fn without_warm_starts_every_row_starts_cold() {
     let y = read_column(&dir, "y").unwrap();
     for (r, v) in y.iter().enumerate() {
         assert!(v == &(r as f64) || (r as f64 == FAILING && v.is_nan()), "row {r}: {v}");
+    }
+}
+
+#[test]
+fn rows_in_memory_start_from_their_anchor_as_in_chunks() {
+    // evaluate_rows (no directory) gives every row what the chunks hold, failure included.
+    let rows = evaluate_rows(&plan(), &make).unwrap();
+    assert_eq!(rows.len() as u64, ROWS);
+    for (r, v) in rows.iter().enumerate() {
+        match v {
+            Ok(y) => assert_eq!(y, &[expected(r as u64)], "row {r}"),
+            Err(m) => assert!(r as f64 == FAILING && m.contains("on purpose"), "row {r}: {m}"),
+        }
     }
 }

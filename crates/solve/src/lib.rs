@@ -345,9 +345,9 @@ impl<S: OdeSystem> Cvode<S> {
     fn restart(&mut self, t0: f64, y0: &[f64]) -> Result<(), SolveError> {
         // CVodeReInit zeroes CVODE's integrator counters: bank them first.
         self.base = self.base + self.integrator_counters();
-        // SAFETY: `y` has length `len` >= `n` = `y0.len()` (checked above) and is not borrowed (we hold `&mut self`).
+        // SAFETY: `y` has length `len` >= `n` = `y0.len()` (checked above; a placeholder entry stays
+        // 0 from `new`) and is not borrowed (we hold `&mut self`).
         unsafe {
-            sys::N_VConst(0.0, self.y);
             ptr::copy_nonoverlapping(y0.as_ptr(), sys::N_VGetArrayPointer(self.y), self.n);
             self.check(sys::CVodeReInit(self.mem, t0, self.y), Flags::Cvode)?;
         }
